@@ -1,0 +1,2 @@
+//! platoon broker.
+pub mod cli { pub fn main() -> i32 { 0 } }

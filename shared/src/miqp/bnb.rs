@@ -1,0 +1,301 @@
+//! Depth-first branch and bound over a [`NodeQp`].
+//!
+//! Exactness comes from three rules: a node is pruned only when its relaxation bound is
+//! within the optimality gap of the incumbent; a candidate becomes the incumbent only
+//! after the caller's `accept` (an independent feasibility check) returns its exact
+//! objective; and a node is closed as integral only when the candidate built by fixing
+//! its rounded binaries is within the gap of the node's own bound. The work budget is a
+//! count of relaxations solved, never a time, so a search is reproducible bit for bit.
+//!
+//! Search order: depth first, the child on the side the relaxation leans to first
+//! (dives reach an incumbent quickly), branching on the most fractional binary (lowest
+//! index on ties). Choosing a scenario binary w_j(k) = 1 also sets the other levels of
+//! step k to 0.
+
+use super::node::{NodeOutcome, NodeQp};
+use super::MiqpProblem;
+
+/// Knobs of the search.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SearchOptions {
+    /// Maximum number of relaxations solved (heuristic solves included).
+    pub node_budget: u64,
+    /// Absolute optimality gap.
+    pub gap_abs: f64,
+    /// Relative optimality gap.
+    pub gap_rel: f64,
+}
+
+impl Default for SearchOptions {
+    fn default() -> Self {
+        Self {
+            node_budget: DEFAULT_NODE_BUDGET,
+            gap_abs: 1e-9,
+            gap_rel: 1e-9,
+        }
+    }
+}
+
+/// The default node budget: enough to prove optimality on every N = 7 instance seen.
+pub const DEFAULT_NODE_BUDGET: u64 = 1_000_000;
+
+/// How the search ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SearchStatus {
+    /// The incumbent is optimal within the gap.
+    Optimal,
+    /// No feasible point exists.
+    Infeasible,
+    /// The node budget ran out first (an incumbent may exist).
+    BudgetExhausted,
+}
+
+/// Result of a search.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SearchOutcome {
+    /// How it ended.
+    pub status: SearchStatus,
+    /// The best accepted point and its exact objective.
+    pub best: Option<(Vec<f64>, f64)>,
+    /// Relaxations solved.
+    pub nodes: u64,
+    /// Relaxations the engine could not decide.
+    pub engine_trouble: u64,
+}
+
+struct Node {
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    parent_bound: f64,
+}
+
+/// The caller's side of the search: checking candidates and proposing roundings.
+pub trait Candidates {
+    /// Exact objective of `x` if it is feasible for the original problem, else `None`.
+    fn accept(&mut self, x: &[f64]) -> Option<f64>;
+    /// Binary values (indexed like `problem.binaries`) to try as an incumbent, derived
+    /// from the relaxed point `x`, or `None`.
+    fn round(&mut self, x: &[f64]) -> Option<Vec<f64>>;
+    /// Binary values of a plan known in advance (the shifted previous plan), or `None`.
+    fn initial(&mut self) -> Option<Vec<f64>>;
+}
+
+struct Search<'a, Q: NodeQp, C: Candidates> {
+    problem: &'a MiqpProblem,
+    qp: &'a mut Q,
+    candidates: &'a mut C,
+    options: SearchOptions,
+    groups: Vec<Option<Vec<usize>>>,
+    best: Option<(Vec<f64>, f64)>,
+    nodes: u64,
+    trouble: u64,
+}
+
+impl<Q: NodeQp, C: Candidates> Search<'_, Q, C> {
+    fn cutoff(&self) -> f64 {
+        match &self.best {
+            None => f64::INFINITY,
+            Some((_, obj)) => obj - self.options.gap_abs.max(self.options.gap_rel * obj.abs()),
+        }
+    }
+
+    fn budget_left(&self) -> bool {
+        self.nodes < self.options.node_budget
+    }
+
+    fn relax(&mut self, lower: &[f64], upper: &[f64]) -> NodeOutcome {
+        self.nodes += 1;
+        let out = self.qp.solve(lower, upper);
+        if out == NodeOutcome::Trouble {
+            self.trouble += 1;
+        }
+        out
+    }
+
+    /// Solves the problem with every binary fixed to `values`; offers the result.
+    /// Returns the accepted objective.
+    fn try_fixed(&mut self, values: &[f64]) -> Option<f64> {
+        if !self.budget_left() {
+            return None;
+        }
+        let NodeOutcome::Solved { x, .. } = self.relax(values, values) else {
+            return None;
+        };
+        let obj = self.candidates.accept(&x)?;
+        if self.best.as_ref().is_none_or(|(_, b)| obj < *b) {
+            self.best = Some((x, obj));
+        }
+        Some(obj)
+    }
+
+    fn rounded(&self, x: &[f64]) -> Vec<f64> {
+        self.problem.binaries.iter().map(|&j| x[j].round().clamp(0.0, 1.0)).collect()
+    }
+
+    fn run(&mut self) -> SearchStatus {
+        let nb = self.problem.binaries.len();
+        if let Some(values) = self.candidates.initial() {
+            self.try_fixed(&values);
+        }
+        let mut stack = vec![Node {
+            lower: vec![0.0; nb],
+            upper: vec![1.0; nb],
+            parent_bound: f64::NEG_INFINITY,
+        }];
+        let mut root = true;
+        while let Some(node) = stack.pop() {
+            if node.parent_bound >= self.cutoff() {
+                continue;
+            }
+            if !self.budget_left() {
+                return SearchStatus::BudgetExhausted;
+            }
+            let outcome = self.relax(&node.lower, &node.upper);
+            let (x, bound) = match outcome {
+                NodeOutcome::Infeasible => continue,
+                NodeOutcome::Solved { x, bound } => (x, bound),
+                NodeOutcome::Trouble => {
+                    // Nothing learnt: split on the first unfixed binary without a bound.
+                    if let Some(i) = (0..nb).find(|&i| node.lower[i] < node.upper[i]) {
+                        self.push_children(&mut stack, &node, i, 0.5, node.parent_bound);
+                    }
+                    continue;
+                }
+            };
+            if bound >= self.cutoff() {
+                continue;
+            }
+            if root {
+                root = false;
+                if let Some(values) = self.candidates.round(&x) {
+                    self.try_fixed(&values);
+                }
+            }
+            let free: Vec<usize> = (0..nb).filter(|&i| node.lower[i] < node.upper[i]).collect();
+            if free.is_empty() {
+                if let Some(obj) = self.candidates.accept(&x) {
+                    if self.best.as_ref().is_none_or(|(_, b)| obj < *b) {
+                        self.best = Some((x, obj));
+                    }
+                }
+                continue;
+            }
+            let frac = |i: usize| {
+                let v = x[self.problem.binaries[i]];
+                (v - v.round()).abs()
+            };
+            let most = free
+                .iter()
+                .copied()
+                .fold(None::<(usize, f64)>, |acc, i| match acc {
+                    Some((_, f)) if f >= frac(i) => acc,
+                    _ => Some((i, frac(i))),
+                })
+                .expect("free is not empty");
+            if most.1 < INTEGRALITY_TOLERANCE {
+                // Integral: close the node if fixing the rounding is within the gap.
+                let values = self.rounded(&x);
+                let tolerance = self.options.gap_abs.max(self.options.gap_rel * bound.abs());
+                if let Some(obj) = self.try_fixed(&values) {
+                    if obj - bound <= tolerance {
+                        continue;
+                    }
+                }
+            }
+            let v = x[self.problem.binaries[most.0]];
+            self.push_children(&mut stack, &node, most.0, v, bound);
+        }
+        match self.best {
+            Some(_) => SearchStatus::Optimal,
+            None => SearchStatus::Infeasible,
+        }
+    }
+
+    /// Pushes both children of `node` split on binary `i`; the side `value` leans to is
+    /// pushed last, so it is explored first.
+    fn push_children(&self, stack: &mut Vec<Node>, node: &Node, i: usize, value: f64, bound: f64) {
+        let mut down = Node {
+            lower: node.lower.clone(),
+            upper: node.upper.clone(),
+            parent_bound: bound,
+        };
+        down.upper[i] = 0.0;
+        let mut up = Node {
+            lower: node.lower.clone(),
+            upper: node.upper.clone(),
+            parent_bound: bound,
+        };
+        up.lower[i] = 1.0;
+        if let Some(group) = &self.groups[i] {
+            for &other in group {
+                if other != i {
+                    up.upper[other] = 0.0;
+                }
+            }
+        }
+        if value >= 0.5 {
+            stack.push(down);
+            stack.push(up);
+        } else {
+            stack.push(up);
+            stack.push(down);
+        }
+    }
+}
+
+/// Below this distance from 0 or 1 a relaxed binary counts as integral.
+pub const INTEGRALITY_TOLERANCE: f64 = 1e-6;
+
+/// Runs the branch and bound on `problem` with node engine `qp`.
+pub fn branch_and_bound<Q: NodeQp, C: Candidates>(
+    problem: &MiqpProblem,
+    qp: &mut Q,
+    candidates: &mut C,
+    options: SearchOptions,
+) -> SearchOutcome {
+    if problem.infeasible_by_presolve {
+        return SearchOutcome {
+            status: SearchStatus::Infeasible,
+            best: None,
+            nodes: 0,
+            engine_trouble: 0,
+        };
+    }
+    // One-hot groups among the binaries: the scenario binaries of one step.
+    let position = |var: usize| problem.binaries.iter().position(|&b| b == var);
+    let mut groups: Vec<Option<Vec<usize>>> = vec![None; problem.binaries.len()];
+    for step in &problem.layout.w {
+        let members: Vec<usize> = step
+            .iter()
+            .filter_map(|v| match v {
+                crate::step::mld::Var::Free(j) => position(*j),
+                crate::step::mld::Var::Const(_) => None,
+            })
+            .collect();
+        for &m in &members {
+            groups[m] = Some(members.clone());
+        }
+    }
+    let mut search = Search {
+        problem,
+        qp,
+        candidates,
+        options,
+        groups,
+        best: None,
+        nodes: 0,
+        trouble: 0,
+    };
+    let status = search.run();
+    let status = match (status, &search.best) {
+        (SearchStatus::BudgetExhausted, _) => SearchStatus::BudgetExhausted,
+        (_, Some(_)) => SearchStatus::Optimal,
+        (_, None) => SearchStatus::Infeasible,
+    };
+    SearchOutcome {
+        status,
+        best: search.best,
+        nodes: search.nodes,
+        engine_trouble: search.trouble,
+    }
+}

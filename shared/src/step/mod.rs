@@ -1,0 +1,164 @@
+//! One vehicle's step problem at one tick (formulation section 2).
+//!
+//! [`StepInstance`] is everything the problem depends on: parameters, the measured state,
+//! the previous input and mode, and the predecessor prediction (accelerations and
+//! uncertainty levels). It is the unit of exchange for `platoon solve` and for the
+//! instances dumped by the simulator, so it validates itself field by field.
+//!
+//! The sub-modules turn it into a solver-neutral mixed-integer QP:
+//! [`reach`] bounds every state over the horizon (presolve and big-M),
+//! [`mld`] writes the mixed logical dynamical rows, and [`check`] re-verifies a
+//! candidate solution from first principles, independently of both.
+
+pub mod check;
+pub mod mld;
+pub mod reach;
+mod solution;
+
+use serde::{Deserialize, Serialize};
+
+pub use crate::params::StepParams;
+pub use solution::StepSolution;
+
+/// A named field of an input and what is wrong with it; renders as one line.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{field}: {message}")]
+pub struct FieldError {
+    /// Path of the field, e.g. `params.horizon` or `levels[3]`.
+    pub field: String,
+    /// What is wrong with it.
+    pub message: String,
+}
+
+impl FieldError {
+    /// A new error for `field`.
+    pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Self {
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// How far a probability row may be from summing to 1.
+pub const PROBABILITY_SUM_TOLERANCE: f64 = 1e-9;
+
+/// One step problem, exactly the JSON instance of `interfaces.md`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StepInstance {
+    /// Model, bound and weight parameters.
+    pub params: StepParams,
+    /// Whether the emergency-braking logic is part of the problem (false for the leader).
+    #[serde(default = "yes")]
+    pub emergency_enabled: bool,
+    /// Whether the gap constraint d(k) >= 0 is part of the problem (false for the leader).
+    #[serde(default = "yes")]
+    pub gap_enabled: bool,
+    /// Measured [Dd, Dv, a] at k = 0.
+    pub x0: [f64; 3],
+    /// Measured own speed at k = 0 (m/s).
+    pub v0: f64,
+    /// Input applied on the previous tick.
+    pub u_prev: f64,
+    /// Emergency flag of the previous tick (0 or 1).
+    #[serde(rename = "xi_E_prev")]
+    pub xi_e_prev: u8,
+    /// Predicted predecessor acceleration ahat(k), k = 0..N-1.
+    pub pred_accel: Vec<f64>,
+    /// Uncertainty levels n_j(k) of each step (m/s).
+    pub levels: Vec<Vec<f64>>,
+    /// Probabilities p_j(k) of the levels.
+    pub probs: Vec<Vec<f64>>,
+}
+
+fn yes() -> bool {
+    true
+}
+
+impl StepInstance {
+    /// Horizon N.
+    pub fn horizon(&self) -> usize {
+        self.params.horizon
+    }
+
+    /// Checks every field against `interfaces.md` (lengths, finiteness, probabilities).
+    pub fn validate(&self) -> Result<(), FieldError> {
+        self.params.validate("params.")?;
+        let n = self.horizon();
+        let finite = |name: String, x: f64| {
+            if x.is_finite() {
+                Ok(())
+            } else {
+                Err(FieldError::new(name, "must be a finite number"))
+            }
+        };
+        for (j, x) in self.x0.iter().enumerate() {
+            finite(format!("x0[{j}]"), *x)?;
+        }
+        finite("v0".into(), self.v0)?;
+        if self.v0 < 0.0 {
+            return Err(FieldError::new("v0", "must be >= 0"));
+        }
+        finite("u_prev".into(), self.u_prev)?;
+        if self.xi_e_prev > 1 {
+            return Err(FieldError::new("xi_E_prev", "must be 0 or 1"));
+        }
+        let length = |name: &str, len: usize| {
+            if len == n {
+                Ok(())
+            } else {
+                Err(FieldError::new(
+                    name,
+                    format!("has {len} entries, the horizon is {n}"),
+                ))
+            }
+        };
+        length("pred_accel", self.pred_accel.len())?;
+        length("levels", self.levels.len())?;
+        length("probs", self.probs.len())?;
+        for (k, a) in self.pred_accel.iter().enumerate() {
+            finite(format!("pred_accel[{k}]"), *a)?;
+        }
+        for k in 0..n {
+            let (levels, probs) = (&self.levels[k], &self.probs[k]);
+            if levels.is_empty() {
+                return Err(FieldError::new(format!("levels[{k}]"), "needs at least one level"));
+            }
+            if probs.len() != levels.len() {
+                return Err(FieldError::new(
+                    format!("probs[{k}]"),
+                    format!("has {} entries, levels[{k}] has {}", probs.len(), levels.len()),
+                ));
+            }
+            for (j, x) in levels.iter().enumerate() {
+                finite(format!("levels[{k}][{j}]"), *x)?;
+            }
+            for (j, p) in probs.iter().enumerate() {
+                finite(format!("probs[{k}][{j}]"), *p)?;
+                if *p <= 0.0 || *p > 1.0 {
+                    return Err(FieldError::new(format!("probs[{k}][{j}]"), "must be in (0, 1]"));
+                }
+            }
+            let sum: f64 = probs.iter().sum();
+            if (sum - 1.0).abs() > PROBABILITY_SUM_TOLERANCE {
+                return Err(FieldError::new(
+                    format!("probs[{k}]"),
+                    format!("sums to {sum}, not 1"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The step-0 modes, fixed from the measurement: (xi_e(0), xi_v(0), xi_E(0)).
+    pub fn measured_modes(&self) -> (bool, bool, bool) {
+        if !self.emergency_enabled {
+            return (false, false, false);
+        }
+        let p = &self.params;
+        let e = self.x0[0] + p.d_min <= 0.0;
+        let v = self.v0 > p.v_low;
+        (e, v, e && v)
+    }
+}

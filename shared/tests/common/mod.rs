@@ -1,0 +1,131 @@
+//! Seeded random step instances for the solver tests, many near the switching surfaces.
+#![allow(dead_code)]
+
+use platoon_shared::params::StepParams;
+use platoon_shared::step::StepInstance;
+
+/// SplitMix64: a tiny, well-known generator, so the corpus is the same on every machine.
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * ((self.next_u64() >> 11) as f64 * 2f64.powi(-53))
+    }
+    pub fn below(&mut self, n: u64) -> u64 {
+        self.next_u64() % n
+    }
+}
+
+/// The kind of state a generated instance starts from.
+#[derive(Clone, Copy, Debug)]
+pub enum Regime {
+    /// Dd0 close to -d_min: emergency switching within the horizon.
+    NearGapSwitch,
+    /// v0 close to v_low while braking: the speed flag switches.
+    NearSpeedSwitch,
+    /// Both at once (slow and close).
+    NearBoth,
+    /// Ordinary following.
+    Generic,
+    /// Fast and still accelerating toward v_max: often infeasible.
+    NearSpeedLimit,
+}
+
+pub fn instance(rng: &mut Rng, horizon: usize, n_levels: usize, regime: Regime) -> StepInstance {
+    let tau = if rng.below(2) == 0 { 0.7 } else { 1.0 };
+    let mut params = StepParams::paper_defaults(tau);
+    params.horizon = horizon;
+    params.ln_p_hat = horizon as f64 * 0.01f64.ln();
+    let (dd0, dv0, v0, a0) = match regime {
+        Regime::NearGapSwitch => (
+            rng.uniform(-1.6, -0.4),
+            rng.uniform(-2.0, 1.0),
+            rng.uniform(5.0, 30.0),
+            rng.uniform(-3.0, 1.0),
+        ),
+        Regime::NearSpeedSwitch => (
+            rng.uniform(-2.5, 0.5),
+            rng.uniform(-0.5, 0.5),
+            rng.uniform(0.6, 2.5),
+            rng.uniform(-4.0, 0.0),
+        ),
+        Regime::NearBoth => (
+            rng.uniform(-1.3, -0.7),
+            rng.uniform(-1.0, 0.5),
+            rng.uniform(0.8, 1.6),
+            rng.uniform(-4.0, -1.0),
+        ),
+        Regime::Generic => (
+            rng.uniform(-3.0, 3.0),
+            rng.uniform(-3.0, 3.0),
+            rng.uniform(0.0, 34.0),
+            rng.uniform(-4.0, 3.0),
+        ),
+        Regime::NearSpeedLimit => (
+            rng.uniform(2.0, 8.0),
+            rng.uniform(-0.5, 0.5),
+            rng.uniform(33.0, 35.0),
+            rng.uniform(1.5, 3.0),
+        ),
+    };
+    let u_prev = (a0 + rng.uniform(-0.3, 0.3)).clamp(-4.0, 3.0);
+    let xi_e_prev = u8::from(dd0 + 1.0 <= 0.0 && v0 > 1.0 && rng.below(3) > 0);
+    let u_prev = if xi_e_prev == 1 { -4.0 } else { u_prev };
+    let pred_accel = (0..horizon).map(|_| rng.uniform(-4.0, 2.0)).collect();
+    let mut levels = Vec::new();
+    let mut probs = Vec::new();
+    for k in 0..horizon {
+        let m = if k == 0 && rng.below(2) == 0 { 1 } else { n_levels };
+        if m == 1 {
+            levels.push(vec![0.0]);
+            probs.push(vec![1.0]);
+            continue;
+        }
+        let spread = rng.uniform(0.0, 0.4);
+        let (l, p): (Vec<f64>, Vec<f64>) = match m {
+            2 => (vec![-spread, spread], vec![0.5, 0.5]),
+            3 => (
+                vec![-3f64.sqrt() * spread, 0.0, 3f64.sqrt() * spread],
+                vec![1.0 / 6.0, 2.0 / 3.0, 1.0 / 6.0],
+            ),
+            _ => unreachable!(),
+        };
+        levels.push(l);
+        probs.push(p);
+    }
+    StepInstance {
+        params,
+        emergency_enabled: true,
+        gap_enabled: true,
+        x0: [dd0, dv0, a0],
+        v0,
+        u_prev,
+        xi_e_prev,
+        pred_accel,
+        levels,
+        probs,
+    }
+}
+
+pub const REGIMES: [Regime; 5] = [
+    Regime::NearGapSwitch,
+    Regime::NearSpeedSwitch,
+    Regime::NearBoth,
+    Regime::Generic,
+    Regime::NearSpeedLimit,
+];
+
+/// A seeded corpus: `count` instances cycling through the regimes.
+pub fn corpus(seed: u64, count: usize, horizon: usize, n_levels: usize) -> Vec<StepInstance> {
+    let mut rng = Rng(seed);
+    (0..count)
+        .map(|i| instance(&mut rng, horizon, n_levels, REGIMES[i % REGIMES.len()]))
+        .collect()
+}
