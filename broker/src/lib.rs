@@ -1,2 +1,7 @@
-//! platoon broker.
-pub mod cli { pub fn main() -> i32 { 0 } }
+//! # platoon-broker: the `platoon` command line and the clock agent's side of a run
+//!
+//! The control core (`platoon-shared`) is pure; everything that touches files, clocks
+//! and processes lives here. [`cli`] is the front end of every subcommand.
+
+pub mod cli;
+pub mod input;

@@ -1,0 +1,94 @@
+//! The `platoon` command line: one binary, one subcommand per job.
+//!
+//! Exit codes are the contract of `interfaces.md`: 0 success, 1 the run itself failed,
+//! 2 bad input (one line on stderr naming file and field), 130 after a signal. Nothing
+//! here panics on input: every failure is a [`CliError`].
+
+mod gp;
+mod solve;
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+
+use crate::input::InputError;
+
+/// A failure of a subcommand, with its exit code.
+#[derive(Debug)]
+pub enum CliError {
+    /// Bad input: exit 2.
+    Input(InputError),
+    /// The job itself failed: exit 1.
+    Failed(String),
+}
+
+impl From<InputError> for CliError {
+    fn from(e: InputError) -> Self {
+        CliError::Input(e)
+    }
+}
+
+impl CliError {
+    fn exit_code(&self) -> i32 {
+        match self {
+            CliError::Input(_) => 2,
+            CliError::Failed(_) => 1,
+        }
+    }
+}
+
+impl std::fmt::Display for CliError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CliError::Input(e) => write!(f, "{e}"),
+            CliError::Failed(m) => write!(f, "{m}"),
+        }
+    }
+}
+
+#[derive(Parser)]
+#[command(name = "platoon", version, about = "CACC platoon runtime with hybrid stochastic MPC")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Solve one step problem (JSON instance) and print the plan as JSON.
+    Solve {
+        /// The instance file (interfaces.md, "Step-problem instance").
+        file: PathBuf,
+        /// Maximum number of relaxations the branch and bound may solve.
+        #[arg(long, default_value_t = platoon_shared::miqp::DEFAULT_NODE_BUDGET)]
+        node_budget: u64,
+    },
+    /// Fit the GP speed model to a window and predict at query times, as JSON.
+    Gp {
+        /// `{"times": [...], "speeds": [...], "query": [...]}`
+        file: PathBuf,
+    },
+}
+
+/// Runs the command line and returns the process exit code.
+pub fn main() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return code;
+        }
+    };
+    let result = match cli.command {
+        Command::Solve { file, node_budget } => solve::run(&file, node_budget),
+        Command::Gp { file } => gp::run(&file),
+    };
+    match result {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("platoon: {e}");
+            e.exit_code()
+        }
+    }
+}

@@ -1,0 +1,71 @@
+//! `platoon solve FILE`: one step problem, solved exactly, printed as JSON.
+
+use std::path::Path;
+use std::time::Instant;
+
+use platoon_shared::fallback::fallback;
+use platoon_shared::miqp::{solve_step, SearchOptions, SearchStatus, SolveOptions};
+use platoon_shared::step::StepInstance;
+use serde_json::{json, Value};
+
+use super::CliError;
+use crate::input::{read_json, InputError};
+
+/// Reads, validates and solves the instance at `file`; prints the result on stdout.
+pub fn run(file: &Path, node_budget: u64) -> Result<(), CliError> {
+    let inst: StepInstance = read_json(file)?;
+    inst.validate()
+        .map_err(|e| InputError::new(file, e.field, e.message))?;
+    let options = SolveOptions {
+        search: SearchOptions {
+            node_budget,
+            ..SearchOptions::default()
+        },
+        ..SolveOptions::default()
+    };
+    // solve_time_us: from the parsed instance to the solution (interfaces.md).
+    let start = Instant::now();
+    let out = solve_step(&inst, &options);
+    let solve_time_us = start.elapsed().as_secs_f64() * 1e6;
+    let status = match out.status {
+        SearchStatus::Optimal => "optimal",
+        SearchStatus::Infeasible => "infeasible",
+        SearchStatus::BudgetExhausted => "budget_exhausted",
+    };
+    let mut report = json!({
+        "status": status,
+        "nodes": out.nodes,
+        "solve_time_us": solve_time_us,
+    });
+    let map = report.as_object_mut().expect("a JSON object");
+    match &out.solution {
+        Some(sol) => {
+            map.insert("objective".into(), json!(sol.objective));
+            map.insert("u".into(), json!(sol.u));
+            map.insert("a".into(), json!(sol.a));
+            map.insert("v".into(), json!(sol.v));
+            map.insert("dd".into(), json!(sol.dd));
+            map.insert("dv".into(), json!(sol.dv));
+            map.insert("xi_E".into(), json!(sol.xi_big_e));
+            map.insert("w".into(), json!(sol.w(&inst)));
+            if out.status == SearchStatus::BudgetExhausted {
+                map.insert("incumbent".into(), Value::Bool(true));
+            }
+        }
+        None => {
+            map.insert("objective".into(), Value::Null);
+            // What a vehicle would apply at this tick with no plan to fall back on.
+            let fb = fallback(&inst, 0, None);
+            map.insert(
+                "fallback".into(),
+                json!({"u": fb.u, "mode": fb.mode, "rule": format!("{:?}", fb.rule),
+                       "broadcast": fb.broadcast}),
+            );
+        }
+    }
+    if out.engine_trouble > 0 {
+        map.insert("engine_trouble".into(), json!(out.engine_trouble));
+    }
+    println!("{report}");
+    Ok(())
+}
