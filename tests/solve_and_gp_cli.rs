@@ -9,7 +9,10 @@ use serde_json::Value;
 const EXAMPLE: &str = include_str!("../shared/tests/data/interfaces_example.json");
 
 fn platoon(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_platoon")).args(args).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_platoon"))
+        .args(args)
+        .output()
+        .unwrap();
     (
         out.status.code().expect("exited, not killed by a signal"),
         String::from_utf8(out.stdout).unwrap(),
@@ -99,8 +102,16 @@ fn bad_instances_exit_2_naming_the_field() {
             }),
             "x0",
         ),
-        ("short-pred", edited(|v| v["pred_accel"] = serde_json::json!([0.0, 1.0])), "pred_accel"),
-        ("x0-length", edited(|v| v["x0"] = serde_json::json!([0.0, 1.0])), "x0"),
+        (
+            "short-pred",
+            edited(|v| v["pred_accel"] = serde_json::json!([0.0, 1.0])),
+            "pred_accel",
+        ),
+        (
+            "x0-length",
+            edited(|v| v["x0"] = serde_json::json!([0.0, 1.0])),
+            "x0",
+        ),
         (
             "probs-sum",
             edited(|v| v["probs"][3] = serde_json::json!([0.2, 0.6, 0.1])),
@@ -112,10 +123,26 @@ fn bad_instances_exit_2_naming_the_field() {
             "probs[4]",
         ),
         ("nan", EXAMPLE.replace("\"v0\": 21.4", "\"v0\": NaN"), "v0"),
-        ("infinite", EXAMPLE.replace("\"v0\": 21.4", "\"v0\": 1e999"), "v0"),
-        ("negative-ts", edited(|v| v["params"]["ts"] = (-0.1).into()), "params.ts"),
-        ("unknown", edited(|v| v["params"]["speed"] = 1.0.into()), "params.speed"),
-        ("wrong-type", edited(|v| v["params"]["horizon"] = "seven".into()), "params.horizon"),
+        (
+            "infinite",
+            EXAMPLE.replace("\"v0\": 21.4", "\"v0\": 1e999"),
+            "v0",
+        ),
+        (
+            "negative-ts",
+            edited(|v| v["params"]["ts"] = (-0.1).into()),
+            "params.ts",
+        ),
+        (
+            "unknown",
+            edited(|v| v["params"]["speed"] = 1.0.into()),
+            "params.speed",
+        ),
+        (
+            "wrong-type",
+            edited(|v| v["params"]["horizon"] = "seven".into()),
+            "params.horizon",
+        ),
         ("garbage", "{ this is not json".into(), "example"),
     ];
     for (name, text, field) in cases {
@@ -123,10 +150,20 @@ fn bad_instances_exit_2_naming_the_field() {
         let (code, stdout, stderr) = platoon(&["solve", file.to_str().unwrap()]);
         assert_eq!(code, 2, "{name}: {stderr}");
         assert!(stdout.is_empty(), "{name}");
-        assert_eq!(stderr.trim().lines().count(), 1, "{name}: one line: {stderr}");
-        assert!(stderr.contains(&format!("{name}.json")), "{name}: file named: {stderr}");
+        assert_eq!(
+            stderr.trim().lines().count(),
+            1,
+            "{name}: one line: {stderr}"
+        );
+        assert!(
+            stderr.contains(&format!("{name}.json")),
+            "{name}: file named: {stderr}"
+        );
         if field != "example" {
-            assert!(stderr.contains(field), "{name}: field {field} named: {stderr}");
+            assert!(
+                stderr.contains(field),
+                "{name}: field {field} named: {stderr}"
+            );
         }
         assert!(!stderr.contains("panicked"), "{name}");
     }
@@ -147,7 +184,10 @@ fn gp_fits_the_check_window_of_the_spec() {
     let v: Value = serde_json::from_str(stdout.trim()).unwrap();
     let close = |key: &str, want: f64, rel: f64| {
         let got = v[key].as_f64().unwrap();
-        assert!((got - want).abs() <= rel * want.abs(), "{key}: {got} vs {want}");
+        assert!(
+            (got - want).abs() <= rel * want.abs(),
+            "{key}: {got} vs {want}"
+        );
     };
     close("lengthscale", 1.4431, 1e-3);
     close("signal_var", 174.39, 1e-3);
@@ -166,11 +206,31 @@ fn bad_gp_inputs_exit_2_naming_the_field() {
     let dir = tempfile::tempdir().unwrap();
     let cases = [
         ("missing", r#"{"times": [0.0], "speeds": [1.0]}"#, "query"),
-        ("lengths", r#"{"times": [0.0, 0.1], "speeds": [1.0], "query": []}"#, "speeds"),
-        ("empty", r#"{"times": [], "speeds": [], "query": []}"#, "times"),
-        ("type", r#"{"times": "now", "speeds": [1.0], "query": []}"#, "times"),
-        ("unknown", r#"{"times": [0.0], "speeds": [1.0], "query": [], "kernel": 1}"#, "kernel"),
-        ("nan", r#"{"times": [0.0], "speeds": [NaN], "query": []}"#, "speeds"),
+        (
+            "lengths",
+            r#"{"times": [0.0, 0.1], "speeds": [1.0], "query": []}"#,
+            "speeds",
+        ),
+        (
+            "empty",
+            r#"{"times": [], "speeds": [], "query": []}"#,
+            "times",
+        ),
+        (
+            "type",
+            r#"{"times": "now", "speeds": [1.0], "query": []}"#,
+            "times",
+        ),
+        (
+            "unknown",
+            r#"{"times": [0.0], "speeds": [1.0], "query": [], "kernel": 1}"#,
+            "kernel",
+        ),
+        (
+            "nan",
+            r#"{"times": [0.0], "speeds": [NaN], "query": []}"#,
+            "speeds",
+        ),
     ];
     for (name, text, field) in cases {
         let file = write(&dir, &format!("{name}.json"), text);

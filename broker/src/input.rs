@@ -84,7 +84,10 @@ mod tests {
 
     #[test]
     fn missing_and_unknown_fields_are_named_with_their_parent() {
-        assert_eq!(field_of("params", "missing field `horizon` at line 3"), "params.horizon");
+        assert_eq!(
+            field_of("params", "missing field `horizon` at line 3"),
+            "params.horizon"
+        );
         assert_eq!(field_of(".", "missing field `x0` at line 1"), "x0");
         assert_eq!(field_of("levels[3]", "invalid type: string"), "levels[3]");
         assert_eq!(field_of(".", "expected value at line 1 column 1"), "");

@@ -61,7 +61,11 @@ pub fn fallback(inst: &StepInstance, tick: u64, plan: Option<&LastPlan>) -> Fall
     let (u, mode, rule) = if measured {
         (p.u_min, 1, FallbackRule::MeasuredEmergency)
     } else if let Some((pl, g)) = offset {
-        (pl.u[g], pl.xi_big_e.get(g).copied().unwrap_or(0), FallbackRule::LastPlan)
+        (
+            pl.u[g],
+            pl.xi_big_e.get(g).copied().unwrap_or(0),
+            FallbackRule::LastPlan,
+        )
     } else if inst.v0 > 0.0 {
         (p.u_min, 1, FallbackRule::Brake)
     } else {
@@ -78,7 +82,11 @@ pub fn fallback(inst: &StepInstance, tick: u64, plan: Option<&LastPlan>) -> Fall
     let cap = if mode == 1 { p.u_min } else { p.u_max };
     let lo = p.u_min.max(inst.u_prev + p.ts * p.jerk_min() - relax);
     let hi = cap.min(inst.u_prev + p.ts * p.jerk_max() + relax);
-    let admissible = if lo <= hi { u.clamp(lo, hi) } else { p.u_min.max(u.min(cap)) };
+    let admissible = if lo <= hi {
+        u.clamp(lo, hi)
+    } else {
+        p.u_min.max(u.min(cap))
+    };
     FallbackDecision {
         u: admissible,
         mode,

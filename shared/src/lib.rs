@@ -13,8 +13,10 @@
 //! - [`fallback`]: what a vehicle applies when the step problem has no solution.
 //! - [`gp`]: the Gaussian-process speed model each vehicle fits and broadcasts.
 
+pub mod corpus;
 pub mod fallback;
 pub mod gp;
 pub mod miqp;
 pub mod params;
+pub mod predictor;
 pub mod step;

@@ -152,7 +152,11 @@ impl StepParams {
         check(self.jerk_min() <= 0.0, "jerk_min", "must be <= 0")?;
         check(self.jerk_max() >= 0.0, "jerk_max", "must be >= 0")?;
         check(self.q_prob >= 0.0, "q_prob", "must be >= 0")?;
-        check(self.ln_p_hat <= 0.0, "ln_p_hat", "must be <= 0 (a log-probability)")?;
+        check(
+            self.ln_p_hat <= 0.0,
+            "ln_p_hat",
+            "must be <= 0 (a log-probability)",
+        )?;
         check(self.eps > 0.0 && self.eps < 1.0, "eps", "must be in (0, 1)")?;
         Ok(())
     }

@@ -4,10 +4,12 @@
 //! as plain bounds, no big-M, no presolve), so it shares nothing with the MLD builder or
 //! the search but the clarabel engine.
 
-mod common;
+use platoon_shared::corpus as common;
 
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
 use platoon_shared::miqp::{solve_step, SearchStatus, SolveOptions};
 use platoon_shared::step::check::{verify, FEASIBILITY_TOLERANCE};
 use platoon_shared::step::reach::BigM;
@@ -87,7 +89,10 @@ fn fixed_qp(inst: &StepInstance, xi_e: &[u8], xi_v: &[u8], level: &[usize]) -> O
     }
     for k in 0..n {
         le.push((vec![(u(k), -1.0)], -p.u_min));
-        le.push((vec![(u(k), 1.0)], if big_e(k) == 1 { p.u_min } else { p.u_max }));
+        le.push((
+            vec![(u(k), 1.0)],
+            if big_e(k) == 1 { p.u_min } else { p.u_max },
+        ));
         let before = if k == 0 { inst.xi_e_prev } else { big_e(k - 1) };
         let relax = (p.u_max - p.u_min) * f64::from(big_e(k) + before);
         let (mut up, mut down) = (vec![(u(k), 1.0)], vec![(u(k), -1.0)]);
@@ -115,7 +120,10 @@ fn fixed_qp(inst: &StepInstance, xi_e: &[u8], xi_v: &[u8], level: &[usize]) -> O
     let diag: Vec<usize> = (1..=n).flat_map(|k| [s(k, 0), s(k, 1), s(k, 2)]).collect();
     let weights: Vec<f64> = (1..=n).flat_map(|_| p.q_diag.map(|q| 2.0 * q)).collect();
     let pm = CscMatrix::new_from_triplets(nv, nv, diag.clone(), diag, weights);
-    let cones = [SupportedConeT::ZeroConeT(eq.len()), SupportedConeT::NonnegativeConeT(le.len())];
+    let cones = [
+        SupportedConeT::ZeroConeT(eq.len()),
+        SupportedConeT::NonnegativeConeT(le.len()),
+    ];
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
         .tol_gap_abs(1e-11)
@@ -175,7 +183,11 @@ fn compare(instances: &[StepInstance]) {
         let out = solve_step(inst, &SolveOptions::default());
         match reference {
             None => {
-                assert_eq!(out.status, SearchStatus::Infeasible, "instance {i}: {inst:?}");
+                assert_eq!(
+                    out.status,
+                    SearchStatus::Infeasible,
+                    "instance {i}: {inst:?}"
+                );
                 infeasible += 1;
             }
             Some(best) => {
@@ -183,14 +195,23 @@ fn compare(instances: &[StepInstance]) {
                 let sol = out.solution.unwrap();
                 let obj = verify(inst, &sol, FEASIBILITY_TOLERANCE).unwrap();
                 let rel = (obj - best).abs() / best.abs().max(1.0);
-                assert!(rel <= 1e-7, "instance {i}: B&B {obj} vs brute force {best}; {inst:?}");
+                assert!(
+                    rel <= 1e-7,
+                    "instance {i}: B&B {obj} vs brute force {best}; {inst:?}"
+                );
                 feasible += 1;
             }
         }
     }
     eprintln!("{feasible} feasible, {infeasible} infeasible");
-    assert!(feasible >= instances.len() / 2, "the corpus should be mostly feasible");
-    assert!(infeasible >= 1, "the corpus should contain infeasible instances");
+    assert!(
+        feasible >= instances.len() / 2,
+        "the corpus should be mostly feasible"
+    );
+    assert!(
+        infeasible >= 1,
+        "the corpus should contain infeasible instances"
+    );
 }
 
 #[test]
@@ -208,11 +229,22 @@ fn loose_big_m_gives_the_same_optimum_as_tight() {
     let corpus = common::corpus(77, 60, 7, 3);
     for (i, inst) in corpus.iter().enumerate() {
         let tight = solve_step(inst, &SolveOptions::default());
-        let loose = solve_step(inst, &SolveOptions { big_m: BigM::Loose(1e4), ..Default::default() });
+        let loose = solve_step(
+            inst,
+            &SolveOptions {
+                big_m: BigM::Loose(1e4),
+                ..Default::default()
+            },
+        );
         assert_eq!(tight.status, loose.status, "instance {i}");
         if let (Some(a), Some(b)) = (tight.solution, loose.solution) {
             let rel = (a.objective - b.objective).abs() / a.objective.abs().max(1.0);
-            assert!(rel <= 1e-7, "instance {i}: tight {} loose {}", a.objective, b.objective);
+            assert!(
+                rel <= 1e-7,
+                "instance {i}: tight {} loose {}",
+                a.objective,
+                b.objective
+            );
         }
     }
 }

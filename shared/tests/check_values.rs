@@ -15,7 +15,11 @@ fn interfaces_example_matches_the_independent_solver() {
     let out = solve_step(&inst, &SolveOptions::default());
     assert_eq!(out.status, SearchStatus::Optimal);
     let sol = out.solution.unwrap();
-    assert!((sol.objective - 25.352198606).abs() < 1e-8, "objective {}", sol.objective);
+    assert!(
+        (sol.objective - 25.352198606).abs() < 1e-8,
+        "objective {}",
+        sol.objective
+    );
     let expected = [-1.2, -0.9, -0.6, -0.3, -0.176776, -0.084754, 0.0];
     for (u, e) in sol.u.iter().zip(expected) {
         assert!((u - e).abs() < 1e-6, "u {:?}", sol.u);

@@ -1,7 +1,7 @@
 //! Properties of the step solver on N = 7 instances: validity, determinism, the spec's
 //! infeasible example, budgets and warm starts, and the fallback rules.
 
-mod common;
+use platoon_shared::corpus as common;
 
 use platoon_shared::fallback::{fallback, FallbackRule, LastPlan};
 use platoon_shared::miqp::{solve_step, SearchOptions, SearchStatus, SolveOptions};
@@ -36,13 +36,17 @@ fn every_solution_on_the_n7_corpus_passes_the_independent_check() {
         let out = solve_step(inst, &SolveOptions::default());
         assert_ne!(out.status, SearchStatus::BudgetExhausted, "instance {i}");
         if let Some(sol) = &out.solution {
-            verify(inst, sol, FEASIBILITY_TOLERANCE).unwrap_or_else(|v| panic!("instance {i}: {v}"));
+            verify(inst, sol, FEASIBILITY_TOLERANCE)
+                .unwrap_or_else(|v| panic!("instance {i}: {v}"));
             optimal += 1;
             emergencies += usize::from(sol.xi_big_e.iter().skip(1).any(|&x| x == 1));
         }
     }
     assert!(optimal >= 100, "{optimal} optimal");
-    assert!(emergencies >= 10, "the corpus must exercise emergency switching ({emergencies})");
+    assert!(
+        emergencies >= 10,
+        "the corpus must exercise emergency switching ({emergencies})"
+    );
 }
 
 #[test]
@@ -85,7 +89,10 @@ fn a_tiny_budget_reports_budget_exhausted_and_a_warm_start_keeps_the_optimum() {
         serde_json::from_str(include_str!("data/interfaces_example.json")).unwrap();
     let exact = solve_step(&inst, &SolveOptions::default());
     let tiny = SolveOptions {
-        search: SearchOptions { node_budget: 1, ..Default::default() },
+        search: SearchOptions {
+            node_budget: 1,
+            ..Default::default()
+        },
         ..Default::default()
     };
     let out = solve_step(&inst, &tiny);
@@ -108,7 +115,13 @@ fn a_tiny_budget_reports_budget_exhausted_and_a_warm_start_keeps_the_optimum() {
         let Some(c) = cold.solution else { continue };
         let mut shifted: Vec<f64> = c.u[1..].to_vec();
         shifted.push(*c.u.last().unwrap());
-        let hot = solve_step(&inst, &SolveOptions { warm_start: Some(shifted), ..Default::default() });
+        let hot = solve_step(
+            &inst,
+            &SolveOptions {
+                warm_start: Some(shifted),
+                ..Default::default()
+            },
+        );
         let h = hot.solution.unwrap();
         assert!((h.objective - c.objective).abs() <= 1e-7 * c.objective.abs().max(1.0));
     }
@@ -124,14 +137,22 @@ fn plan() -> LastPlan {
 }
 
 fn follower(x0: [f64; 3], v0: f64, u_prev: f64) -> StepInstance {
-    StepInstance { x0, v0, u_prev, ..speed_limit_instance() }
+    StepInstance {
+        x0,
+        v0,
+        u_prev,
+        ..speed_limit_instance()
+    }
 }
 
 #[test]
 fn fallback_brakes_at_u_min_on_a_measured_emergency() {
     let inst = follower([-1.5, -2.0, -1.0], 20.0, -1.0);
     let fb = fallback(&inst, 12, Some(&plan()));
-    assert_eq!((fb.rule, fb.u, fb.mode), (FallbackRule::MeasuredEmergency, -4.0, 1));
+    assert_eq!(
+        (fb.rule, fb.u, fb.mode),
+        (FallbackRule::MeasuredEmergency, -4.0, 1)
+    );
     // The rest of the plan is still what it broadcasts: a(t - t_f + 1 .. N), padded.
     assert_eq!(fb.broadcast, vec![-1.4, -1.6, -1.8, -2.0, -2.2, -4.0, -4.0]);
 }

@@ -20,7 +20,11 @@ struct GpInput {
 
 fn finite(file: &Path, name: &str, xs: &[f64]) -> Result<(), InputError> {
     match xs.iter().position(|x| !x.is_finite()) {
-        Some(i) => Err(InputError::new(file, format!("{name}[{i}]"), "must be a finite number")),
+        Some(i) => Err(InputError::new(
+            file,
+            format!("{name}[{i}]"),
+            "must be a finite number",
+        )),
         None => Ok(()),
     }
 }
@@ -35,7 +39,11 @@ pub fn run(file: &Path) -> Result<(), CliError> {
         return Err(InputError::new(
             file,
             "speeds",
-            format!("has {} entries, times has {}", input.speeds.len(), input.times.len()),
+            format!(
+                "has {} entries, times has {}",
+                input.speeds.len(),
+                input.times.len()
+            ),
         )
         .into());
     }
@@ -44,8 +52,11 @@ pub fn run(file: &Path) -> Result<(), CliError> {
     finite(file, "query", &input.query)?;
     let fitted = fit(&input.times, &input.speeds, &GpFitOptions::default())
         .map_err(|e| InputError::new(file, "", e.to_string()))?;
-    let (mean, std): (Vec<f64>, Vec<f64>) =
-        input.query.iter().map(|&t| fitted.posterior.predict(t)).unzip();
+    let (mean, std): (Vec<f64>, Vec<f64>) = input
+        .query
+        .iter()
+        .map(|&t| fitted.posterior.predict(t))
+        .unzip();
     let report = json!({
         "lengthscale": fitted.hyper.lengthscale,
         "signal_var": fitted.hyper.signal_var,

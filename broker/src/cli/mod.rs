@@ -47,7 +47,11 @@ impl std::fmt::Display for CliError {
 }
 
 #[derive(Parser)]
-#[command(name = "platoon", version, about = "CACC platoon runtime with hybrid stochastic MPC")]
+#[command(
+    name = "platoon",
+    version,
+    about = "CACC platoon runtime with hybrid stochastic MPC"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

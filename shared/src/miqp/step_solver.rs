@@ -79,7 +79,10 @@ impl StepCandidates<'_> {
         let u = l.u.iter().map(|v| v.value(x)).collect();
         let xi_e = (0..n).map(|k| flag(l.xi_e[k], x)).collect();
         let xi_v = (0..n).map(|k| flag(l.xi_v[k], x)).collect();
-        let level = l.w.iter().map(|step| argmax(step.iter().map(|v| v.value(x)))).collect();
+        let level =
+            l.w.iter()
+                .map(|step| argmax(step.iter().map(|v| v.value(x))))
+                .collect();
         StepSolution::simulate(self.inst, u, xi_e, xi_v, level)
     }
 
@@ -152,12 +155,11 @@ pub fn solve_step_with<Q: NodeQp>(
             } else if let Some(k) = l.xi_v.iter().position(is) {
                 Role::SpeedFlag(k)
             } else {
-                let (k, j) = l
-                    .w
-                    .iter()
-                    .enumerate()
-                    .find_map(|(k, step)| step.iter().position(is).map(|j| (k, j)))
-                    .expect("every binary is a flag or a level");
+                let (k, j) =
+                    l.w.iter()
+                        .enumerate()
+                        .find_map(|(k, step)| step.iter().position(is).map(|j| (k, j)))
+                        .expect("every binary is a flag or a level");
                 Role::Level(k, j)
             }
         })

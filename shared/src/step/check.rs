@@ -23,7 +23,13 @@ pub struct Violation {
     pub amount: f64,
 }
 
-fn at_most(constraint: &'static str, step: usize, lhs: f64, rhs: f64, tol: f64) -> Result<(), Violation> {
+fn at_most(
+    constraint: &'static str,
+    step: usize,
+    lhs: f64,
+    rhs: f64,
+    tol: f64,
+) -> Result<(), Violation> {
     // The tolerance scales with the magnitude of the numbers compared, so a speed of
     // 30 m/s is held to the same relative precision as a gap error of 0.1 m.
     let scale = 1.0f64.max(lhs.abs()).max(rhs.abs());
@@ -45,10 +51,18 @@ pub fn verify(inst: &StepInstance, sol: &StepSolution, tol: f64) -> Result<f64, 
     let p = &inst.params;
     let n = p.horizon;
     let lengths_ok = sol.u.len() == n
-        && [&sol.a, &sol.v, &sol.dd, &sol.dv].iter().all(|s| s.len() == n + 1)
-        && [&sol.xi_e, &sol.xi_v, &sol.xi_big_e].iter().all(|s| s.len() == n)
+        && [&sol.a, &sol.v, &sol.dd, &sol.dv]
+            .iter()
+            .all(|s| s.len() == n + 1)
+        && [&sol.xi_e, &sol.xi_v, &sol.xi_big_e]
+            .iter()
+            .all(|s| s.len() == n)
         && sol.level.len() == n
-        && sol.level.iter().zip(&inst.levels).all(|(&j, l)| j < l.len());
+        && sol
+            .level
+            .iter()
+            .zip(&inst.levels)
+            .all(|(&j, l)| j < l.len());
     if !lengths_ok {
         return Err(Violation {
             constraint: "shape",
@@ -141,8 +155,20 @@ pub fn verify(inst: &StepInstance, sol: &StepSolution, tol: f64) -> Result<f64, 
             (sol.u[k - 1], sol.xi_big_e[k - 1])
         };
         let relax = p.u_span() * f64::from(xbig + xi_before);
-        at_most("rate upper", k, u - u_before, p.ts * p.jerk_max() + relax, tol)?;
-        at_most("rate lower", k, p.ts * p.jerk_min() - relax, u - u_before, tol)?;
+        at_most(
+            "rate upper",
+            k,
+            u - u_before,
+            p.ts * p.jerk_max() + relax,
+            tol,
+        )?;
+        at_most(
+            "rate lower",
+            k,
+            p.ts * p.jerk_min() - relax,
+            u - u_before,
+            tol,
+        )?;
     }
     at_most("chance", 0, p.ln_p_hat, ln_pi, tol)?;
     at_most("objective", 0, (objective - sol.objective).abs(), 0.0, tol)?;

@@ -284,14 +284,23 @@ pub fn build(inst: &StepInstance, policy: BigM) -> MiqpProblem {
     // Dynamics.
     for k in 0..n {
         b.eq(
-            &[(dd[k + 1], 1.0), (dd[k], -1.0), (dv[k], -p.ts), (a[k], p.tau * p.ts)],
+            &[
+                (dd[k + 1], 1.0),
+                (dd[k], -1.0),
+                (dv[k], -p.ts),
+                (a[k], p.tau * p.ts),
+            ],
             0.0,
         );
         let mut row = vec![(dv[k + 1], 1.0), (dv[k], -1.0), (a[k], p.ts)];
         row.extend(w[k].iter().zip(&inst.levels[k]).map(|(&wj, &nj)| (wj, -nj)));
         b.eq(&row, p.ts * inst.pred_accel[k]);
         b.eq(
-            &[(a[k + 1], 1.0), (a[k], -(1.0 - p.ts * p.f)), (u[k], -p.ts * p.f)],
+            &[
+                (a[k + 1], 1.0),
+                (a[k], -(1.0 - p.ts * p.f)),
+                (u[k], -p.ts * p.f),
+            ],
             0.0,
         );
         b.eq(&[(v[k + 1], 1.0), (v[k], -1.0), (a[k], -p.ts)], 0.0);
@@ -313,18 +322,32 @@ pub fn build(inst: &StepInstance, policy: BigM) -> MiqpProblem {
     let u_prev = Var::Const(inst.u_prev);
     let xi_prev = Var::Const(f64::from(inst.xi_e_prev));
     for k in 0..n {
-        let (u_before, xi_before) = if k == 0 { (u_prev, xi_prev) } else { (u[k - 1], xi_big_e[k - 1]) };
+        let (u_before, xi_before) = if k == 0 {
+            (u_prev, xi_prev)
+        } else {
+            (u[k - 1], xi_big_e[k - 1])
+        };
         b.ge(&[(u[k], 1.0)], p.u_min);
         // u <= xi_E u_min + (1 - xi_E) u_max
         b.le(&[(u[k], 1.0), (xi_big_e[k], span)], p.u_max);
         // u(k) - u(k-1) <= ts jerk_max + span (xi_E(k) + xi_E(k-1))
         b.le(
-            &[(u[k], 1.0), (u_before, -1.0), (xi_big_e[k], -span), (xi_before, -span)],
+            &[
+                (u[k], 1.0),
+                (u_before, -1.0),
+                (xi_big_e[k], -span),
+                (xi_before, -span),
+            ],
             p.ts * p.jerk_max(),
         );
         // u(k) - u(k-1) >= ts jerk_min - span (xi_E(k) + xi_E(k-1))
         b.ge(
-            &[(u[k], 1.0), (u_before, -1.0), (xi_big_e[k], span), (xi_before, span)],
+            &[
+                (u[k], 1.0),
+                (u_before, -1.0),
+                (xi_big_e[k], span),
+                (xi_before, span),
+            ],
             p.ts * p.jerk_min(),
         );
     }

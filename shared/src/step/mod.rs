@@ -123,12 +123,19 @@ impl StepInstance {
         for k in 0..n {
             let (levels, probs) = (&self.levels[k], &self.probs[k]);
             if levels.is_empty() {
-                return Err(FieldError::new(format!("levels[{k}]"), "needs at least one level"));
+                return Err(FieldError::new(
+                    format!("levels[{k}]"),
+                    "needs at least one level",
+                ));
             }
             if probs.len() != levels.len() {
                 return Err(FieldError::new(
                     format!("probs[{k}]"),
-                    format!("has {} entries, levels[{k}] has {}", probs.len(), levels.len()),
+                    format!(
+                        "has {} entries, levels[{k}] has {}",
+                        probs.len(),
+                        levels.len()
+                    ),
                 ));
             }
             for (j, x) in levels.iter().enumerate() {
@@ -137,7 +144,10 @@ impl StepInstance {
             for (j, p) in probs.iter().enumerate() {
                 finite(format!("probs[{k}][{j}]"), *p)?;
                 if *p <= 0.0 || *p > 1.0 {
-                    return Err(FieldError::new(format!("probs[{k}][{j}]"), "must be in (0, 1]"));
+                    return Err(FieldError::new(
+                        format!("probs[{k}][{j}]"),
+                        "must be in (0, 1]",
+                    ));
                 }
             }
             let sum: f64 = probs.iter().sum();

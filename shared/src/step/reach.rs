@@ -108,8 +108,18 @@ impl Affine {
     fn axpy(&self, s: f64, other: &Affine) -> Affine {
         Affine {
             c: self.c + s * other.c,
-            gu: self.gu.iter().zip(&other.gu).map(|(a, b)| a + s * b).collect(),
-            gn: self.gn.iter().zip(&other.gn).map(|(a, b)| a + s * b).collect(),
+            gu: self
+                .gu
+                .iter()
+                .zip(&other.gu)
+                .map(|(a, b)| a + s * b)
+                .collect(),
+            gn: self
+                .gn
+                .iter()
+                .zip(&other.gn)
+                .map(|(a, b)| a + s * b)
+                .collect(),
         }
     }
 

@@ -57,7 +57,8 @@ impl StepSolution {
             a.push((1.0 - p.ts * p.f) * a[k] + p.ts * p.f * u[k]);
             v.push(v[k] + p.ts * a[k]);
             let [qd, qv, qa] = p.q_diag;
-            objective += qd * dd[k + 1] * dd[k + 1] + qv * dv[k + 1] * dv[k + 1] + qa * a[k + 1] * a[k + 1];
+            objective +=
+                qd * dd[k + 1] * dd[k + 1] + qv * dv[k + 1] * dv[k + 1] + qa * a[k + 1] * a[k + 1];
             objective -= p.q_prob * inst.probs[k][level[k]].ln();
         }
         let xi_big_e = xi_e.iter().zip(&xi_v).map(|(e, s)| e & s).collect();

@@ -1,13 +1,19 @@
-//! Seeded random step instances for the solver tests, many near the switching surfaces.
-#![allow(dead_code)]
+//! A seeded corpus of step instances, many near the switching surfaces.
+//!
+//! Tests, benchmarks and the outside checks all need the same instances on every
+//! machine, so the generator is a fixed SplitMix64 stream and the corpus a pure function
+//! of (seed, count, horizon, levels). The regimes cover what makes the search hard:
+//! states near the emergency surface Dd = -d_min, speeds near v_low while braking, both
+//! at once, ordinary following, and fast vehicles near v_max (often infeasible).
 
-use platoon_shared::params::StepParams;
-use platoon_shared::step::StepInstance;
+use crate::params::StepParams;
+use crate::step::StepInstance;
 
 /// SplitMix64: a tiny, well-known generator, so the corpus is the same on every machine.
 pub struct Rng(pub u64);
 
 impl Rng {
+    /// The next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
@@ -15,16 +21,18 @@ impl Rng {
         z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
         z ^ (z >> 31)
     }
+    /// A double uniform in [lo, hi).
     pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * ((self.next_u64() >> 11) as f64 * 2f64.powi(-53))
     }
+    /// An integer uniform in [0, n) (n > 0).
     pub fn below(&mut self, n: u64) -> u64 {
         self.next_u64() % n
     }
 }
 
 /// The kind of state a generated instance starts from.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Regime {
     /// Dd0 close to -d_min: emergency switching within the horizon.
     NearGapSwitch,
@@ -38,6 +46,7 @@ pub enum Regime {
     NearSpeedLimit,
 }
 
+/// One instance of `regime` with `n_levels` levels on stochastic steps.
 pub fn instance(rng: &mut Rng, horizon: usize, n_levels: usize, regime: Regime) -> StepInstance {
     let tau = if rng.below(2) == 0 { 0.7 } else { 1.0 };
     let mut params = StepParams::paper_defaults(tau);
@@ -82,7 +91,11 @@ pub fn instance(rng: &mut Rng, horizon: usize, n_levels: usize, regime: Regime) 
     let mut levels = Vec::new();
     let mut probs = Vec::new();
     for k in 0..horizon {
-        let m = if k == 0 && rng.below(2) == 0 { 1 } else { n_levels };
+        let m = if k == 0 && rng.below(2) == 0 {
+            1
+        } else {
+            n_levels
+        };
         if m == 1 {
             levels.push(vec![0.0]);
             probs.push(vec![1.0]);
@@ -95,7 +108,12 @@ pub fn instance(rng: &mut Rng, horizon: usize, n_levels: usize, regime: Regime) 
                 vec![-3f64.sqrt() * spread, 0.0, 3f64.sqrt() * spread],
                 vec![1.0 / 6.0, 2.0 / 3.0, 1.0 / 6.0],
             ),
-            _ => unreachable!(),
+            m => (
+                (0..m)
+                    .map(|j| spread * (2.0 * j as f64 / (m - 1) as f64 - 1.0))
+                    .collect(),
+                vec![1.0 / m as f64; m],
+            ),
         };
         levels.push(l);
         probs.push(p);
@@ -114,6 +132,7 @@ pub fn instance(rng: &mut Rng, horizon: usize, n_levels: usize, regime: Regime) 
     }
 }
 
+/// Every regime, in the order the corpus cycles through them.
 pub const REGIMES: [Regime; 5] = [
     Regime::NearGapSwitch,
     Regime::NearSpeedSwitch,

@@ -1,0 +1,55 @@
+//! Which of the paper's three controllers a vehicle runs.
+//!
+//! The three share the step problem (formulation §2) and differ only in what they read
+//! from the predecessor's packet (§3), which is why the choice is a plain enum consumed by
+//! [`predict`](super::predict()) rather than three code paths in the vehicle.
+
+use serde::{Deserialize, Serialize};
+
+/// The controller: which part of the predecessor's packet feeds the step problem.
+///
+/// In configs: `"dhmpc"`, `"dhsmpc"`, `"dh-dhsmpc"`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ControllerKind {
+    /// Discrete hybrid MPC, model-free communication: the shifted, extrapolated horizon;
+    /// ACC after a lost packet.
+    Dhmpc,
+    /// Discrete hybrid stochastic MPC, model-based communication: the GP only.
+    Dhsmpc,
+    /// Both: the horizon while it lasts, the GP after it.
+    DhDhsmpc,
+}
+
+impl ControllerKind {
+    /// The config spelling: `"dhmpc"`, `"dhsmpc"` or `"dh-dhsmpc"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ControllerKind::Dhmpc => "dhmpc",
+            ControllerKind::Dhsmpc => "dhsmpc",
+            ControllerKind::DhDhsmpc => "dh-dhsmpc",
+        }
+    }
+
+    /// Whether the controller reads the predecessor's planned accelerations.
+    pub fn uses_horizon(self) -> bool {
+        matches!(self, ControllerKind::Dhmpc | ControllerKind::DhDhsmpc)
+    }
+
+    /// Whether the controller reads the predecessor's GP speed model.
+    pub fn uses_gp(self) -> bool {
+        matches!(self, ControllerKind::Dhsmpc | ControllerKind::DhDhsmpc)
+    }
+
+    /// Whether a lost scheduled delivery switches the controller to ACC until the next
+    /// packet (only DHMPC: the others fall back on the GP of the last packet).
+    pub fn acc_after_loss(self) -> bool {
+        matches!(self, ControllerKind::Dhmpc)
+    }
+}
+
+impl std::fmt::Display for ControllerKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
