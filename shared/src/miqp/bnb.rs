@@ -60,12 +60,15 @@ pub struct SearchOutcome {
     pub nodes: u64,
     /// Relaxations the engine could not decide.
     pub engine_trouble: u64,
+    /// Relaxations the engine passed to its fallback engine.
+    pub engine_fallbacks: u64,
 }
 
-struct Node {
+struct Node<W> {
     lower: Vec<f64>,
     upper: Vec<f64>,
     parent_bound: f64,
+    warm: Option<W>,
 }
 
 /// The caller's side of the search: checking candidates and proposing roundings.
@@ -102,10 +105,16 @@ impl<Q: NodeQp, C: Candidates> Search<'_, Q, C> {
         self.nodes < self.options.node_budget
     }
 
-    fn relax(&mut self, lower: &[f64], upper: &[f64]) -> NodeOutcome {
+    fn relax(
+        &mut self,
+        lower: &[f64],
+        upper: &[f64],
+        warm: Option<&Q::Warm>,
+    ) -> (NodeOutcome, Option<Q::Warm>) {
         self.nodes += 1;
-        let out = self.qp.solve(lower, upper);
-        if out == NodeOutcome::Trouble {
+        let cutoff = self.cutoff();
+        let out = self.qp.solve(lower, upper, warm, cutoff);
+        if out.0 == NodeOutcome::Trouble {
             self.trouble += 1;
         }
         out
@@ -113,11 +122,17 @@ impl<Q: NodeQp, C: Candidates> Search<'_, Q, C> {
 
     /// Solves the problem with every binary fixed to `values`; offers the result.
     /// Returns the accepted objective.
-    fn try_fixed(&mut self, values: &[f64]) -> Option<f64> {
+    fn try_fixed(&mut self, values: &[f64], warm: Option<&Q::Warm>) -> Option<f64> {
         if !self.budget_left() {
             return None;
         }
-        let NodeOutcome::Solved { x, .. } = self.relax(values, values) else {
+        // No cutoff here: the point is wanted even if it does not improve.
+        self.nodes += 1;
+        let (outcome, _) = self.qp.solve(values, values, warm, f64::INFINITY);
+        if outcome == NodeOutcome::Trouble {
+            self.trouble += 1;
+        }
+        let NodeOutcome::Solved { x, .. } = outcome else {
             return None;
         };
         let obj = self.candidates.accept(&x)?;
@@ -138,12 +153,13 @@ impl<Q: NodeQp, C: Candidates> Search<'_, Q, C> {
     fn run(&mut self) -> SearchStatus {
         let nb = self.problem.binaries.len();
         if let Some(values) = self.candidates.initial() {
-            self.try_fixed(&values);
+            self.try_fixed(&values, None);
         }
         let mut stack = vec![Node {
             lower: vec![0.0; nb],
             upper: vec![1.0; nb],
             parent_bound: f64::NEG_INFINITY,
+            warm: None,
         }];
         let mut root = true;
         while let Some(node) = stack.pop() {
@@ -153,14 +169,15 @@ impl<Q: NodeQp, C: Candidates> Search<'_, Q, C> {
             if !self.budget_left() {
                 return SearchStatus::BudgetExhausted;
             }
-            let outcome = self.relax(&node.lower, &node.upper);
+            let (outcome, warm) = self.relax(&node.lower, &node.upper, node.warm.as_ref());
             let (x, bound) = match outcome {
-                NodeOutcome::Infeasible => continue,
+                NodeOutcome::Infeasible | NodeOutcome::CutOff => continue,
                 NodeOutcome::Solved { x, bound } => (x, bound),
                 NodeOutcome::Trouble => {
                     // Nothing learnt: split on the first unfixed binary without a bound.
                     if let Some(i) = (0..nb).find(|&i| node.lower[i] < node.upper[i]) {
-                        self.push_children(&mut stack, &node, i, 0.5, node.parent_bound);
+                        let warm = node.warm.clone();
+                        self.push_children(&mut stack, &node, i, 0.5, node.parent_bound, warm);
                     }
                     continue;
                 }
@@ -171,7 +188,7 @@ impl<Q: NodeQp, C: Candidates> Search<'_, Q, C> {
             if root {
                 root = false;
                 if let Some(values) = self.candidates.round(&x) {
-                    self.try_fixed(&values);
+                    self.try_fixed(&values, warm.as_ref());
                 }
             }
             let free: Vec<usize> = (0..nb).filter(|&i| node.lower[i] < node.upper[i]).collect();
@@ -203,14 +220,14 @@ impl<Q: NodeQp, C: Candidates> Search<'_, Q, C> {
                 // Integral: close the node if fixing the rounding is within the gap.
                 let values = self.rounded(&x);
                 let tolerance = self.options.gap_abs.max(self.options.gap_rel * bound.abs());
-                if let Some(obj) = self.try_fixed(&values) {
+                if let Some(obj) = self.try_fixed(&values, warm.as_ref()) {
                     if obj - bound <= tolerance {
                         continue;
                     }
                 }
             }
             let v = x[self.problem.binaries[pick.0]];
-            self.push_children(&mut stack, &node, pick.0, v, bound);
+            self.push_children(&mut stack, &node, pick.0, v, bound, warm);
         }
         match self.best {
             Some(_) => SearchStatus::Optimal,
@@ -220,17 +237,27 @@ impl<Q: NodeQp, C: Candidates> Search<'_, Q, C> {
 
     /// Pushes both children of `node` split on binary `i`; the side `value` leans to is
     /// pushed last, so it is explored first.
-    fn push_children(&self, stack: &mut Vec<Node>, node: &Node, i: usize, value: f64, bound: f64) {
+    fn push_children(
+        &self,
+        stack: &mut Vec<Node<Q::Warm>>,
+        node: &Node<Q::Warm>,
+        i: usize,
+        value: f64,
+        bound: f64,
+        warm: Option<Q::Warm>,
+    ) {
         let mut down = Node {
             lower: node.lower.clone(),
             upper: node.upper.clone(),
             parent_bound: bound,
+            warm: warm.clone(),
         };
         down.upper[i] = 0.0;
         let mut up = Node {
             lower: node.lower.clone(),
             upper: node.upper.clone(),
             parent_bound: bound,
+            warm,
         };
         up.lower[i] = 1.0;
         if let Some(group) = &self.groups[i] {
@@ -266,6 +293,7 @@ pub fn branch_and_bound<Q: NodeQp, C: Candidates>(
             best: None,
             nodes: 0,
             engine_trouble: 0,
+            engine_fallbacks: 0,
         };
     }
     // One-hot groups among the binaries: the scenario binaries of one step.
@@ -304,5 +332,6 @@ pub fn branch_and_bound<Q: NodeQp, C: Candidates>(
         best: search.best,
         nodes: search.nodes,
         engine_trouble: search.trouble,
+        engine_fallbacks: search.qp.fallbacks(),
     }
 }

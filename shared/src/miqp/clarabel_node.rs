@@ -91,7 +91,23 @@ impl ClarabelNode {
 }
 
 impl NodeQp for ClarabelNode {
-    fn solve(&mut self, lower: &[f64], upper: &[f64]) -> NodeOutcome {
+    /// Interior-point methods do not warm start.
+    type Warm = ();
+
+    fn solve(
+        &mut self,
+        lower: &[f64],
+        upper: &[f64],
+        _warm: Option<&()>,
+        _cutoff: f64,
+    ) -> (NodeOutcome, Option<()>) {
+        (self.relax(lower, upper), None)
+    }
+}
+
+impl ClarabelNode {
+    /// One relaxation with binary bounds `lower`/`upper`.
+    pub fn relax(&mut self, lower: &[f64], upper: &[f64]) -> NodeOutcome {
         let Some(solver) = self.solver.as_mut() else {
             return NodeOutcome::Trouble;
         };

@@ -7,6 +7,7 @@
 
 mod bnb;
 mod clarabel_node;
+pub mod condense;
 mod node;
 mod step_solver;
 

@@ -18,13 +18,33 @@ pub enum NodeOutcome {
     },
     /// The relaxation has no feasible point.
     Infeasible,
+    /// The relaxation's value is at least the cutoff it was given: the node can be
+    /// pruned without knowing the minimiser.
+    CutOff,
     /// The engine could not decide (iteration cap, numerical failure).
     Trouble,
 }
 
 /// A QP engine for the relaxations of one [`super::MiqpProblem`].
 pub trait NodeQp {
+    /// What a solved node hands to its children to start from (an active set, say).
+    type Warm: Clone;
+
     /// Solves the relaxation with every binary `problem.binaries[i]` bounded to
-    /// `[lower[i], upper[i]]` (continuous in between).
-    fn solve(&mut self, lower: &[f64], upper: &[f64]) -> NodeOutcome;
+    /// `[lower[i], upper[i]]` (continuous in between), starting from `warm` if given.
+    /// An engine may stop early with [`NodeOutcome::CutOff`] once it has proved that the
+    /// relaxation's value is at least `cutoff`. Returns the outcome and the warm start
+    /// for the node's children.
+    fn solve(
+        &mut self,
+        lower: &[f64],
+        upper: &[f64],
+        warm: Option<&Self::Warm>,
+        cutoff: f64,
+    ) -> (NodeOutcome, Option<Self::Warm>);
+
+    /// Relaxations this engine handed to a fallback engine (numerical trouble).
+    fn fallbacks(&self) -> u64 {
+        0
+    }
 }

@@ -41,6 +41,8 @@ pub struct StepOutcome {
     pub nodes: u64,
     /// Relaxations the engine could not decide.
     pub engine_trouble: u64,
+    /// Relaxations the fast engine handed to the reference engine.
+    pub engine_fallbacks: u64,
 }
 
 /// What each branched binary stands for.
@@ -178,5 +180,6 @@ pub fn solve_step_with<Q: NodeQp>(
         solution,
         nodes: outcome.nodes,
         engine_trouble: outcome.engine_trouble,
+        engine_fallbacks: outcome.engine_fallbacks,
     }
 }
