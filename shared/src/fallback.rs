@@ -6,10 +6,12 @@
 //! bounds, the emergency bound and the rate bound relative to the previous input); an
 //! input outside them is moved to the nearest admissible value and the decision says so.
 
+use serde::{Deserialize, Serialize};
+
 use crate::step::StepInstance;
 
 /// The last plan that was solved to feasibility, kept by the vehicle.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LastPlan {
     /// Tick at which it was solved.
     pub tick: u64,
@@ -22,7 +24,7 @@ pub struct LastPlan {
 }
 
 /// Which fallback rule applied.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum FallbackRule {
     /// The measured mode is emergency: u_min.
     MeasuredEmergency,

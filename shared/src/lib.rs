@@ -13,10 +13,13 @@
 //! - [`fallback`]: what a vehicle applies when the step problem has no solution.
 //! - [`gp`]: the Gaussian-process speed model each vehicle fits and broadcasts.
 
+pub mod config;
 pub mod corpus;
 pub mod fallback;
 pub mod gp;
 pub mod miqp;
 pub mod params;
 pub mod predictor;
+pub mod runlog;
 pub mod step;
+pub mod vehicle;

@@ -5,6 +5,7 @@
 //! here panics on input: every failure is a [`CliError`].
 
 mod gp;
+mod sim;
 mod solve;
 
 use std::path::PathBuf;
@@ -18,6 +19,8 @@ use crate::input::InputError;
 pub enum CliError {
     /// Bad input: exit 2.
     Input(InputError),
+    /// Bad input already described in one line (file and field included): exit 2.
+    Invalid(String),
     /// The job itself failed: exit 1.
     Failed(String),
 }
@@ -31,7 +34,7 @@ impl From<InputError> for CliError {
 impl CliError {
     fn exit_code(&self) -> i32 {
         match self {
-            CliError::Input(_) => 2,
+            CliError::Input(_) | CliError::Invalid(_) => 2,
             CliError::Failed(_) => 1,
         }
     }
@@ -41,6 +44,7 @@ impl std::fmt::Display for CliError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             CliError::Input(e) => write!(f, "{e}"),
+            CliError::Invalid(m) => write!(f, "{m}"),
             CliError::Failed(m) => write!(f, "{m}"),
         }
     }
@@ -72,6 +76,14 @@ enum Command {
         /// `{"times": [...], "speeds": [...], "query": [...]}`
         file: PathBuf,
     },
+    /// Simulate a scenario with every vehicle in this one process.
+    Sim {
+        #[command(flatten)]
+        run: sim::RunArgs,
+        /// Write every step problem solved as DIR/t<tick>-v<vehicle>.json.
+        #[arg(long, value_name = "DIR")]
+        dump_instances: Option<PathBuf>,
+    },
 }
 
 /// Runs the command line and returns the process exit code.
@@ -87,6 +99,7 @@ pub fn main() -> i32 {
     let result = match cli.command {
         Command::Solve { file, node_budget } => solve::run(&file, node_budget),
         Command::Gp { file } => gp::run(&file),
+        Command::Sim { run, dump_instances } => sim::run(&run, dump_instances),
     };
     match result {
         Ok(()) => 0,

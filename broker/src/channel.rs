@@ -1,0 +1,81 @@
+//! The radio channel between each vehicle and its follower (formulation section 5).
+//!
+//! Packets are sent on ticks t with t mod P = 0 and delivered at the start of t + 1, or
+//! dropped. The drop of the packet sent at tick t to receiver r depends on (seed, t, r)
+//! alone through SplitMix64, so every implementation drops the same packets, and adding
+//! a vehicle reshuffles nothing for the others.
+
+/// The loss draw U(seed, t, r) in [0, 1).
+pub fn loss_draw(seed: u64, tick: u64, receiver: u64) -> f64 {
+    let x = seed ^ tick.wrapping_mul(65536).wrapping_add(receiver);
+    let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    (z >> 11) as f64 * 2f64.powi(-53)
+}
+
+/// Rate and loss of the channel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Channel {
+    /// Communication period P (ticks, >= 1).
+    pub period_ticks: u64,
+    /// Drop probability p in [0, 1).
+    pub loss: f64,
+    /// Seed of the loss draws.
+    pub seed: u64,
+}
+
+impl Channel {
+    /// Whether a packet sent at `tick` is transmitted.
+    pub fn scheduled(&self, tick: u64) -> bool {
+        tick % self.period_ticks.max(1) == 0
+    }
+
+    /// Whether the packet sent at `tick_sent` reaches `receiver` (assuming it was sent).
+    pub fn delivers(&self, tick_sent: u64, receiver: u32) -> bool {
+        loss_draw(self.seed, tick_sent, u64::from(receiver)) >= self.loss
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn loss_draws_reproduce_the_spec_vectors() {
+        let cases = [
+            ((1, 0, 1), 0.8833108082136426),
+            ((1, 0, 2), 0.11345034205715454),
+            ((1, 10, 1), 0.5287480228726711),
+            ((7, 120, 4), 0.8622453480059361),
+            ((12345678901, 0, 1), 0.6333657523317067),
+        ];
+        for ((seed, t, r), want) in cases {
+            assert_eq!(loss_draw(seed, t, r), want, "U({seed}, {t}, {r})");
+        }
+        let channel = Channel { period_ticks: 10, loss: 0.25, seed: 1 };
+        assert!(channel.delivers(0, 1));
+        assert!(!channel.delivers(0, 2), "the spec's dropped example");
+    }
+
+    #[test]
+    fn schedule_follows_the_period() {
+        let channel = Channel { period_ticks: 10, loss: 0.0, seed: 0 };
+        let sent: Vec<u64> = (0..35).filter(|&t| channel.scheduled(t)).collect();
+        assert_eq!(sent, vec![0, 10, 20, 30]);
+        let every = Channel { period_ticks: 1, ..channel };
+        assert!((0..20).all(|t| every.scheduled(t)));
+    }
+
+    #[test]
+    fn the_loss_rate_is_close_to_p_and_other_seeds_drop_other_packets() {
+        let a = Channel { period_ticks: 1, loss: 0.25, seed: 1 };
+        let b = Channel { seed: 2, ..a };
+        let draws = 40_000u64;
+        let lost = (0..draws).filter(|&t| !a.delivers(t, 3)).count() as f64;
+        assert!((lost / draws as f64 - 0.25).abs() < 0.01, "{}", lost / draws as f64);
+        let differ = (0..1000).filter(|&t| a.delivers(t, 3) != b.delivers(t, 3)).count();
+        assert!(differ > 200, "seeds 1 and 2 should give different patterns ({differ})");
+    }
+}

@@ -1,0 +1,241 @@
+//! The run summary of `interfaces.md`, computed from the tick records.
+//!
+//! `platoon sim` and `platoon run` feed the same records to the same builder, so their
+//! summaries can only differ where the runs did.
+
+use platoon_shared::runlog::{Event, SolveStatus, TickRecord};
+use serde::Serialize;
+
+/// One collision episode.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Collision {
+    /// First tick of the episode.
+    pub tick: u64,
+    /// The vehicle behind (1-based follower index).
+    pub follower: u32,
+    /// Follower speed minus predecessor speed (m/s).
+    pub rel_speed: f64,
+}
+
+/// Solve-time percentiles (microseconds).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Percentiles {
+    /// Median.
+    pub p50: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// Maximum.
+    pub max: f64,
+}
+
+impl Percentiles {
+    /// Nearest-rank percentiles of `values` (all zero when empty).
+    pub fn of(values: &[f64]) -> Self {
+        let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+        if v.is_empty() {
+            return Self { p50: 0.0, p99: 0.0, max: 0.0 };
+        }
+        v.sort_by(f64::total_cmp);
+        let at = |q: f64| v[((v.len() as f64 * q).ceil() as usize).clamp(1, v.len()) - 1];
+        Self {
+            p50: at(0.5),
+            p99: at(0.99),
+            max: v[v.len() - 1],
+        }
+    }
+}
+
+/// The run summary (the last stdout line with `--json`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Summary {
+    /// Unique id of the run.
+    pub run_id: String,
+    /// Vehicles, leader included.
+    pub vehicles: u32,
+    /// Control ticks executed.
+    pub ticks: u64,
+    /// Collision episodes.
+    pub collisions: Vec<Collision>,
+    /// Smallest gap per follower over the recorded ticks (m).
+    pub min_gap: Vec<f64>,
+    /// Ticks in emergency mode per follower.
+    pub emergency_ticks: Vec<u64>,
+    /// Ticks decided by the fallback (all vehicles).
+    pub fallbacks: u64,
+    /// Commands that missed their deadline.
+    pub deadline_misses: u64,
+    /// Vehicle agents restarted.
+    pub agent_restarts: u64,
+    /// Deliveries scheduled by the channel.
+    pub packets_scheduled: u64,
+    /// Deliveries that arrived.
+    pub packets_delivered: u64,
+    /// Packets rejected by their receiver.
+    pub packets_rejected: u64,
+    /// Solve-time percentiles over every vehicle and tick (microseconds).
+    pub solve_time_us: Percentiles,
+    /// SHA-256 of the deterministic content.
+    pub trajectory_digest: String,
+    /// Seed of the run.
+    pub seed: u64,
+    /// Controller of the followers.
+    pub controller: String,
+    /// Where the run log is.
+    pub log: String,
+    /// Wall time of the run (s).
+    pub wall_time_s: f64,
+    /// Simulated seconds per wall second.
+    pub real_time_factor: f64,
+    /// Whether the run is reproducible bit for bit (no timing-dependent intervention).
+    pub deterministic: bool,
+}
+
+/// Accumulates a summary tick by tick.
+#[derive(Clone, Debug, Default)]
+pub struct SummaryBuilder {
+    ticks: u64,
+    collisions: Vec<Collision>,
+    min_gap: Vec<f64>,
+    emergency_ticks: Vec<u64>,
+    fallbacks: u64,
+    deadline_misses: u64,
+    agent_restarts: u64,
+    packets_scheduled: u64,
+    packets_delivered: u64,
+    packets_rejected: u64,
+    solve_times: Vec<f64>,
+}
+
+impl SummaryBuilder {
+    /// A builder for `vehicles` vehicles.
+    pub fn new(vehicles: usize) -> Self {
+        let followers = vehicles.saturating_sub(1);
+        Self {
+            min_gap: vec![f64::INFINITY; followers],
+            emergency_ticks: vec![0; followers],
+            ..Self::default()
+        }
+    }
+
+    /// Adds one tick.
+    pub fn add(&mut self, record: &TickRecord) {
+        self.ticks += 1;
+        for (i, v) in record.vehicles.iter().enumerate() {
+            if v.status == SolveStatus::Optimal || v.status == SolveStatus::BudgetExhausted
+                || v.status == SolveStatus::Fallback
+            {
+                self.solve_times.push(v.solve_time_us);
+            }
+            self.fallbacks += u64::from(v.status == SolveStatus::Fallback);
+            if i == 0 {
+                continue;
+            }
+            if let Some(g) = v.gap {
+                self.min_gap[i - 1] = self.min_gap[i - 1].min(g);
+            }
+            self.emergency_ticks[i - 1] += u64::from(v.mode == 1);
+        }
+        for d in &record.deliveries {
+            self.packets_scheduled += 1;
+            self.packets_delivered += u64::from(d.delivered);
+        }
+        for e in &record.events {
+            match e {
+                Event::Collision { follower, rel_speed } => self.collisions.push(Collision {
+                    tick: record.tick,
+                    follower: *follower,
+                    rel_speed: *rel_speed,
+                }),
+                Event::DeadlineMiss { .. } => self.deadline_misses += 1,
+                Event::PacketRejected { .. } => self.packets_rejected += 1,
+                Event::AgentRestart { .. } => self.agent_restarts += 1,
+                Event::Note { .. } => {}
+            }
+        }
+    }
+
+    /// The summary; the caller supplies what the records do not hold.
+    pub fn finish(self, identity: RunIdentity) -> Summary {
+        let simulated = self.ticks as f64 * identity.ts;
+        Summary {
+            run_id: identity.run_id,
+            vehicles: identity.vehicles,
+            ticks: self.ticks,
+            collisions: self.collisions,
+            min_gap: self.min_gap,
+            emergency_ticks: self.emergency_ticks,
+            fallbacks: self.fallbacks,
+            deadline_misses: self.deadline_misses,
+            agent_restarts: self.agent_restarts,
+            packets_scheduled: self.packets_scheduled,
+            packets_delivered: self.packets_delivered,
+            packets_rejected: self.packets_rejected,
+            solve_time_us: Percentiles::of(&self.solve_times),
+            trajectory_digest: identity.digest,
+            seed: identity.seed,
+            controller: identity.controller,
+            log: identity.log,
+            wall_time_s: identity.wall_time_s,
+            real_time_factor: if identity.wall_time_s > 0.0 {
+                simulated / identity.wall_time_s
+            } else {
+                0.0
+            },
+            deterministic: identity.deterministic,
+        }
+    }
+}
+
+/// What a summary needs beyond the records.
+#[derive(Clone, Debug)]
+pub struct RunIdentity {
+    /// Run id.
+    pub run_id: String,
+    /// Vehicles.
+    pub vehicles: u32,
+    /// Sampling time (s).
+    pub ts: f64,
+    /// Trajectory digest.
+    pub digest: String,
+    /// Seed.
+    pub seed: u64,
+    /// Controller name.
+    pub controller: String,
+    /// Log path.
+    pub log: String,
+    /// Wall time (s).
+    pub wall_time_s: f64,
+    /// Reproducible bit for bit.
+    pub deterministic: bool,
+}
+
+impl Summary {
+    /// The human-readable table printed at the end of a run.
+    pub fn table(&self) -> String {
+        let mut out = String::new();
+        out.push_str(&format!(
+            "run {}  {} vehicles  {} ticks  controller {}  seed {}\n",
+            self.run_id, self.vehicles, self.ticks, self.controller, self.seed
+        ));
+        out.push_str("follower  min gap [m]  emergency ticks  collisions\n");
+        for (i, (g, e)) in self.min_gap.iter().zip(&self.emergency_ticks).enumerate() {
+            let c = self.collisions.iter().filter(|c| c.follower as usize == i + 1).count();
+            out.push_str(&format!("{:>8}  {:>11.3}  {:>15}  {:>10}\n", i + 1, g, e, c));
+        }
+        out.push_str(&format!(
+            "packets: {} scheduled, {} delivered, {} rejected\n",
+            self.packets_scheduled, self.packets_delivered, self.packets_rejected
+        ));
+        out.push_str(&format!(
+            "solve time [us]: p50 {:.0}  p99 {:.0}  max {:.0}   fallbacks {}  deadline misses {}  restarts {}\n",
+            self.solve_time_us.p50, self.solve_time_us.p99, self.solve_time_us.max,
+            self.fallbacks, self.deadline_misses, self.agent_restarts
+        ));
+        out.push_str(&format!(
+            "wall {:.1} s  real-time factor {:.2}  digest {}\n",
+            self.wall_time_s, self.real_time_factor, self.trajectory_digest
+        ));
+        out.push_str(&format!("log {}\n", self.log));
+        out
+    }
+}

@@ -1,0 +1,192 @@
+//! The physical world of a run: every vehicle's plant, the radar, and collisions
+//! (formulation section 6).
+//!
+//! The plant is the controllers' own forward-Euler model, with two physical limits the
+//! model lacks: speed never goes below zero, and a stopped vehicle does not accelerate
+//! backwards. Collisions (gap < 0) are recorded once per episode and never stop a run.
+
+use platoon_shared::runlog::Event;
+use platoon_shared::vehicle::SensorReading;
+
+/// The numbers the world needs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WorldSetup {
+    /// Vehicles, leader included.
+    pub vehicles: usize,
+    /// Sampling time (s).
+    pub ts: f64,
+    /// Drive-line constant f (1/s).
+    pub f: f64,
+    /// Vehicle length (m).
+    pub length: f64,
+    /// Time gap of the initial spacing (s).
+    pub tau: f64,
+    /// Standstill distance of the initial spacing (m).
+    pub d_standstill: f64,
+    /// Speed of every vehicle at tick 0 (m/s).
+    pub initial_speed: f64,
+}
+
+/// One vehicle's physical state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Body {
+    /// Rear-bumper position (m).
+    pub position: f64,
+    /// Speed (m/s).
+    pub speed: f64,
+    /// Acceleration (m/s^2).
+    pub accel: f64,
+}
+
+/// All vehicles' plants.
+#[derive(Clone, Debug)]
+pub struct World {
+    setup: WorldSetup,
+    bodies: Vec<Body>,
+    colliding: Vec<bool>,
+}
+
+impl World {
+    /// Tick 0: every vehicle at the initial speed, a = 0, at its desired gap.
+    pub fn new(setup: WorldSetup) -> Self {
+        let v = setup.initial_speed;
+        let spacing = setup.length + setup.tau * v + setup.d_standstill;
+        let bodies = (0..setup.vehicles)
+            .map(|i| Body {
+                position: -(i as f64) * spacing,
+                speed: v,
+                accel: 0.0,
+            })
+            .collect();
+        Self {
+            setup,
+            bodies,
+            colliding: vec![false; setup.vehicles],
+        }
+    }
+
+    /// The bodies, leader first.
+    pub fn bodies(&self) -> &[Body] {
+        &self.bodies
+    }
+
+    /// Gap of vehicle `i` to its predecessor (m); `None` for the leader.
+    pub fn gap(&self, i: usize) -> Option<f64> {
+        (i > 0).then(|| self.bodies[i - 1].position - self.bodies[i].position - self.setup.length)
+    }
+
+    /// What vehicle `i` measures at the start of `tick`.
+    pub fn reading(&self, i: usize, tick: u64) -> SensorReading {
+        let me = self.bodies[i];
+        SensorReading {
+            tick,
+            gap: self.gap(i),
+            dv: if i > 0 { self.bodies[i - 1].speed - me.speed } else { 0.0 },
+            v: me.speed,
+            a: me.accel,
+        }
+    }
+
+    /// Applies one input per vehicle for one tick; returns the collisions that began.
+    pub fn step(&mut self, inputs: &[f64]) -> Vec<Event> {
+        let (ts, f) = (self.setup.ts, self.setup.f);
+        for (body, &u) in self.bodies.iter_mut().zip(inputs) {
+            let v = (body.speed + ts * body.accel).max(0.0);
+            let mut a = (1.0 - ts * f) * body.accel + ts * f * u;
+            if v == 0.0 {
+                a = a.max(0.0);
+            }
+            body.position += ts * body.speed;
+            body.speed = v;
+            body.accel = a;
+        }
+        let mut events = Vec::new();
+        for i in 1..self.bodies.len() {
+            let overlapping = self.gap(i).is_some_and(|g| g < 0.0);
+            if overlapping && !self.colliding[i] {
+                events.push(Event::Collision {
+                    follower: i as u32,
+                    rel_speed: self.bodies[i].speed - self.bodies[i - 1].speed,
+                });
+            }
+            self.colliding[i] = overlapping;
+        }
+        events
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn setup() -> WorldSetup {
+        WorldSetup {
+            vehicles: 3,
+            ts: 0.1,
+            f: 10.0,
+            length: 5.0,
+            tau: 0.7,
+            d_standstill: 2.0,
+            initial_speed: 27.0,
+        }
+    }
+
+    #[test]
+    fn starts_at_the_desired_gap() {
+        let w = World::new(setup());
+        for i in 1..3 {
+            assert!((w.gap(i).unwrap() - (0.7 * 27.0 + 2.0)).abs() < 1e-12);
+            assert_eq!(w.reading(i, 0).dv, 0.0);
+        }
+        assert_eq!(w.gap(0), None);
+    }
+
+    #[test]
+    fn plant_follows_the_forward_euler_model() {
+        let mut w = World::new(setup());
+        w.step(&[1.0, 0.0, -4.0]);
+        let b = w.bodies();
+        // a+ = (1 - ts f) a + ts f u = u with ts f = 1; v+ = v + ts a (a was 0).
+        assert_eq!((b[0].accel, b[0].speed), (1.0, 27.0));
+        assert_eq!(b[0].position, 2.7);
+        w.step(&[1.0, 0.0, -4.0]);
+        assert!((w.bodies()[0].speed - 27.1).abs() < 1e-12);
+        assert!((w.bodies()[2].speed - 26.6).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_stopped_vehicle_neither_reverses_nor_accelerates_backwards() {
+        let mut w = World::new(WorldSetup { initial_speed: 0.3, ..setup() });
+        for _ in 0..5 {
+            w.step(&[-4.0, -4.0, -4.0]);
+        }
+        for b in w.bodies() {
+            assert_eq!(b.speed, 0.0);
+            assert!(b.accel >= 0.0);
+        }
+    }
+
+    #[test]
+    fn a_collision_is_reported_once_per_episode_and_the_world_goes_on() {
+        let mut w = World::new(WorldSetup { initial_speed: 10.0, ..setup() });
+        let mut first = Vec::new();
+        for t in 0..80 {
+            // The leader brakes hard; the others keep going.
+            for e in w.step(&[-4.0, 0.0, 0.0]) {
+                first.push((t, e));
+            }
+        }
+        let followers: Vec<u32> = first
+            .iter()
+            .map(|(_, e)| match e {
+                Event::Collision { follower, rel_speed } => {
+                    assert!(*rel_speed > 0.0);
+                    *follower
+                }
+                other => panic!("{other:?}"),
+            })
+            .collect();
+        assert_eq!(followers, vec![1], "one episode, follower 1 (follower 2 keeps its gap)");
+        assert!(w.gap(1).unwrap() < 0.0, "the record goes on through the collision");
+    }
+}

@@ -1,0 +1,158 @@
+//! What a run log holds: a header, one record per tick, a footer.
+//!
+//! The record of tick t holds the plant state *after* the update of tick t (time
+//! (t + 1) ts), the input and mode applied during tick t, the delivery decisions taken
+//! at the start of tick t, and what happened to each vehicle's link and solver. So the
+//! records of a complete run cover states 1..=ticks, as `min_gap` in `interfaces.md`.
+
+use serde::{Deserialize, Serialize};
+
+/// First bytes of every run log.
+pub const MAGIC: [u8; 8] = *b"PLATOON\0";
+/// Version of the log format written by this build.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// What the run was: everything needed to rerun it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunHeader {
+    /// Version of the program that wrote the log.
+    pub program_version: String,
+    /// The run id (`interfaces.md`).
+    pub run_id: String,
+    /// Which command produced it: `sim` or `run`.
+    pub source: String,
+    /// Path of the scenario config as given.
+    pub config_path: String,
+    /// Full text of the scenario config.
+    pub config_text: String,
+    /// Seed of the run (channel loss).
+    pub seed: u64,
+    /// Number of vehicles, leader included.
+    pub vehicles: u32,
+    /// Sampling time (s).
+    pub ts: f64,
+    /// Ticks the run was asked for.
+    pub ticks_planned: u64,
+}
+
+/// How a vehicle's command for a tick came about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SolveStatus {
+    /// The step problem was solved to optimality.
+    Optimal,
+    /// The node budget ran out; the incumbent was applied.
+    BudgetExhausted,
+    /// No solution: the fallback of formulation section 2 was applied.
+    Fallback,
+    /// No command arrived: the clock agent's actuator watchdog drove the vehicle.
+    Watchdog,
+}
+
+/// What the link from the predecessor did at the start of this tick.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum LinkEvent {
+    /// Nothing was scheduled for delivery (or this is the leader).
+    Idle,
+    /// A scheduled packet arrived.
+    Delivered,
+    /// A scheduled packet was dropped by the channel (or the sender was silent).
+    Lost,
+}
+
+/// One vehicle at one tick.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct VehicleTick {
+    /// Position of the rear bumper (m), after the plant update.
+    pub position: f64,
+    /// Speed (m/s), after the plant update.
+    pub speed: f64,
+    /// Acceleration (m/s^2), after the plant update.
+    pub accel: f64,
+    /// Input applied during the tick (m/s^2).
+    pub input: f64,
+    /// Mode applied during the tick (1 = emergency braking).
+    pub mode: u8,
+    /// Gap to the predecessor after the update (m); `None` for the leader.
+    pub gap: Option<f64>,
+    /// What the link did at the start of the tick.
+    pub link: LinkEvent,
+    /// Age in ticks of the newest packet the vehicle holds; `None` before the first.
+    pub packet_age: Option<u64>,
+    /// Scheduled packets lost so far on this vehicle's link.
+    pub packets_lost: u64,
+    /// How the command came about.
+    pub status: SolveStatus,
+    /// Relaxations solved.
+    pub nodes: u64,
+    /// Solve time (microseconds, wall clock; not part of the digest).
+    pub solve_time_us: f64,
+}
+
+/// One delivery decision of the channel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Delivery {
+    /// Sending vehicle.
+    pub sender: u32,
+    /// Receiving vehicle.
+    pub receiver: u32,
+    /// Tick the packet was sent.
+    pub tick_sent: u64,
+    /// Whether it arrived.
+    pub delivered: bool,
+}
+
+/// Something worth a line in the log.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Event {
+    /// The first tick of a stretch with gap < 0.
+    Collision {
+        /// The vehicle behind (1-based follower index).
+        follower: u32,
+        /// Follower speed minus predecessor speed (m/s).
+        rel_speed: f64,
+    },
+    /// A vehicle's command missed its deadline; the watchdog drove it.
+    DeadlineMiss {
+        /// The vehicle.
+        vehicle: u32,
+    },
+    /// A packet failed validation at its receiver and counted as lost.
+    PacketRejected {
+        /// The receiver.
+        vehicle: u32,
+        /// Why.
+        reason: String,
+    },
+    /// A vehicle agent was restarted.
+    AgentRestart {
+        /// The vehicle.
+        vehicle: u32,
+    },
+    /// Free text (supervision, warnings).
+    Note {
+        /// The text.
+        text: String,
+    },
+}
+
+/// Everything recorded for one tick.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TickRecord {
+    /// The tick.
+    pub tick: u64,
+    /// Every vehicle, leader first.
+    pub vehicles: Vec<VehicleTick>,
+    /// Delivery decisions taken at the start of this tick.
+    pub deliveries: Vec<Delivery>,
+    /// Events of this tick.
+    pub events: Vec<Event>,
+}
+
+/// Closes a complete log.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunFooter {
+    /// Ticks recorded.
+    pub ticks: u64,
+    /// Trajectory digest (SHA-256, hex) over the deterministic content.
+    pub digest: String,
+}

@@ -1,0 +1,252 @@
+//! The tick-by-tick state machine of one vehicle.
+
+use std::collections::VecDeque;
+
+use serde::{Deserialize, Serialize};
+
+use super::setup::{SensorReading, VehicleSetup};
+use crate::fallback::{fallback, FallbackRule, LastPlan};
+use crate::gp::{default_starts, fit};
+use crate::miqp::{solve_step, SearchOptions, SearchStatus, SolveOptions};
+use crate::predictor::{
+    follower_instance, leader_instance, predict, GpModel, MbcPacket, Measurement,
+};
+use crate::runlog::SolveStatus;
+use crate::step::StepInstance;
+
+/// What the vehicle remembers between ticks; a plain value (see the module docs).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ControllerState {
+    /// Its own newest speed samples, oldest first (W of them).
+    pub speed_window: VecDeque<f64>,
+    /// The newest packet delivered from the predecessor.
+    pub last_packet: Option<MbcPacket>,
+    /// Whether a scheduled delivery was lost since `last_packet` arrived.
+    pub lost_since_packet: bool,
+    /// Scheduled deliveries lost so far.
+    pub packets_lost: u64,
+    /// Input applied on the previous tick.
+    pub u_prev: f64,
+    /// Mode applied on the previous tick.
+    pub mode_prev: u8,
+    /// The last plan solved to feasibility, and the tick it was solved at.
+    pub last_plan: Option<LastPlan>,
+}
+
+/// The command a vehicle returns for one tick.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Command {
+    /// The tick it is for.
+    pub tick: u64,
+    /// Input to apply (m/s^2).
+    pub u: f64,
+    /// Mode (1 = emergency braking).
+    pub mode: u8,
+    /// How it came about.
+    pub status: SolveStatus,
+    /// Relaxations solved.
+    pub nodes: u64,
+    /// The fallback rule, when the fallback decided.
+    pub fallback_rule: Option<FallbackRule>,
+}
+
+/// Everything one tick of the controller produces.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepOutput {
+    /// The command.
+    pub command: Command,
+    /// The packet to transmit, on transmit ticks.
+    pub packet: Option<MbcPacket>,
+    /// The step problem solved this tick (for `--dump-instances`).
+    pub instance: StepInstance,
+}
+
+/// One vehicle's controller.
+#[derive(Clone, Debug)]
+pub struct VehicleController {
+    setup: VehicleSetup,
+    state: ControllerState,
+}
+
+impl VehicleController {
+    /// A controller at tick 0: window full of the initial speed, no packet, u = 0.
+    pub fn new(setup: VehicleSetup) -> Self {
+        let state = ControllerState {
+            speed_window: std::iter::repeat_n(setup.initial_speed, setup.gp_window.max(1)).collect(),
+            last_packet: None,
+            lost_since_packet: false,
+            packets_lost: 0,
+            u_prev: 0.0,
+            mode_prev: 0,
+            last_plan: None,
+        };
+        Self { setup, state }
+    }
+
+    /// A controller resuming from `state` (a restarted vehicle process).
+    pub fn restore(setup: VehicleSetup, state: ControllerState) -> Self {
+        Self { setup, state }
+    }
+
+    /// Its configuration.
+    pub fn setup(&self) -> &VehicleSetup {
+        &self.setup
+    }
+
+    /// Its memory.
+    pub fn state(&self) -> &ControllerState {
+        &self.state
+    }
+
+    /// One tick: takes the reading and the packet the channel delivered at the start of
+    /// the tick (if any), decides the command, and produces the packet to transmit.
+    pub fn step(&mut self, reading: &SensorReading, delivered: Option<MbcPacket>) -> StepOutput {
+        let tick = reading.tick;
+        self.receive(tick, delivered);
+        self.state.speed_window.push_back(reading.v);
+        while self.state.speed_window.len() > self.setup.gp_window.max(1) {
+            self.state.speed_window.pop_front();
+        }
+        let instance = self.instance(reading);
+        let options = SolveOptions {
+            search: SearchOptions {
+                node_budget: self.setup.node_budget,
+                ..SearchOptions::default()
+            },
+            warm_start: self.shifted_plan(tick),
+            ..SolveOptions::default()
+        };
+        let outcome = solve_step(&instance, &options);
+        let n = self.setup.params.horizon;
+        let (command, broadcast) = match &outcome.solution {
+            Some(sol) => {
+                let status = if outcome.status == SearchStatus::Optimal {
+                    SolveStatus::Optimal
+                } else {
+                    SolveStatus::BudgetExhausted
+                };
+                self.state.last_plan = Some(LastPlan {
+                    tick,
+                    u: sol.u.clone(),
+                    xi_big_e: sol.xi_big_e.clone(),
+                    accel: sol.a[1..=n].to_vec(),
+                });
+                let command = Command {
+                    tick,
+                    u: sol.u[0],
+                    mode: sol.xi_big_e[0],
+                    status,
+                    nodes: outcome.nodes,
+                    fallback_rule: None,
+                };
+                (command, sol.a[1..=n].to_vec())
+            }
+            None => {
+                let fb = fallback(&instance, tick, self.state.last_plan.as_ref());
+                let command = Command {
+                    tick,
+                    u: fb.u,
+                    mode: fb.mode,
+                    status: SolveStatus::Fallback,
+                    nodes: outcome.nodes,
+                    fallback_rule: Some(fb.rule),
+                };
+                (command, fb.broadcast)
+            }
+        };
+        self.state.u_prev = command.u;
+        self.state.mode_prev = command.mode;
+        let packet = if self.setup.transmits_at(tick) {
+            self.packet(tick, broadcast)
+        } else {
+            None
+        };
+        StepOutput {
+            command,
+            packet,
+            instance,
+        }
+    }
+
+    /// Notes what arrived (or failed to) at the start of `tick`.
+    fn receive(&mut self, tick: u64, delivered: Option<MbcPacket>) {
+        if self.setup.is_leader() {
+            return;
+        }
+        match delivered {
+            Some(packet) => {
+                self.state.last_packet = Some(packet);
+                self.state.lost_since_packet = false;
+            }
+            None if self.setup.packet_due_at(tick) => {
+                self.state.lost_since_packet = true;
+                self.state.packets_lost += 1;
+            }
+            None => {}
+        }
+    }
+
+    fn instance(&self, reading: &SensorReading) -> StepInstance {
+        let s = &self.setup;
+        if s.is_leader() {
+            let v_ref = s.profile.at_tick(reading.tick, s.params.ts);
+            return leader_instance(&s.params, v_ref, reading.v, reading.a, self.state.u_prev);
+        }
+        let prediction = predict(
+            s.kind,
+            &s.params,
+            &s.levels,
+            reading.tick,
+            self.state.last_packet.as_ref(),
+            self.state.lost_since_packet,
+        );
+        let m = Measurement {
+            // A follower always has a radar target; without one, assume the desired gap.
+            gap: reading
+                .gap
+                .unwrap_or(s.params.tau * reading.v + s.params.d_standstill),
+            dv: reading.dv,
+            v: reading.v,
+            a: reading.a,
+        };
+        follower_instance(&s.params, &m, self.state.u_prev, self.state.mode_prev, &prediction)
+    }
+
+    /// The previous tick's plan shifted by one step (its last input repeated).
+    fn shifted_plan(&self, tick: u64) -> Option<Vec<f64>> {
+        let plan = self.state.last_plan.as_ref()?;
+        if plan.tick + 1 != tick || plan.u.is_empty() {
+            return None;
+        }
+        let mut u = plan.u[1..].to_vec();
+        u.push(*plan.u.last()?);
+        Some(u)
+    }
+
+    /// The MBC packet of `tick`: the horizon and the GP model of the own speed window.
+    ///
+    /// Only controllers that use the GP fit it; a DHMPC vehicle sends its window with the
+    /// first start of the spec's list as hyper-parameters (its follower ignores the
+    /// model). A fit that fails sends no packet.
+    fn packet(&self, tick: u64, horizon: Vec<f64>) -> Option<MbcPacket> {
+        let s = &self.setup;
+        let w = self.state.speed_window.len();
+        let times: Vec<f64> = (0..w).map(|j| (j as f64 - (w - 1) as f64) * s.params.ts).collect();
+        let speeds: Vec<f64> = self.state.speed_window.iter().copied().collect();
+        let hyper = if s.kind.uses_gp() {
+            fit(&times, &speeds, &s.gp_fit).ok()?.hyper
+        } else {
+            *default_starts().first()?
+        };
+        Some(MbcPacket {
+            sender: s.id,
+            tick_sent: tick,
+            horizon,
+            gp: GpModel {
+                hyper,
+                times,
+                speeds,
+            },
+        })
+    }
+}

@@ -1,0 +1,86 @@
+//! What a vehicle is configured with, and what it senses each tick.
+
+use serde::{Deserialize, Serialize};
+
+use crate::gp::GpFitOptions;
+use crate::params::StepParams;
+use crate::predictor::{ControllerKind, SpeedProfile, UncertaintyLevels};
+
+/// Everything fixed about one vehicle for a run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct VehicleSetup {
+    /// Vehicle index (0 = leader).
+    pub id: u32,
+    /// Which controller it runs.
+    pub kind: ControllerKind,
+    /// Its step-problem parameters (the leader's Q for the leader).
+    pub params: StepParams,
+    /// Uncertainty levels for GP-predicted steps.
+    pub levels: UncertaintyLevels,
+    /// Communication period P (ticks): it transmits on ticks t with t mod P = 0.
+    pub comm_period_ticks: u64,
+    /// Samples in its GP window (W).
+    pub gp_window: usize,
+    /// GP fit options.
+    pub gp_fit: GpFitOptions,
+    /// The leader's speed reference (unused by followers).
+    pub profile: SpeedProfile,
+    /// Node budget of each step solve.
+    pub node_budget: u64,
+    /// Speed at tick 0, which also fills the initial speed window (m/s).
+    pub initial_speed: f64,
+}
+
+impl VehicleSetup {
+    /// Whether this vehicle is the leader.
+    pub fn is_leader(&self) -> bool {
+        self.id == 0
+    }
+
+    /// Whether a packet sent at `tick` is transmitted (scheduled for delivery).
+    pub fn transmits_at(&self, tick: u64) -> bool {
+        tick % self.comm_period_ticks.max(1) == 0
+    }
+
+    /// Whether a packet from the predecessor is due at the start of `tick`.
+    pub fn packet_due_at(&self, tick: u64) -> bool {
+        tick >= 1 && self.transmits_at(tick - 1)
+    }
+}
+
+/// What a vehicle's sensors measure at the start of a tick.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SensorReading {
+    /// The tick.
+    pub tick: u64,
+    /// Radar gap to the predecessor (m); `None` for the leader.
+    pub gap: Option<f64>,
+    /// Predecessor speed minus own speed (m/s); 0 for the leader.
+    pub dv: f64,
+    /// Own speed (m/s).
+    pub v: f64,
+    /// Own acceleration (m/s^2).
+    pub a: f64,
+}
+
+impl VehicleSetup {
+    /// The setup of vehicle `id` in scenario `config` (the leader's Q for id 0).
+    pub fn from_config(config: &crate::config::ScenarioConfig, id: u32) -> Self {
+        Self {
+            id,
+            kind: config.controller,
+            params: if id == 0 {
+                config.leader_params()
+            } else {
+                config.follower_params()
+            },
+            levels: config.gp.levels.clone(),
+            comm_period_ticks: config.comm_period_ticks(),
+            gp_window: config.gp.window,
+            gp_fit: config.gp_fit_options(),
+            profile: config.speed_profile(),
+            node_budget: config.mpc.node_budget,
+            initial_speed: config.initial_speed,
+        }
+    }
+}
