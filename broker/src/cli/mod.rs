@@ -4,6 +4,7 @@
 //! 2 bad input (one line on stderr naming file and field), 130 after a signal. Nothing
 //! here panics on input: every failure is a [`CliError`].
 
+mod check;
 mod gp;
 mod sim;
 mod solve;
@@ -76,6 +77,11 @@ enum Command {
         /// `{"times": [...], "speeds": [...], "query": [...]}`
         file: PathBuf,
     },
+    /// Validate a scenario config without running it.
+    Check {
+        /// Scenario config (TOML).
+        config: PathBuf,
+    },
     /// Simulate a scenario with every vehicle in this one process.
     Sim {
         #[command(flatten)]
@@ -99,6 +105,7 @@ pub fn main() -> i32 {
     let result = match cli.command {
         Command::Solve { file, node_budget } => solve::run(&file, node_budget),
         Command::Gp { file } => gp::run(&file),
+        Command::Check { config } => check::run(&config),
         Command::Sim { run, dump_instances } => sim::run(&run, dump_instances),
     };
     match result {

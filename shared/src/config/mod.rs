@@ -1,0 +1,102 @@
+//! # Scenario configs: one TOML file per run (interfaces.md, "Scenario configs")
+//!
+//! A run of the platoon is fully described by a [`ScenarioConfig`]: the scenario
+//! (vehicles, controller, time gap, duration, seed, channel), every number of the
+//! formulation (horizon, bounds, weights, GP box, levels, watchdog) and the limits of the
+//! multi-process runtime. Why it is shaped the way it is:
+//!
+//! - **Every number of `formulation.md` is a field, with the spec's value as its
+//!   default.** A scenario file states only what defines the scenario (the paper's
+//!   cases differ in four keys); everything else comes from [`Default`] impls that equal
+//!   the spec, so `ScenarioConfig::default()` *is* the paper's setting and
+//!   [`ScenarioConfig::follower_params`] of it equals
+//!   [`StepParams::paper_defaults`](crate::params::StepParams::paper_defaults).
+//! - **Unknown keys are rejected at every level** (`deny_unknown_fields` on every
+//!   struct): a misspelt key (`comm_perod`) would otherwise silently run the default,
+//!   which is the worst kind of wrong result.
+//! - **Errors are one line naming the file and the field** (`configs/x.toml: tau: must
+//!   be >= 0`), as the exit-code contract requires: TOML syntax and type errors are
+//!   located by their byte span in the document tree ([`locate`]), validation errors
+//!   carry dotted paths (`leader.profile[1].speed`, `gp.levels.p`).
+//! - **[`load`] and [`parse`] validate**: a config that loads is usable. Code that
+//!   changes a loaded config (command-line overrides of seed or duration) calls
+//!   [`ScenarioConfig::validate`] again and reports with [`ConfigError::invalid`].
+//! - **The file's text is kept** ([`LoadedConfig::text`]) so that run logs record exactly
+//!   what was run, comments included.
+//!
+//! Layout: [`scenario`] (the top level and the derived quantities: step parameters,
+//! P, ticks, GP fit options), one file per section ([`vehicle`], [`mpc`], [`gp`],
+//! [`leader`], [`watchdog`], [`runtime`]), [`validate`] (the range checks), [`fixed_array`] (arrays of exactly N numbers), [`error`]
+//! and [`locate`] (turning `toml` errors into named fields). `docs/config.md` lists
+//! every field with its unit, default and range.
+
+pub mod error;
+pub mod fixed_array;
+pub mod gp;
+pub mod leader;
+pub mod locate;
+pub mod mpc;
+pub mod runtime;
+pub mod scenario;
+pub mod validate;
+pub mod vehicle;
+pub mod watchdog;
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+pub use error::{ConfigError, Location};
+pub use gp::GpConfig;
+pub use leader::LeaderConfig;
+pub use mpc::MpcConfig;
+pub use runtime::RuntimeConfig;
+pub use scenario::ScenarioConfig;
+pub use validate::{MAX_GP_WINDOW, MAX_TICKS, MAX_VEHICLES};
+pub use vehicle::VehicleConfig;
+pub use watchdog::WatchdogConfig;
+
+/// A config read from a file, with the text it was read from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoadedConfig {
+    /// The parsed and validated config.
+    pub config: ScenarioConfig,
+    /// The file's text exactly as read, recorded in run logs.
+    pub text: String,
+    /// The path the file was read from, as given.
+    pub path: PathBuf,
+}
+
+/// Reads, parses and validates the scenario config at `path`.
+///
+/// Errors: [`ConfigError::Unreadable`] when the file cannot be read as UTF-8 text, and
+/// every error of [`parse`].
+pub fn load(path: &Path) -> Result<LoadedConfig, ConfigError> {
+    let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Unreadable {
+        file: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    let config = parse(path, &text)?;
+    Ok(LoadedConfig {
+        config,
+        text,
+        path: path.to_path_buf(),
+    })
+}
+
+/// Parses and validates `text`, the contents of the file `path` (used in errors only).
+///
+/// Never panics, whatever the text. Errors: [`ConfigError::Syntax`] (not TOML),
+/// [`ConfigError::Type`] (a value of the wrong type or shape, an unknown controller, an
+/// entry missing a required key), [`ConfigError::UnknownField`] and
+/// [`ConfigError::Invalid`] (a value out of range, from [`ScenarioConfig::validate`]).
+pub fn parse(path: &Path, text: &str) -> Result<ScenarioConfig, ConfigError> {
+    let file = path.display().to_string();
+    let tree = toml::de::DeTable::parse(text).map_err(|e| locate::syntax_error(&file, text, &e))?;
+    let config = ScenarioConfig::deserialize(toml::de::Deserializer::from(tree.clone()))
+        .map_err(|e| locate::deserialize_error(&file, text, tree.get_ref(), &e))?;
+    config
+        .validate()
+        .map_err(|e| ConfigError::invalid(path, e))?;
+    Ok(config)
+}

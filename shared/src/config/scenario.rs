@@ -1,0 +1,160 @@
+//! The top level of a scenario config and the quantities derived from it.
+//!
+//! The top-level keys are what distinguishes one scenario from another (number of
+//! vehicles, controller, time gap, channel, duration, seed), plus the two timing numbers
+//! every part of the system shares (horizon and sampling time). The derived quantities
+//! ([`ScenarioConfig::follower_params`], [`ScenarioConfig::comm_period_ticks`], ...) are
+//! computed here, once, so that the simulator, the runtime and the tests cannot disagree
+//! on how, e.g., P = round(t_c / ts) is rounded.
+
+use serde::{Deserialize, Serialize};
+
+use super::{GpConfig, LeaderConfig, MpcConfig, RuntimeConfig, VehicleConfig, WatchdogConfig};
+use crate::gp::{GpBounds, GpFitOptions};
+use crate::params::StepParams;
+use crate::predictor::{ControllerKind, SpeedProfile};
+
+/// A whole scenario: what `configs/*.toml` deserialises to (see `docs/config.md`).
+///
+/// Every field has the spec's default (`ScenarioConfig::default()` is the paper's setting
+/// with tau = 0.7 s, DH-DHSMPC, a packet every second and no loss) and unknown keys are
+/// rejected at every level.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ScenarioConfig {
+    /// Number of vehicles, the leader included (1 = the leader alone).
+    pub vehicles: usize,
+    /// The controller every follower runs.
+    pub controller: ControllerKind,
+    /// Time gap tau of the spacing policy (s).
+    pub tau: f64,
+    /// Prediction horizon N (steps).
+    pub horizon: usize,
+    /// Sampling time ts (s): one control tick.
+    pub ts: f64,
+    /// Length of the run (s); ticks = round(duration / ts).
+    pub duration: f64,
+    /// Seed of the loss draws (formulation section 5).
+    pub seed: u64,
+    /// Probability that a scheduled delivery is dropped, i.i.d. per (tick, receiver).
+    pub loss: f64,
+    /// Communication period t_c (s); packets every P = round(comm_period / ts) ticks.
+    pub comm_period: f64,
+    /// Speed of every vehicle at tick 0 (m/s), each at its desired gap.
+    pub initial_speed: f64,
+    /// The vehicle model and its bounds.
+    pub vehicle: VehicleConfig,
+    /// The step problem's controller parameters.
+    pub mpc: MpcConfig,
+    /// The GP speed model and its uncertainty levels.
+    pub gp: GpConfig,
+    /// The leader's speed profile.
+    pub leader: LeaderConfig,
+    /// The actuator watchdog.
+    pub watchdog: WatchdogConfig,
+    /// Limits of the multi-process runtime.
+    pub runtime: RuntimeConfig,
+}
+
+impl Default for ScenarioConfig {
+    /// formulation.md: 10 vehicles, tau 0.7 s, N 7, ts 0.1 s, 60 s, t_c 1 s, 27 m/s at
+    /// the start; DH-DHSMPC, seed 1, no loss; every section at its own default.
+    fn default() -> Self {
+        ScenarioConfig {
+            vehicles: 10,
+            controller: ControllerKind::DhDhsmpc,
+            tau: 0.7,
+            horizon: 7,
+            ts: 0.1,
+            duration: 60.0,
+            seed: 1,
+            loss: 0.0,
+            comm_period: 1.0,
+            initial_speed: 27.0,
+            vehicle: VehicleConfig::default(),
+            mpc: MpcConfig::default(),
+            gp: GpConfig::default(),
+            leader: LeaderConfig::default(),
+            watchdog: WatchdogConfig::default(),
+            runtime: RuntimeConfig::default(),
+        }
+    }
+}
+
+impl ScenarioConfig {
+    /// The step-problem parameters of a follower (Q = `mpc.q_follower`).
+    pub fn follower_params(&self) -> StepParams {
+        self.step_params(self.mpc.q_follower)
+    }
+
+    /// The step-problem parameters of the leader (Q = `mpc.q_leader`; otherwise the same
+    /// as a follower's, formulation section 2).
+    pub fn leader_params(&self) -> StepParams {
+        self.step_params(self.mpc.q_leader)
+    }
+
+    /// ln p_hat = N ln(p_hat_per_step).
+    pub fn ln_p_hat(&self) -> f64 {
+        self.horizon as f64 * self.mpc.p_hat_per_step.ln()
+    }
+
+    /// The communication period in ticks, P = round(comm_period / ts); at least 1 (a
+    /// validated config has comm_period >= ts / 2).
+    pub fn comm_period_ticks(&self) -> u64 {
+        // `as` saturates and maps NaN to 0, so no input panics here.
+        ((self.comm_period / self.ts).round() as u64).max(1)
+    }
+
+    /// Control ticks of a complete run, round(duration / ts).
+    pub fn ticks(&self) -> u64 {
+        (self.duration / self.ts).round() as u64
+    }
+
+    /// Number of followers (vehicles minus the leader).
+    pub fn followers(&self) -> usize {
+        self.vehicles.saturating_sub(1)
+    }
+
+    /// The leader's reference profile.
+    pub fn speed_profile(&self) -> SpeedProfile {
+        self.leader.speed_profile()
+    }
+
+    /// The GP fit options: the `[gp]` box and optimiser tolerances.
+    pub fn gp_fit_options(&self) -> GpFitOptions {
+        let pair = |[lo, hi]: [f64; 2]| (lo, hi);
+        GpFitOptions {
+            bounds: GpBounds {
+                lengthscale: pair(self.gp.lengthscale),
+                signal_var: pair(self.gp.signal_var),
+                noise_var: pair(self.gp.noise_var),
+            },
+            gradient_tolerance: self.gp.gradient_tolerance,
+            max_iterations: self.gp.max_iterations,
+        }
+    }
+
+    fn step_params(&self, q_diag: [f64; 3]) -> StepParams {
+        let v = &self.vehicle;
+        StepParams {
+            horizon: self.horizon,
+            ts: self.ts,
+            tau: self.tau,
+            f: v.f,
+            d_standstill: v.d_standstill,
+            d_min: self.mpc.d_min,
+            v_low: self.mpc.v_low,
+            v_max: v.v_max,
+            a_min: v.a_min,
+            a_max: v.a_max,
+            u_min: v.u_min,
+            u_max: v.u_max,
+            jerk_min: Some(v.jerk_min),
+            jerk_max: Some(v.jerk_max),
+            q_diag,
+            q_prob: self.mpc.q_prob,
+            ln_p_hat: self.ln_p_hat(),
+            eps: self.mpc.eps,
+        }
+    }
+}
