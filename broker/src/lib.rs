@@ -6,6 +6,7 @@
 pub mod channel;
 pub mod cli;
 pub mod input;
+pub mod report;
 pub mod sim;
 pub mod summary;
 pub mod world;

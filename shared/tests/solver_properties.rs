@@ -190,3 +190,22 @@ fn a_fallback_input_outside_the_step0_rate_bound_is_moved_into_it() {
     assert!(fb.adjusted);
     assert!((fb.u - 0.6).abs() < 1e-12, "{}", fb.u);
 }
+
+/// Found in the closed loop (case 1 DHMPC, tick 337, follower 1): the previous plan put
+/// Dd(1) + d_min exactly on eps, so this tick's Dd(1) — decided by the measurement alone —
+/// lands a rounding error inside the epsilon band. Within the feasibility tolerance it is
+/// on the xi_e = 0 side, and the problem is feasible.
+#[test]
+fn a_measured_margin_a_rounding_error_inside_the_epsilon_band_is_feasible() {
+    let inst: StepInstance =
+        serde_json::from_str(include_str!("data/epsilon_band_at_step1.json")).unwrap();
+    let p = &inst.params;
+    let dd1 = inst.x0[0] + p.ts * inst.x0[1] - p.tau * p.ts * inst.x0[2];
+    let margin = dd1 + p.d_min;
+    assert!(margin > 0.0 && margin < p.eps, "the instance sits in the band: {margin:e}");
+    let out = solve_step(&inst, &SolveOptions::default());
+    assert_eq!(out.status, SearchStatus::Optimal);
+    let sol = out.solution.unwrap();
+    assert_eq!(sol.xi_e[1], 0);
+    verify(&inst, &sol, FEASIBILITY_TOLERANCE).unwrap();
+}

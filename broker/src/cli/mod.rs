@@ -6,6 +6,7 @@
 
 mod check;
 mod gp;
+mod report;
 mod sim;
 mod solve;
 
@@ -82,6 +83,20 @@ enum Command {
         /// Scenario config (TOML).
         config: PathBuf,
     },
+    /// Report a run log: metrics table (or --json), optional figure and CSV.
+    Report {
+        /// The run log (of `sim` or `run`).
+        log: PathBuf,
+        /// Write the four-panel figure (gap, speed, acceleration, emergency flag).
+        #[arg(long)]
+        svg: Option<PathBuf>,
+        /// Write one row per tick and vehicle.
+        #[arg(long)]
+        csv: Option<PathBuf>,
+        /// Print the metrics as one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
     /// Simulate a scenario with every vehicle in this one process.
     Sim {
         #[command(flatten)]
@@ -106,6 +121,9 @@ pub fn main() -> i32 {
         Command::Solve { file, node_budget } => solve::run(&file, node_budget),
         Command::Gp { file } => gp::run(&file),
         Command::Check { config } => check::run(&config),
+        Command::Report { log, svg, csv, json } => {
+            report::run(&log, svg.as_deref(), csv.as_deref(), json)
+        }
         Command::Sim { run, dump_instances } => sim::run(&run, dump_instances),
     };
     match result {

@@ -99,6 +99,7 @@ pub fn run(args: &RunArgs, dump_instances: Option<PathBuf>) -> Result<(), CliErr
 
 /// Writes the four-panel figure of the log at `log` to `svg`.
 pub fn write_figure(log: &Path, svg: &Path) -> Result<(), CliError> {
-    let _ = (log, svg);
-    Err(CliError::Failed("figures are not wired in yet".into()))
+    let failed = |e: crate::report::ReportError| CliError::Failed(e.to_string());
+    let report = crate::report::report(log).map_err(failed)?;
+    crate::report::figure::write_svg(&report.log, &report.config, svg).map_err(failed)
 }

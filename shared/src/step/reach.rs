@@ -14,6 +14,7 @@
 //! The affine form is exact for the box (no interval-arithmetic blow-up), so the bounds
 //! are the tightest possible ones that ignore the coupling constraints.
 
+use super::check::FEASIBILITY_TOLERANCE;
 use super::StepInstance;
 
 /// A closed interval [lo, hi].
@@ -238,8 +239,11 @@ pub fn logic_bounds(inst: &StepInstance, reach: &Reach, policy: BigM) -> LogicBo
                 if k == 0 {
                     continue;
                 }
-                // xi_e = 1 needs g <= 0, xi_e = 0 needs g >= eps.
-                out.xi_e[k] = match (g.lo > 0.0, g.hi < p.eps) {
+                // xi_e = 1 needs g <= 0, xi_e = 0 needs g >= eps, each up to the
+                // feasibility tolerance: a margin decided by the measurement alone can
+                // land a rounding error inside the epsilon band in a closed loop.
+                let tol = FEASIBILITY_TOLERANCE;
+                out.xi_e[k] = match (g.lo > tol, g.hi < p.eps - tol) {
                     (true, true) => {
                         out.contradiction = true;
                         Decision::Free
@@ -248,8 +252,8 @@ pub fn logic_bounds(inst: &StepInstance, reach: &Reach, policy: BigM) -> LogicBo
                     (false, true) => Decision::Fixed(true),
                     (false, false) => Decision::Free,
                 };
-                // xi_v = 1 needs s >= eps, xi_v = 0 needs s <= 0.
-                out.xi_v[k] = match (s.lo > 0.0, s.hi < p.eps) {
+                // xi_v = 1 needs s >= eps, xi_v = 0 needs s <= 0 (same tolerance).
+                out.xi_v[k] = match (s.lo > tol, s.hi < p.eps - tol) {
                     (true, true) => {
                         out.contradiction = true;
                         Decision::Free

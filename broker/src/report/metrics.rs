@@ -1,0 +1,587 @@
+//! The numbers `platoon report` prints: safety, comfort, string stability, channel and
+//! solver load, computed from the tick records of a run log.
+//!
+//! Conventions (the record of tick t holds the state *after* the update of tick t, at
+//! time (t + 1) ts; `formulation.md` sections 5 and 6):
+//!
+//! - Every statistic runs over the records present (for a cut-off log, its complete
+//!   ticks); `ticks` is their number and `duration_s = ticks · ts` the simulated time they
+//!   cover. `ts` is the header's (the run's), the config's if the header's is unusable.
+//! - A statistic without samples (no ticks, a zero denominator) is `None`, which is
+//!   `null` in JSON and `-` in the table; nothing is reported as NaN.
+//! - **Collisions** are derived from the gaps, as `interfaces.md` defines them: one episode
+//!   per stretch of consecutive records with gap < 0, reported at its first record with
+//!   `rel_speed` = follower speed − predecessor speed at that record. (The log's own
+//!   `Event::Collision` entries are counted separately as `collision_events`, so a
+//!   disagreement is visible.)
+//! - **Spacing error** of follower i: e_i(t) = d_i(t) − (tau · v_i(t) + d_s), the gap
+//!   minus the desired gap of the constant-time-gap policy. Its norms over the records
+//!   are ‖e_i‖₂ = sqrt(ts · Σ_t e_i(t)²) (m·s^½, the rectangle rule for the L2 norm of
+//!   the signal) and ‖e_i‖∞ = max_t |e_i(t)| (m). **String-stability ratios** for
+//!   followers i ≥ 2: ‖e_i‖ / ‖e_{i−1}‖ in either norm, `None` when the denominator is 0
+//!   (or either norm is missing); a ratio ≤ 1 means the disturbance does not grow from
+//!   follower i−1 to follower i. The string's maximum ratio is the largest defined one.
+//! - **RMS acceleration** of a vehicle: sqrt(mean_t a(t)²) over the records' (post-update)
+//!   accelerations. **RMS jerk**: sqrt(mean_k j_k²) with j_k = (a(k) − a(k−1)) / ts over
+//!   each pair of consecutive records (`None` with fewer than two).
+//! - **Channel**: `packets_scheduled` = the records' delivery decisions (one per scheduled
+//!   sender → receiver pair), `packets_delivered` those that arrived, `loss_rate` =
+//!   1 − delivered / scheduled, `packets_per_s` = delivered / duration_s, and
+//!   `bytes_per_s` = packets_per_s · [`mbc_packet_bytes`] (the wire size of one MBC
+//!   packet).
+//! - **Solve time**: nearest-rank percentiles (the ⌈q·n⌉-th smallest) of `solve_time_us`
+//!   over every vehicle-tick whose status is not `Watchdog` (those had no solve).
+
+use platoon_shared::config::ScenarioConfig;
+use platoon_shared::runlog::{Event, RunLog, SolveStatus};
+use serde::Serialize;
+
+/// Wire size (bytes) of one model-based-communication packet for horizon `horizon` and
+/// GP window `window`: sender (u32, 4) + send tick (u64, 8) + the N planned accelerations
+/// (f64 each, 8 N) + the 3 GP hyper-parameters (f64, 24) + the W (time, speed) samples
+/// (two f64 each, 16 W) + a format version (u32, 4), i.e. 40 + 8 N + 16 W; 176 bytes for
+/// N = 7, W = 5. This is the payload of a fixed binary layout, not counting any transport
+/// framing.
+pub fn mbc_packet_bytes(horizon: usize, window: usize) -> u64 {
+    let (n, w) = (horizon as u64, window as u64);
+    4 + 8 + 8 * n + 3 * 8 + 16 * w + 4
+}
+
+/// One collision episode.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Collision {
+    /// Tick of the first record of the episode (gap < 0 after its update).
+    pub tick: u64,
+    /// The vehicle behind (1-based follower index = vehicle index).
+    pub follower: u32,
+    /// Follower speed minus predecessor speed at that tick (m/s).
+    pub rel_speed: f64,
+}
+
+/// What one follower did.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FollowerMetrics {
+    /// The follower (1-based; vehicle index).
+    pub follower: u32,
+    /// Smallest gap over the records (m).
+    pub min_gap: Option<f64>,
+    /// Tick of the record with the smallest gap (the first one on a tie).
+    pub min_gap_tick: Option<u64>,
+    /// Collision episodes behind this follower's predecessor.
+    pub collisions: u64,
+    /// Records whose applied mode was 1 (emergency braking).
+    pub emergency_ticks: u64,
+    /// `emergency_ticks / ticks`.
+    pub emergency_fraction: Option<f64>,
+    /// ‖e_i‖₂ = sqrt(ts Σ e_i(t)²) of the spacing error (m·s^½).
+    pub spacing_error_l2: Option<f64>,
+    /// ‖e_i‖∞ = max |e_i(t)| of the spacing error (m).
+    pub spacing_error_linf: Option<f64>,
+    /// ‖e_i‖₂ / ‖e_{i−1}‖₂ (followers ≥ 2; `None` for the first or a zero denominator).
+    pub ratio_l2: Option<f64>,
+    /// ‖e_i‖∞ / ‖e_{i−1}‖∞ (followers ≥ 2; `None` for the first or a zero denominator).
+    pub ratio_linf: Option<f64>,
+}
+
+/// Comfort of one vehicle.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct VehicleMetrics {
+    /// The vehicle (0 = leader).
+    pub vehicle: u32,
+    /// sqrt(mean a²) (m/s²).
+    pub rms_accel: Option<f64>,
+    /// sqrt(mean j²), j = Δa / ts between consecutive records (m/s³).
+    pub rms_jerk: Option<f64>,
+}
+
+/// The string's worst amplification of the spacing error.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StringStability {
+    /// Largest defined `ratio_l2` over the followers.
+    pub max_ratio_l2: Option<f64>,
+    /// Largest defined `ratio_linf` over the followers.
+    pub max_ratio_linf: Option<f64>,
+}
+
+/// The channel's load and losses.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ChannelMetrics {
+    /// Delivery decisions (scheduled sender → receiver pairs).
+    pub packets_scheduled: u64,
+    /// Scheduled packets that arrived.
+    pub packets_delivered: u64,
+    /// `1 − delivered / scheduled`.
+    pub loss_rate: Option<f64>,
+    /// Delivered packets per simulated second.
+    pub packets_per_s: Option<f64>,
+    /// Wire size of one MBC packet ([`mbc_packet_bytes`]).
+    pub packet_bytes: u64,
+    /// `packets_per_s · packet_bytes`.
+    pub bytes_per_s: Option<f64>,
+}
+
+/// Solve-time percentiles (microseconds).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SolveTimes {
+    /// Vehicle-ticks counted (status not `Watchdog`).
+    pub samples: u64,
+    /// Median (nearest rank).
+    pub p50: Option<f64>,
+    /// 99th percentile (nearest rank).
+    pub p99: Option<f64>,
+    /// Maximum.
+    pub max: Option<f64>,
+}
+
+impl SolveTimes {
+    /// Nearest-rank percentiles of the finite `values`.
+    pub fn of(values: &[f64]) -> Self {
+        let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+        v.sort_by(f64::total_cmp);
+        let at = |q: f64| {
+            let rank = (v.len() as f64 * q).ceil() as usize;
+            v.get(rank.clamp(1, v.len().max(1)) - 1).copied()
+        };
+        Self {
+            samples: v.len() as u64,
+            p50: at(0.5),
+            p99: at(0.99),
+            max: v.last().copied(),
+        }
+    }
+}
+
+/// Everything `platoon report` computes about a run (serialised by `--json`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Metrics {
+    /// Run id (header).
+    pub run_id: String,
+    /// `sim` or `run` (header).
+    pub source: String,
+    /// The followers' controller (config).
+    pub controller: String,
+    /// Vehicles, leader included (header).
+    pub vehicles: u32,
+    /// Seed of the run (header: a `--seed` override is recorded there).
+    pub seed: u64,
+    /// Time gap tau (s, config).
+    pub tau: f64,
+    /// Sampling time (s).
+    pub ts: f64,
+    /// Communication period t_c (s, config).
+    pub comm_period: f64,
+    /// P = round(t_c / ts) (ticks).
+    pub comm_period_ticks: u64,
+    /// Loss probability of a scheduled delivery (config).
+    pub loss: f64,
+    /// Records read (complete ticks).
+    pub ticks: u64,
+    /// Ticks the run was asked for (header).
+    pub ticks_planned: u64,
+    /// `ticks · ts` (s).
+    pub duration_s: f64,
+    /// The log has no footer: the run was cut off.
+    pub truncated: bool,
+    /// The footer's trajectory digest (checked by the reader), if the log was closed.
+    pub trajectory_digest: Option<String>,
+    /// One entry per follower (vehicles 1..).
+    pub followers: Vec<FollowerMetrics>,
+    /// Every collision episode, in tick order.
+    pub collisions: Vec<Collision>,
+    /// One entry per vehicle (leader first).
+    pub per_vehicle: Vec<VehicleMetrics>,
+    /// Maximum spacing-error ratios.
+    pub string_stability: StringStability,
+    /// Channel load.
+    pub channel: ChannelMetrics,
+    /// Solve times of the vehicle-ticks that solved.
+    pub solve_time_us: SolveTimes,
+    /// Vehicle-ticks decided by the fallback.
+    pub fallbacks: u64,
+    /// Vehicle-ticks that applied a budget-exhausted incumbent.
+    pub budget_exhausted: u64,
+    /// Vehicle-ticks driven by the actuator watchdog.
+    pub watchdog_ticks: u64,
+    /// `DeadlineMiss` events.
+    pub deadline_misses: u64,
+    /// `PacketRejected` events.
+    pub packets_rejected: u64,
+    /// `AgentRestart` events.
+    pub agent_restarts: u64,
+    /// `Collision` events as logged (compare with `collisions`).
+    pub collision_events: u64,
+}
+
+/// The sampling time to use: the header's if usable, else the config's.
+pub(crate) fn sampling_time(log: &RunLog, cfg: &ScenarioConfig) -> f64 {
+    if log.header.ts.is_finite() && log.header.ts > 0.0 {
+        log.header.ts
+    } else {
+        cfg.ts
+    }
+}
+
+fn ratio(num: Option<f64>, den: Option<f64>) -> Option<f64> {
+    match (num, den) {
+        (Some(n), Some(d)) if d != 0.0 => Some(n / d).filter(|r| r.is_finite()),
+        _ => None,
+    }
+}
+
+fn max_defined(values: impl Iterator<Item = Option<f64>>) -> Option<f64> {
+    values
+        .flatten()
+        .fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.max(x))))
+}
+
+impl Metrics {
+    /// Computes the metrics of `log`, whose header's config text parsed to `cfg`.
+    ///
+    /// Never panics: a record with fewer vehicles than the header, or a follower without
+    /// a gap, simply contributes no sample (`super::report` rejects such logs first).
+    pub fn compute(log: &RunLog, cfg: &ScenarioConfig) -> Metrics {
+        let header = &log.header;
+        let n = header.vehicles as usize;
+        let ts = sampling_time(log, cfg);
+        let ticks = log.ticks.len() as u64;
+        let duration_s = ticks as f64 * ts;
+
+        // Per vehicle: comfort.
+        let per_vehicle = (0..n)
+            .map(|i| {
+                let accel: Vec<f64> = log
+                    .ticks
+                    .iter()
+                    .filter_map(|r| r.vehicles.get(i).map(|v| v.accel))
+                    .collect();
+                let rms = |xs: &[f64]| -> Option<f64> {
+                    (!xs.is_empty())
+                        .then(|| (xs.iter().map(|x| x * x).sum::<f64>() / xs.len() as f64).sqrt())
+                };
+                let jerk: Vec<f64> = accel.windows(2).map(|w| (w[1] - w[0]) / ts).collect();
+                VehicleMetrics {
+                    vehicle: i as u32,
+                    rms_accel: rms(&accel),
+                    rms_jerk: rms(&jerk),
+                }
+            })
+            .collect::<Vec<_>>();
+
+        // Per follower: safety and spacing error.
+        let mut collisions = Vec::new();
+        let mut followers: Vec<FollowerMetrics> = Vec::with_capacity(n.saturating_sub(1));
+        for i in 1..n {
+            let mut min_gap: Option<(f64, u64)> = None;
+            let mut emergency_ticks = 0u64;
+            let mut sum_sq = 0.0;
+            let mut linf: Option<f64> = None;
+            let mut in_collision = false;
+            let mut count = 0u64;
+            for r in &log.ticks {
+                let Some(v) = r.vehicles.get(i) else {
+                    in_collision = false;
+                    continue;
+                };
+                emergency_ticks += u64::from(v.mode == 1);
+                let Some(gap) = v.gap else {
+                    in_collision = false;
+                    continue;
+                };
+                if min_gap.is_none_or(|(g, _)| gap < g) {
+                    min_gap = Some((gap, r.tick));
+                }
+                let e = gap - (cfg.tau * v.speed + cfg.vehicle.d_standstill);
+                sum_sq += e * e;
+                linf = Some(linf.map_or(e.abs(), |m: f64| m.max(e.abs())));
+                if gap < 0.0 {
+                    if !in_collision {
+                        let pred_speed = r.vehicles.get(i - 1).map_or(0.0, |p| p.speed);
+                        collisions.push(Collision {
+                            tick: r.tick,
+                            follower: i as u32,
+                            rel_speed: v.speed - pred_speed,
+                        });
+                        count += 1;
+                    }
+                    in_collision = true;
+                } else {
+                    in_collision = false;
+                }
+            }
+            let l2 = linf.map(|_| (ts * sum_sq).sqrt());
+            let (ratio_l2, ratio_linf) = match followers.last() {
+                Some(prev) => (
+                    ratio(l2, prev.spacing_error_l2),
+                    ratio(linf, prev.spacing_error_linf),
+                ),
+                None => (None, None),
+            };
+            followers.push(FollowerMetrics {
+                follower: i as u32,
+                min_gap: min_gap.map(|(g, _)| g),
+                min_gap_tick: min_gap.map(|(_, t)| t),
+                collisions: count,
+                emergency_ticks,
+                emergency_fraction: (ticks > 0).then(|| emergency_ticks as f64 / ticks as f64),
+                spacing_error_l2: l2,
+                spacing_error_linf: linf,
+                ratio_l2,
+                ratio_linf,
+            });
+        }
+        collisions.sort_by_key(|c| (c.tick, c.follower));
+        let string_stability = StringStability {
+            max_ratio_l2: max_defined(followers.iter().map(|f| f.ratio_l2)),
+            max_ratio_linf: max_defined(followers.iter().map(|f| f.ratio_linf)),
+        };
+
+        // Channel, solver, events.
+        let (mut scheduled, mut delivered) = (0u64, 0u64);
+        let mut solve_times = Vec::new();
+        let (mut fallbacks, mut budget_exhausted, mut watchdog_ticks) = (0u64, 0u64, 0u64);
+        let (mut deadline_misses, mut packets_rejected) = (0u64, 0u64);
+        let (mut agent_restarts, mut collision_events) = (0u64, 0u64);
+        for r in &log.ticks {
+            scheduled += r.deliveries.len() as u64;
+            delivered += r.deliveries.iter().filter(|d| d.delivered).count() as u64;
+            for v in &r.vehicles {
+                match v.status {
+                    SolveStatus::Watchdog => watchdog_ticks += 1,
+                    status => {
+                        solve_times.push(v.solve_time_us);
+                        fallbacks += u64::from(status == SolveStatus::Fallback);
+                        budget_exhausted += u64::from(status == SolveStatus::BudgetExhausted);
+                    }
+                }
+            }
+            for e in &r.events {
+                match e {
+                    Event::Collision { .. } => collision_events += 1,
+                    Event::DeadlineMiss { .. } => deadline_misses += 1,
+                    Event::PacketRejected { .. } => packets_rejected += 1,
+                    Event::AgentRestart { .. } => agent_restarts += 1,
+                    Event::Note { .. } => {}
+                }
+            }
+        }
+        let packet_bytes = mbc_packet_bytes(cfg.horizon, cfg.gp.window);
+        let packets_per_s = (duration_s > 0.0).then(|| delivered as f64 / duration_s);
+        let channel = ChannelMetrics {
+            packets_scheduled: scheduled,
+            packets_delivered: delivered,
+            loss_rate: (scheduled > 0).then(|| 1.0 - delivered as f64 / scheduled as f64),
+            packets_per_s,
+            packet_bytes,
+            bytes_per_s: packets_per_s.map(|p| p * packet_bytes as f64),
+        };
+
+        Metrics {
+            run_id: header.run_id.clone(),
+            source: header.source.clone(),
+            controller: cfg.controller.name().to_string(),
+            vehicles: header.vehicles,
+            seed: header.seed,
+            tau: cfg.tau,
+            ts,
+            comm_period: cfg.comm_period,
+            comm_period_ticks: ((cfg.comm_period / ts).round() as u64).max(1),
+            loss: cfg.loss,
+            ticks,
+            ticks_planned: header.ticks_planned,
+            duration_s,
+            truncated: log.truncated,
+            trajectory_digest: log.footer.as_ref().map(|f| f.digest.clone()),
+            followers,
+            collisions,
+            per_vehicle,
+            string_stability,
+            channel,
+            solve_time_us: SolveTimes::of(&solve_times),
+            fallbacks,
+            budget_exhausted,
+            watchdog_ticks,
+            deadline_misses,
+            packets_rejected,
+            agent_restarts,
+            collision_events,
+        }
+    }
+
+    /// The human-readable report: a scenario line, a per-vehicle table, then the string,
+    /// channel and solver lines. `-` marks a value without samples.
+    pub fn table(&self) -> String {
+        fn opt(x: Option<f64>, decimals: usize) -> String {
+            x.map_or_else(|| "-".to_string(), |x| format!("{x:.decimals$}"))
+        }
+        let mut out = String::new();
+        let push = |out: &mut String, line: String| {
+            out.push_str(&line);
+            out.push('\n');
+        };
+        push(
+            &mut out,
+            format!(
+                "run {} ({})  controller {}  {} vehicles  tau {} s  ts {} s  comm period {} s (P = {})  loss {}  seed {}",
+                self.run_id,
+                self.source,
+                self.controller,
+                self.vehicles,
+                self.tau,
+                self.ts,
+                self.comm_period,
+                self.comm_period_ticks,
+                self.loss,
+                self.seed
+            ),
+        );
+        push(
+            &mut out,
+            format!(
+                "{} ticks ({:.1} s simulated) of {} planned{}",
+                self.ticks,
+                self.duration_s,
+                self.ticks_planned,
+                if self.truncated {
+                    "  [TRUNCATED: no footer, complete ticks only]"
+                } else {
+                    ""
+                }
+            ),
+        );
+        push(
+            &mut out,
+            format!(
+                "{:>7}  {:>11}  {:>9}  {:>10}  {:>9}  {:>10}  {:>10}  {:>8}  {:>10}  {:>10}",
+                "vehicle",
+                "min gap [m]",
+                "collision",
+                "emergency",
+                "rms a",
+                "rms jerk",
+                "|e|_2",
+                "|e|_inf",
+                "ratio L2",
+                "ratio Linf"
+            )
+            .trim_end()
+            .to_string(),
+        );
+        push(
+            &mut out,
+            format!(
+                "{:>7}  {:>11}  {:>9}  {:>10}  {:>9}  {:>10}  {:>10}  {:>8}",
+                "", "", "episodes", "fraction", "[m/s^2]", "[m/s^3]", "[m s^0.5]", "[m]"
+            )
+            .trim_end()
+            .to_string(),
+        );
+        for v in &self.per_vehicle {
+            let f = (v.vehicle as usize)
+                .checked_sub(1)
+                .and_then(|k| self.followers.get(k));
+            let name = if v.vehicle == 0 {
+                "0 lead".to_string()
+            } else {
+                v.vehicle.to_string()
+            };
+            let line = format!(
+                "{:>7}  {:>11}  {:>9}  {:>10}  {:>9}  {:>10}  {:>10}  {:>8}  {:>10}  {:>10}",
+                name,
+                f.map_or("-".into(), |f| opt(f.min_gap, 3)),
+                f.map_or("-".into(), |f| f.collisions.to_string()),
+                f.map_or("-".into(), |f| opt(f.emergency_fraction, 3)),
+                opt(v.rms_accel, 3),
+                opt(v.rms_jerk, 3),
+                f.map_or("-".into(), |f| opt(f.spacing_error_l2, 3)),
+                f.map_or("-".into(), |f| opt(f.spacing_error_linf, 3)),
+                f.map_or("-".into(), |f| opt(f.ratio_l2, 3)),
+                f.map_or("-".into(), |f| opt(f.ratio_linf, 3)),
+            );
+            push(&mut out, line);
+        }
+        push(
+            &mut out,
+            format!(
+                "string stability (spacing error e = d - (tau v + d_s), ratio |e_i|/|e_i-1|, <= 1 attenuates): max ratio L2 {}  Linf {}",
+                opt(self.string_stability.max_ratio_l2, 3),
+                opt(self.string_stability.max_ratio_linf, 3)
+            ),
+        );
+        if self.collisions.is_empty() {
+            push(&mut out, "collisions: none".to_string());
+        } else {
+            let list: Vec<String> = self
+                .collisions
+                .iter()
+                .map(|c| {
+                    format!(
+                        "tick {} follower {} rel speed {:.2} m/s",
+                        c.tick, c.follower, c.rel_speed
+                    )
+                })
+                .collect();
+            push(
+                &mut out,
+                format!(
+                    "collisions ({}): {}",
+                    self.collisions.len(),
+                    list.join("; ")
+                ),
+            );
+        }
+        let c = &self.channel;
+        push(
+            &mut out,
+            format!(
+                "channel: {} scheduled, {} delivered, loss rate {}, {} packets/s, {} B/s ({} B per packet)",
+                c.packets_scheduled,
+                c.packets_delivered,
+                opt(c.loss_rate, 3),
+                opt(c.packets_per_s, 2),
+                opt(c.bytes_per_s, 1),
+                c.packet_bytes
+            ),
+        );
+        let s = &self.solve_time_us;
+        push(
+            &mut out,
+            format!(
+                "solve time [us] over {} solves: p50 {}  p99 {}  max {}",
+                s.samples,
+                opt(s.p50, 0),
+                opt(s.p99, 0),
+                opt(s.max, 0)
+            ),
+        );
+        push(
+            &mut out,
+            format!(
+                "fallbacks {}  budget exhausted {}  watchdog ticks {}  deadline misses {}  packets rejected {}  agent restarts {}",
+                self.fallbacks,
+                self.budget_exhausted,
+                self.watchdog_ticks,
+                self.deadline_misses,
+                self.packets_rejected,
+                self.agent_restarts
+            ),
+        );
+        if self.collision_events != self.collisions.len() as u64 {
+            push(
+                &mut out,
+                format!(
+                    "note: the log records {} collision events, the gaps show {} episodes",
+                    self.collision_events,
+                    self.collisions.len()
+                ),
+            );
+        }
+        push(
+            &mut out,
+            format!(
+                "trajectory digest {}",
+                self.trajectory_digest.as_deref().unwrap_or("- (no footer)")
+            ),
+        );
+        out
+    }
+}

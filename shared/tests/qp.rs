@@ -1,0 +1,1139 @@
+//! Tests of the dual active-set QP solver (`platoon_shared::qp`) against clarabel, the
+//! KKT conditions, warm starts in the branch-and-bound pattern, degenerate cases, the
+//! cut-off, bad inputs and determinism.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+use platoon_shared::qp::{
+    ActiveSetSolver, QpOptions, QpProblem, QpSetupError, QpSolution, QpStatus,
+};
+use proptest::prelude::*;
+
+// ---------------------------------------------------------------------------------
+// Deterministic generators
+// ---------------------------------------------------------------------------------
+
+/// SplitMix64.
+struct Rng(u64);
+
+impl Rng {
+    fn new(seed: u64) -> Self {
+        Self(seed)
+    }
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [0, 1).
+    fn unif(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.unif()
+    }
+    fn below(&mut self, k: usize) -> usize {
+        (self.next_u64() % k as u64) as usize
+    }
+    fn chance(&mut self, p: f64) -> bool {
+        self.unif() < p
+    }
+    /// Roughly standard normal (sum of 4 uniforms, rescaled).
+    fn normal(&mut self) -> f64 {
+        let s: f64 = (0..4).map(|_| self.unif()).sum();
+        (s - 2.0) * 3.0_f64.sqrt()
+    }
+}
+
+/// One test instance: the problem, its right-hand side, and where its bound rows are.
+#[derive(Clone)]
+struct Instance {
+    problem: QpProblem,
+    b: Vec<f64>,
+    /// `(variable, lower-bound row, upper-bound row)`.
+    bounds: Vec<(usize, usize, usize)>,
+    label: String,
+}
+
+/// Knobs of [`generate`].
+#[derive(Clone, Copy)]
+struct Shape {
+    n: usize,
+    n_eq: usize,
+    n_general: usize,
+    n_bounded: usize,
+    /// Right-hand sides are pushed by up to this (times the row norm) past the
+    /// feasible point: > 0 may make the instance infeasible.
+    push: f64,
+}
+
+fn spd(rng: &mut Rng, n: usize) -> Vec<f64> {
+    let mut mm = vec![0.0; n * n];
+    for v in mm.iter_mut() {
+        *v = rng.normal() / (n as f64).sqrt();
+    }
+    let delta = rng.range(0.05, 1.0);
+    let mut h = vec![0.0; n * n];
+    for i in 0..n {
+        for j in 0..n {
+            let s: f64 = (0..n).map(|k| mm[i * n + k] * mm[j * n + k]).sum();
+            h[i * n + j] = s + if i == j { delta } else { 0.0 };
+        }
+    }
+    h
+}
+
+fn random_row(rng: &mut Rng, n: usize) -> Vec<f64> {
+    let scale = 10f64.powf(rng.range(-1.5, 1.5));
+    let sparse = rng.chance(0.3);
+    (0..n)
+        .map(|_| {
+            if sparse && rng.chance(0.7) {
+                0.0
+            } else {
+                scale * rng.normal()
+            }
+        })
+        .collect()
+}
+
+fn dotv(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn norm(a: &[f64]) -> f64 {
+    dotv(a, a).sqrt()
+}
+
+/// A random strictly convex QP, feasible at a random point `zf` unless `push > 0`.
+fn generate(rng: &mut Rng, shape: Shape, label: &str) -> Instance {
+    let n = shape.n;
+    let h = spd(rng, n);
+    let zf: Vec<f64> = (0..n).map(|_| rng.range(-2.0, 2.0)).collect();
+    // The unconstrained minimiser lies far from zf, so that constraints bind.
+    let target: Vec<f64> = (0..n).map(|_| 4.0 * rng.normal()).collect();
+    let g: Vec<f64> = (0..n)
+        .map(|i| -(0..n).map(|j| h[i * n + j] * target[j]).sum::<f64>())
+        .collect();
+    let mut rows: Vec<Vec<f64>> = Vec::new();
+    let mut b = Vec::new();
+    for _ in 0..shape.n_eq {
+        let a = random_row(rng, n);
+        b.push(dotv(&a, &zf));
+        rows.push(a);
+    }
+    let mut bounds = Vec::new();
+    let mut order: Vec<usize> = (0..n).collect();
+    for k in 0..n {
+        let j = k + rng.below(n - k);
+        order.swap(k, j);
+    }
+    for &j in order.iter().take(shape.n_bounded.min(n)) {
+        let mut e = vec![0.0; n];
+        e[j] = 1.0;
+        let lo = zf[j] - rng.range(0.0, 1.5);
+        let hi = zf[j] + rng.range(0.0, 1.5);
+        bounds.push((j, b.len(), b.len() + 1));
+        rows.push(e.clone());
+        b.push(lo);
+        rows.push(e.iter().map(|v| -v).collect());
+        b.push(-hi);
+    }
+    for _ in 0..shape.n_general {
+        let a = random_row(rng, n);
+        let nrm = norm(&a);
+        let slack = if rng.chance(0.15) {
+            0.0
+        } else {
+            rng.range(0.0, 1.0) * nrm
+        };
+        let push = if shape.push > 0.0 {
+            rng.range(0.0, shape.push) * nrm
+        } else {
+            0.0
+        };
+        b.push(dotv(&a, &zf) - slack + push);
+        rows.push(a);
+    }
+    let m = rows.len();
+    Instance {
+        problem: QpProblem {
+            n,
+            h,
+            g,
+            a: rows.concat(),
+            m,
+            n_eq: shape.n_eq,
+        },
+        b,
+        bounds,
+        label: label.to_string(),
+    }
+}
+
+/// Appends inequality rows `a'z >= rhs` to an instance.
+fn with_rows(mut inst: Instance, extra: &[(Vec<f64>, f64)], label: &str) -> Instance {
+    for (a, rhs) in extra {
+        inst.problem.a.extend_from_slice(a);
+        inst.b.push(*rhs);
+        inst.problem.m += 1;
+    }
+    inst.label = label.to_string();
+    inst
+}
+
+/// Inserts equality rows (before the inequalities, after the existing equalities).
+fn with_equalities(mut inst: Instance, extra: &[(Vec<f64>, f64)], label: &str) -> Instance {
+    let n = inst.problem.n;
+    let at = inst.problem.n_eq;
+    for (k, (a, rhs)) in extra.iter().enumerate() {
+        let pos = at + k;
+        inst.problem
+            .a
+            .splice(pos * n..pos * n, a.iter().copied());
+        inst.b.insert(pos, *rhs);
+    }
+    inst.problem.m += extra.len();
+    inst.problem.n_eq += extra.len();
+    for bd in inst.bounds.iter_mut() {
+        bd.1 += extra.len();
+        bd.2 += extra.len();
+    }
+    inst.label = label.to_string();
+    inst
+}
+
+fn unit(n: usize, j: usize, s: f64) -> Vec<f64> {
+    let mut e = vec![0.0; n];
+    e[j] = s;
+    e
+}
+
+/// The corpus compared with clarabel: feasible, maybe-infeasible and explicitly
+/// infeasible instances of many shapes.
+fn corpus() -> Vec<Instance> {
+    let mut rng = Rng::new(0x5EED_0001);
+    let mut out = Vec::new();
+    for k in 0..240 {
+        let n = 2 + rng.below(49);
+        let n_eq = if rng.chance(0.35) { rng.below(n / 2 + 1) } else { 0 };
+        let n_bounded = if rng.chance(0.6) { rng.below(n + 1) } else { 0 };
+        let n_general = rng.below((200 - 2 * n_bounded).min(200) + 1);
+        let push = if k % 5 == 4 { rng.range(0.05, 1.0) } else { 0.0 };
+        let shape = Shape {
+            n,
+            n_eq,
+            n_general,
+            n_bounded,
+            push,
+        };
+        out.push(generate(&mut rng, shape, &format!("random#{k}")));
+    }
+    // Explicitly infeasible: z_j >= 1 and z_j <= 0 mixed into other rows.
+    for k in 0..30 {
+        let n = 2 + rng.below(30);
+        let shape = Shape {
+            n,
+            n_eq: rng.below(n / 3 + 1),
+            n_general: rng.below(60),
+            n_bounded: rng.below(n + 1),
+            push: 0.0,
+        };
+        let inst = generate(&mut rng, shape, "");
+        let j = rng.below(n);
+        let s = 10f64.powf(rng.range(-1.0, 1.0));
+        let rows = [(unit(n, j, s), s), (unit(n, j, -2.0 * s), 0.0)];
+        out.push(with_rows(inst, &rows, &format!("box-infeasible#{k}")));
+    }
+    // Infeasible combination: a'z >= 1, c'z >= 1, (a + c)'z <= 1.
+    for k in 0..15 {
+        let n = 3 + rng.below(20);
+        let shape = Shape {
+            n,
+            n_eq: 0,
+            n_general: rng.below(40),
+            n_bounded: 0,
+            push: 0.0,
+        };
+        let inst = generate(&mut rng, shape, "");
+        let a = random_row(&mut rng, n);
+        let c = random_row(&mut rng, n);
+        let sum: Vec<f64> = a.iter().zip(&c).map(|(x, y)| -(x + y)).collect();
+        let (na, nc) = (norm(&a), norm(&c));
+        let rows = [(a, na), (c, nc), (sum, -0.5 * (na + nc))];
+        out.push(with_rows(inst, &rows, &format!("combination-infeasible#{k}")));
+    }
+    // Inconsistent equalities: a'z = 1 and 2a'z = 3; or a3 = a1 + a2 with a wrong rhs.
+    for k in 0..20 {
+        let n = 3 + rng.below(25);
+        let shape = Shape {
+            n,
+            n_eq: rng.below(n / 3 + 1),
+            n_general: rng.below(50),
+            n_bounded: rng.below(n + 1),
+            push: 0.0,
+        };
+        let inst = generate(&mut rng, shape, "");
+        let a1 = random_row(&mut rng, n);
+        let a2 = random_row(&mut rng, n);
+        let extra = if k % 2 == 0 {
+            let twice: Vec<f64> = a1.iter().map(|v| 2.0 * v).collect();
+            vec![(a1, 1.0), (twice, 3.0)]
+        } else {
+            let sum: Vec<f64> = a1.iter().zip(&a2).map(|(x, y)| x + y).collect();
+            vec![(a1, 1.0), (a2, -1.0), (sum, 0.5)]
+        };
+        out.push(with_equalities(inst, &extra, &format!("equality-infeasible#{k}")));
+    }
+    // Redundant but consistent equalities.
+    for k in 0..15 {
+        let n = 3 + rng.below(25);
+        let shape = Shape {
+            n,
+            n_eq: rng.below(n / 3 + 1),
+            n_general: rng.below(80),
+            n_bounded: rng.below(n + 1),
+            push: 0.0,
+        };
+        let inst = generate(&mut rng, shape, "");
+        let a1 = random_row(&mut rng, n);
+        let a2 = random_row(&mut rng, n);
+        let sum: Vec<f64> = a1.iter().zip(&a2).map(|(x, y)| 0.5 * x - 3.0 * y).collect();
+        let extra = vec![(a1, 0.25), (a2, -0.5), (sum, 0.125 + 1.5)];
+        out.push(with_equalities(inst, &extra, &format!("equality-redundant#{k}")));
+    }
+    out
+}
+
+// ---------------------------------------------------------------------------------
+// Reference and checks
+// ---------------------------------------------------------------------------------
+
+enum Reference {
+    Solved { z: Vec<f64>, objective: f64 },
+    Infeasible,
+    Unclear(SolverStatus),
+}
+
+fn clarabel_solve(p: &QpProblem, b: &[f64]) -> Reference {
+    let n = p.n;
+    let (mut pi, mut pj, mut pv) = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..n {
+        for j in i..n {
+            let v = 0.5 * (p.h[i * n + j] + p.h[j * n + i]);
+            if v != 0.0 {
+                pi.push(i);
+                pj.push(j);
+                pv.push(v);
+            }
+        }
+    }
+    let pm = CscMatrix::new_from_triplets(n, n, pi, pj, pv);
+    let (mut ai, mut aj, mut av) = (Vec::new(), Vec::new(), Vec::new());
+    let mut rhs = Vec::with_capacity(p.m);
+    for i in 0..p.m {
+        let sign = if i < p.n_eq { 1.0 } else { -1.0 };
+        for j in 0..n {
+            let v = p.a[i * n + j];
+            if v != 0.0 {
+                ai.push(i);
+                aj.push(j);
+                av.push(sign * v);
+            }
+        }
+        rhs.push(sign * b[i]);
+    }
+    let am = CscMatrix::new_from_triplets(p.m, n, ai, aj, av);
+    let mut cones = Vec::new();
+    if p.n_eq > 0 {
+        cones.push(SupportedConeT::ZeroConeT(p.n_eq));
+    }
+    if p.m > p.n_eq {
+        cones.push(SupportedConeT::NonnegativeConeT(p.m - p.n_eq));
+    }
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .max_iter(500)
+        .tol_gap_abs(1e-10)
+        .tol_gap_rel(1e-10)
+        .tol_feas(1e-10)
+        .tol_infeas_abs(1e-10)
+        .tol_infeas_rel(1e-10)
+        .tol_ktratio(1e-8)
+        .build()
+        .unwrap();
+    let Ok(mut solver) = DefaultSolver::new(&pm, &p.g, &am, &rhs, &cones, settings) else {
+        return Reference::Unclear(SolverStatus::Unsolved);
+    };
+    solver.solve();
+    let sol = &solver.solution;
+    match sol.status {
+        SolverStatus::Solved => Reference::Solved {
+            z: sol.x.clone(),
+            objective: sol.obj_val,
+        },
+        SolverStatus::PrimalInfeasible => Reference::Infeasible,
+        other => Reference::Unclear(other),
+    }
+}
+
+fn options(p: &QpProblem) -> QpOptions {
+    QpOptions::for_size(p.n, p.m)
+}
+
+fn solver(p: &QpProblem) -> ActiveSetSolver {
+    ActiveSetSolver::new(p.clone()).expect("valid problem")
+}
+
+fn inf_norm(v: &[f64]) -> f64 {
+    v.iter().fold(0.0_f64, |s, x| s.max(x.abs()))
+}
+
+fn objective(p: &QpProblem, z: &[f64]) -> f64 {
+    let n = p.n;
+    let mut s = 0.0;
+    for i in 0..n {
+        s += p.g[i] * z[i];
+        for j in 0..n {
+            s += 0.5 * z[i] * p.h[i * n + j] * z[j];
+        }
+    }
+    s
+}
+
+/// Asserts the KKT conditions of an `Optimal` solution.
+fn check_kkt(p: &QpProblem, b: &[f64], sol: &QpSolution, what: &str) {
+    let n = p.n;
+    assert_eq!(sol.status, QpStatus::Optimal, "{what}");
+    assert_eq!(sol.z.len(), n);
+    assert_eq!(sol.active.len(), sol.multipliers.len(), "{what}");
+    let row = |i: usize| &p.a[i * n..(i + 1) * n];
+    // Primal feasibility, relative to the row's scale.
+    for i in 0..p.m {
+        let r = dotv(row(i), &sol.z) - b[i];
+        let scale = norm(row(i)).max(b[i].abs()).max(1e-300);
+        if i < p.n_eq {
+            assert!(r.abs() <= 1e-8 * scale.max(1.0), "{what}: equality {i} residual {r}");
+        } else {
+            assert!(r >= -1e-8 * scale.max(1.0), "{what}: row {i} violated by {r}");
+        }
+    }
+    // Active list: distinct, equalities first.
+    let mut seen = vec![false; p.m];
+    let mut past_eq = false;
+    for &i in &sol.active {
+        assert!(i < p.m && !seen[i], "{what}: bad active list {:?}", sol.active);
+        seen[i] = true;
+        if i >= p.n_eq {
+            past_eq = true;
+        } else {
+            assert!(!past_eq, "{what}: equality after inequality in {:?}", sol.active);
+        }
+    }
+    // Dual feasibility and complementarity.
+    for (&i, &u) in sol.active.iter().zip(&sol.multipliers) {
+        assert!(u.is_finite(), "{what}");
+        if i >= p.n_eq {
+            assert!(u >= -1e-10, "{what}: multiplier of row {i} is {u}");
+        }
+        let r = dotv(row(i), &sol.z) - b[i];
+        let scale = 1.0_f64.max(u.abs() * norm(row(i)).max(b[i].abs()));
+        assert!((u * r).abs() <= 1e-8 * scale, "{what}: complementarity {i}: {u} * {r}");
+    }
+    // Stationarity: H z + g = A_W' u.
+    let mut resid: Vec<f64> = (0..n)
+        .map(|i| dotv(&p.h[i * n..(i + 1) * n], &sol.z) + p.g[i])
+        .collect();
+    let scale = 1.0_f64.max(inf_norm(&resid)).max(inf_norm(&p.g));
+    for (&i, &u) in sol.active.iter().zip(&sol.multipliers) {
+        for (r, a) in resid.iter_mut().zip(row(i)) {
+            *r -= u * a;
+        }
+    }
+    let worst = inf_norm(&resid);
+    assert!(worst <= 1e-8 * scale, "{what}: stationarity residual {worst} (scale {scale})");
+    // The reported objective is the objective at z.
+    let f = objective(p, &sol.z);
+    assert!((f - sol.objective).abs() <= 1e-9 * f.abs().max(1.0), "{what}");
+}
+
+fn assert_close_z(a: &[f64], b: &[f64], tol: f64, what: &str) {
+    let scale = inf_norm(b).max(1.0);
+    let diff = a.iter().zip(b).fold(0.0_f64, |s, (x, y)| s.max((x - y).abs()));
+    assert!(diff <= tol * scale, "{what}: |dz| = {diff:e} (scale {scale})");
+}
+
+// ---------------------------------------------------------------------------------
+// Tests
+// ---------------------------------------------------------------------------------
+
+/// Status, objective and minimiser agree with clarabel on the whole corpus, and every
+/// optimal result passes the KKT check.
+#[test]
+fn random_corpus_matches_clarabel_and_kkt() {
+    let corpus = corpus();
+    assert!(corpus.len() >= 300);
+    let (mut optimal, mut infeasible, mut unclear) = (0, 0, 0);
+    for inst in &corpus {
+        let p = &inst.problem;
+        let mut s = solver(p);
+        let sol = s.solve(&inst.b, None, &options(p));
+        match clarabel_solve(p, &inst.b) {
+            Reference::Solved { z, objective } => {
+                optimal += 1;
+                assert_eq!(sol.status, QpStatus::Optimal, "{} (n {} m {})", inst.label, p.n, p.m);
+                check_kkt(p, &inst.b, &sol, &inst.label);
+                let rel = (sol.objective - objective).abs() / objective.abs().max(1.0);
+                assert!(rel <= 1e-8, "{}: objective {} vs {}", inst.label, sol.objective, objective);
+                assert_close_z(&sol.z, &z, 1e-6, &inst.label);
+            }
+            Reference::Infeasible => {
+                infeasible += 1;
+                assert_eq!(sol.status, QpStatus::Infeasible, "{}", inst.label);
+            }
+            Reference::Unclear(status) => {
+                unclear += 1;
+                eprintln!("{}: clarabel {:?}, ours {:?}", inst.label, status, sol.status);
+            }
+        }
+    }
+    eprintln!("corpus: {optimal} optimal, {infeasible} infeasible, {unclear} unclear");
+    assert!(optimal >= 200, "{optimal}");
+    assert!(infeasible >= 60, "{infeasible}");
+    assert!(unclear * 50 <= corpus.len(), "{unclear} unclear references");
+    for inst in corpus.iter().filter(|i| i.label.contains("-infeasible")) {
+        let mut s = solver(&inst.problem);
+        let sol = s.solve(&inst.b, None, &options(&inst.problem));
+        assert_eq!(sol.status, QpStatus::Infeasible, "{}", inst.label);
+    }
+}
+
+/// Warm start from the optimal active set of the same `b`: at most one step, same z.
+#[test]
+fn warm_start_from_own_optimum_is_immediate() {
+    let mut count = 0;
+    for inst in corpus() {
+        let p = &inst.problem;
+        let mut s = solver(p);
+        let cold = s.solve(&inst.b, None, &options(p));
+        if cold.status != QpStatus::Optimal {
+            continue;
+        }
+        count += 1;
+        let warm = s.solve(&inst.b, Some(&cold.active), &options(p));
+        assert_eq!(warm.status, QpStatus::Optimal, "{}", inst.label);
+        assert!(warm.warm_start_used);
+        assert!(warm.iterations <= 1, "{}: {} iterations", inst.label, warm.iterations);
+        assert_close_z(&warm.z, &cold.z, 1e-10, &inst.label);
+        check_kkt(p, &inst.b, &warm, &inst.label);
+    }
+    assert!(count >= 200);
+}
+
+/// The branch-and-bound pattern: solve, then tighten one variable's bound past its
+/// value (down branch and up branch) and warm start from the parent's active set.
+/// Same result as cold, fewer iterations over the corpus.
+#[test]
+fn warm_start_after_branching_matches_cold_with_fewer_iterations() {
+    let (mut cold_total, mut warm_total, mut children) = (0usize, 0usize, 0usize);
+    for inst in corpus() {
+        let p = &inst.problem;
+        if inst.bounds.is_empty() {
+            continue;
+        }
+        let mut s = solver(p);
+        let root = s.solve(&inst.b, None, &options(p));
+        if root.status != QpStatus::Optimal {
+            continue;
+        }
+        // Branch on the variable most interior to its box.
+        let &(j, lo_row, hi_row) = inst
+            .bounds
+            .iter()
+            .max_by(|x, y| {
+                let gap = |&(j, l, u): &(usize, usize, usize)| {
+                    (root.z[j] - inst.b[l]).min(-inst.b[u] - root.z[j])
+                };
+                gap(x).total_cmp(&gap(y))
+            })
+            .unwrap();
+        let (lo, hi) = (inst.b[lo_row], -inst.b[hi_row]);
+        let zj = root.z[j];
+        for branch in 0..2 {
+            let mut b = inst.b.clone();
+            if branch == 0 {
+                b[hi_row] = -(lo + 0.5 * (zj - lo)); // z_j <= a point below z_j
+            } else {
+                b[lo_row] = zj + 0.5 * (hi - zj); // z_j >= a point above z_j
+            }
+            let cold = s.solve(&b, None, &options(p));
+            let warm = s.solve(&b, Some(&root.active), &options(p));
+            assert!(warm.warm_start_used);
+            assert_eq!(cold.status, warm.status, "{} branch {branch}", inst.label);
+            let what = format!("{} branch {branch}", inst.label);
+            match clarabel_solve(p, &b) {
+                Reference::Solved { z, objective } => {
+                    assert_eq!(warm.status, QpStatus::Optimal, "{what}");
+                    check_kkt(p, &b, &warm, &what);
+                    let rel = (warm.objective - objective).abs() / objective.abs().max(1.0);
+                    assert!(rel <= 1e-8, "{what}");
+                    assert_close_z(&warm.z, &z, 1e-6, &what);
+                }
+                Reference::Infeasible => assert_eq!(warm.status, QpStatus::Infeasible, "{what}"),
+                Reference::Unclear(_) => {}
+            }
+            if warm.status == QpStatus::Optimal {
+                assert_close_z(&warm.z, &cold.z, 1e-8, &what);
+                let rel = (warm.objective - cold.objective).abs() / cold.objective.abs().max(1.0);
+                assert!(rel <= 1e-10, "{what}");
+            }
+            cold_total += cold.iterations;
+            warm_total += warm.iterations;
+            children += 1;
+        }
+    }
+    eprintln!("branching: {children} children, iterations cold {cold_total}, warm {warm_total}");
+    assert!(children >= 150, "{children}");
+    assert!(2 * warm_total < cold_total, "warm {warm_total} vs cold {cold_total}");
+}
+
+/// Random (valid) warm sets, including equalities, dependent rows and rows that are far
+/// from active, still give the cold result.
+#[test]
+fn arbitrary_warm_sets_give_the_cold_result() {
+    let mut rng = Rng::new(77);
+    let mut used = 0;
+    for inst in corpus().into_iter().step_by(2) {
+        let p = &inst.problem;
+        if p.m == 0 {
+            continue;
+        }
+        let mut s = solver(p);
+        let cold = s.solve(&inst.b, None, &options(p));
+        let mut warm: Vec<usize> = (0..p.m).filter(|_| rng.chance(0.3)).collect();
+        for k in (1..warm.len()).rev() {
+            let j = rng.below(k + 1);
+            warm.swap(k, j);
+        }
+        let sol = s.solve(&inst.b, Some(&warm), &options(p));
+        assert!(sol.warm_start_used);
+        assert_eq!(sol.status, cold.status, "{}", inst.label);
+        if cold.status == QpStatus::Optimal {
+            used += 1;
+            check_kkt(p, &inst.b, &sol, &inst.label);
+            assert_close_z(&sol.z, &cold.z, 1e-8, &inst.label);
+        }
+    }
+    assert!(used >= 100);
+}
+
+fn small_problem(n: usize, rows: &[(Vec<f64>, f64)], n_eq: usize) -> (QpProblem, Vec<f64>) {
+    let mut h = vec![0.0; n * n];
+    for i in 0..n {
+        h[i * n + i] = 1.0 + i as f64;
+        if i + 1 < n {
+            h[i * n + i + 1] = 0.3;
+            h[(i + 1) * n + i] = 0.3;
+        }
+    }
+    let g: Vec<f64> = (0..n).map(|i| -1.0 - (i % 3) as f64).collect();
+    let p = QpProblem {
+        n,
+        h,
+        g,
+        a: rows.iter().flat_map(|(a, _)| a.clone()).collect(),
+        m: rows.len(),
+        n_eq,
+    };
+    (p, rows.iter().map(|r| r.1).collect())
+}
+
+/// Solves a small problem, compares with clarabel and returns our solution.
+fn solve_checked(p: &QpProblem, b: &[f64], what: &str) -> QpSolution {
+    let mut s = solver(p);
+    let sol = s.solve(b, None, &options(p));
+    match clarabel_solve(p, b) {
+        Reference::Solved { z, objective } => {
+            check_kkt(p, b, &sol, what);
+            assert!((sol.objective - objective).abs() <= 1e-8 * objective.abs().max(1.0), "{what}");
+            assert_close_z(&sol.z, &z, 1e-6, what);
+        }
+        Reference::Infeasible => assert_eq!(sol.status, QpStatus::Infeasible, "{what}"),
+        Reference::Unclear(st) => panic!("{what}: clarabel {st:?}"),
+    }
+    // Warm from its own result: still the same.
+    if sol.status == QpStatus::Optimal {
+        let again = s.solve(b, Some(&sol.active), &options(p));
+        assert!(again.iterations <= 1, "{what}");
+        assert_close_z(&again.z, &sol.z, 1e-10, what);
+    }
+    sol
+}
+
+#[test]
+fn degenerate_duplicated_rows() {
+    let n = 4;
+    let a = vec![1.0, 1.0, 1.0, 1.0];
+    let rows = vec![(a.clone(), 10.0), (a.clone(), 10.0), (a.clone(), 10.0), (unit(n, 0, 1.0), 3.0)];
+    let (p, b) = small_problem(n, &rows, 0);
+    let sol = solve_checked(&p, &b, "duplicated rows");
+    assert_eq!(sol.status, QpStatus::Optimal);
+    let dup = sol.active.iter().filter(|&&i| i < 3).count();
+    assert_eq!(dup, 1, "exactly one copy active: {:?}", sol.active);
+}
+
+#[test]
+fn degenerate_parallel_rows_with_different_rhs() {
+    let n = 3;
+    let a = vec![1.0, -2.0, 0.5];
+    let a2: Vec<f64> = a.iter().map(|v| 3.0 * v).collect();
+    let rows = vec![(a.clone(), 4.0), (a2, 3.0 * 6.0), (a.clone(), 5.0)];
+    let (p, b) = small_problem(n, &rows, 0);
+    let sol = solve_checked(&p, &b, "parallel rows");
+    assert_eq!(sol.status, QpStatus::Optimal);
+    assert_eq!(sol.active, vec![1], "only the tightest parallel row is active");
+    // Opposite parallel rows that cannot both hold.
+    let neg: Vec<f64> = a.iter().map(|v| -2.0 * v).collect();
+    let rows = vec![(a.clone(), 4.0), (neg, -2.0 * 3.0)];
+    let (p, b) = small_problem(n, &rows, 0);
+    assert_eq!(solve_checked(&p, &b, "opposite").status, QpStatus::Infeasible);
+}
+
+#[test]
+fn degenerate_redundant_equalities() {
+    let n = 5;
+    let a1 = vec![1.0, 2.0, 0.0, -1.0, 0.5];
+    let a2 = vec![0.0, 1.0, 1.0, 1.0, 0.0];
+    let a3: Vec<f64> = a1.iter().zip(&a2).map(|(x, y)| 2.0 * x - y).collect();
+    let ineq = (unit(n, 4, -1.0), -0.1);
+    let rows = vec![
+        (a1.clone(), 1.0),
+        (a2.clone(), 2.0),
+        (a3.clone(), 0.0),
+        (a1.clone(), 1.0),
+        ineq.clone(),
+    ];
+    let (p, b) = small_problem(n, &rows, 4);
+    let sol = solve_checked(&p, &b, "redundant equalities");
+    assert_eq!(sol.status, QpStatus::Optimal);
+    assert_eq!(&sol.active[..2], &[0, 1]);
+    assert!(!sol.active.contains(&2) && !sol.active.contains(&3));
+    let mut bad = b.clone();
+    bad[2] = 0.5;
+    let (p2, _) = small_problem(n, &rows, 4);
+    assert_eq!(solve_checked(&p2, &bad, "inconsistent").status, QpStatus::Infeasible);
+    let mut bad = b;
+    bad[3] = 1.0 + 1e-3;
+    assert_eq!(solve_checked(&p2, &bad, "inconsistent duplicate").status, QpStatus::Infeasible);
+}
+
+#[test]
+fn degenerate_fixed_variable_by_opposite_inequalities() {
+    let n = 4;
+    for c in [-1.0, 0.0, 0.7, 5.0] {
+        let rows = vec![
+            (unit(n, 2, 1.0), c),
+            (unit(n, 2, -1.0), -c),
+            (vec![1.0, 1.0, 1.0, 1.0], 2.0),
+            (unit(n, 0, -1.0), -0.25),
+        ];
+        let (p, b) = small_problem(n, &rows, 0);
+        let sol = solve_checked(&p, &b, "lo == hi");
+        assert_eq!(sol.status, QpStatus::Optimal);
+        assert!((sol.z[2] - c).abs() <= 1e-12, "z2 = {} vs {c}", sol.z[2]);
+    }
+}
+
+#[test]
+fn degenerate_all_inactive_and_no_rows() {
+    let n = 6;
+    // The unconstrained minimiser satisfies every row.
+    let (p0, _) = small_problem(n, &[], 0);
+    let mut s0 = solver(&p0);
+    let free = s0.solve(&[], None, &options(&p0));
+    assert_eq!(free.status, QpStatus::Optimal);
+    assert_eq!(free.iterations, 0);
+    assert!(free.active.is_empty());
+    check_kkt(&p0, &[], &free, "m = 0");
+    let rows: Vec<(Vec<f64>, f64)> = (0..n)
+        .map(|j| (unit(n, j, 1.0), free.z[j] - 1.0))
+        .chain((0..n).map(|j| (unit(n, j, -1.0), -free.z[j] - 1.0)))
+        .collect();
+    let (p, b) = small_problem(n, &rows, 0);
+    let sol = solve_checked(&p, &b, "all inactive");
+    assert_eq!(sol.iterations, 0);
+    assert!(sol.active.is_empty());
+    assert_close_z(&sol.z, &free.z, 1e-14, "all inactive");
+    // m = 0 with a warm set that cannot apply (out of range): ignored.
+    let again = s0.solve(&[], Some(&[0]), &options(&p0));
+    assert!(!again.warm_start_used);
+    assert_eq!(again.z, free.z);
+    // A zero row: 0 >= -1 holds, 0 >= 1 does not.
+    let rows = vec![(vec![0.0; n], -1.0)];
+    let (p, b) = small_problem(n, &rows, 0);
+    assert_eq!(solve_checked(&p, &b, "zero row").status, QpStatus::Optimal);
+    let rows = vec![(vec![0.0; n], 1.0)];
+    let (p, b) = small_problem(n, &rows, 0);
+    assert_eq!(solve_checked(&p, &b, "zero row infeasible").status, QpStatus::Infeasible);
+}
+
+/// Cutoff below the optimum: status Cutoff, cutoff <= reported objective <= optimum.
+#[test]
+fn cutoff_reports_a_valid_lower_bound() {
+    let mut checked = 0;
+    for inst in corpus() {
+        let p = &inst.problem;
+        let mut s = solver(p);
+        let opt = s.solve(&inst.b, None, &options(p));
+        if opt.status != QpStatus::Optimal {
+            continue;
+        }
+        let free = s.solve(&vec![-1e30; p.m], None, &options(p));
+        if p.n_eq > 0 || free.status != QpStatus::Optimal {
+            continue;
+        }
+        let (lo, hi) = (free.objective, opt.objective);
+        if hi - lo < 1e-6 * hi.abs().max(1.0) {
+            continue;
+        }
+        for frac in [0.1, 0.5, 0.9, 0.999] {
+            let cutoff = lo + frac * (hi - lo);
+            let o = QpOptions {
+                cutoff,
+                ..options(p)
+            };
+            let sol = s.solve(&inst.b, None, &o);
+            assert_eq!(sol.status, QpStatus::Cutoff, "{} frac {frac}", inst.label);
+            assert!(sol.objective >= cutoff, "{}", inst.label);
+            assert!(sol.objective <= hi + 1e-10 * hi.abs().max(1.0), "{}", inst.label);
+            assert!(sol.iterations <= opt.iterations, "{}", inst.label);
+            // Warm-started solves cut off just the same.
+            let w = s.solve(&inst.b, Some(&opt.active), &o);
+            assert_eq!(w.status, QpStatus::Cutoff, "{}", inst.label);
+            assert!(w.objective >= cutoff && w.objective <= hi + 1e-10 * hi.abs().max(1.0));
+            checked += 1;
+        }
+        // Below the unconstrained minimum: immediate.
+        let o = QpOptions {
+            cutoff: lo - 1.0,
+            ..options(p)
+        };
+        let sol = s.solve(&inst.b, None, &o);
+        assert_eq!((sol.status, sol.iterations), (QpStatus::Cutoff, 0));
+        // Above the optimum: no effect.
+        let o = QpOptions {
+            cutoff: hi + 1e-3 * hi.abs().max(1.0),
+            ..options(p)
+        };
+        let sol = s.solve(&inst.b, None, &o);
+        assert_eq!(sol.status, QpStatus::Optimal);
+        assert_eq!(sol.z, opt.z);
+    }
+    assert!(checked >= 400, "{checked}");
+}
+
+#[test]
+fn iteration_limit_is_reported() {
+    let mut seen = 0;
+    for inst in corpus().into_iter().take(60) {
+        let p = &inst.problem;
+        let mut s = solver(p);
+        let full = s.solve(&inst.b, None, &options(p));
+        if full.status != QpStatus::Optimal || full.iterations < 2 {
+            continue;
+        }
+        let o = QpOptions {
+            max_iterations: full.iterations - 1,
+            ..options(p)
+        };
+        let sol = s.solve(&inst.b, None, &o);
+        assert_eq!(sol.status, QpStatus::IterationLimit, "{}", inst.label);
+        assert_eq!(sol.iterations, full.iterations - 1);
+        let o = QpOptions {
+            max_iterations: full.iterations,
+            ..options(p)
+        };
+        assert_eq!(s.solve(&inst.b, None, &o).status, QpStatus::Optimal);
+        seen += 1;
+    }
+    assert!(seen >= 30);
+}
+
+#[test]
+fn bad_problems_are_refused() {
+    let ok = |h: Vec<f64>| QpProblem {
+        n: 2,
+        h,
+        g: vec![1.0, 1.0],
+        a: vec![1.0, 0.0],
+        m: 1,
+        n_eq: 0,
+    };
+    let npd = [
+        vec![1.0, 2.0, 2.0, 1.0],
+        vec![0.0, 0.0, 0.0, 0.0],
+        vec![-1.0, 0.0, 0.0, -1.0],
+        vec![1.0, 0.0, 0.0, 0.0],
+        vec![1.0, 1.0, 1.0, 1.0],
+    ];
+    for h in npd {
+        assert_eq!(
+            ActiveSetSolver::new(ok(h.clone())).err(),
+            Some(QpSetupError::NotPositiveDefinite),
+            "{h:?}"
+        );
+    }
+    assert!(ActiveSetSolver::new(ok(vec![2.0, 1.0, 1.0, 2.0])).is_ok());
+    assert_eq!(
+        ActiveSetSolver::new(ok(vec![f64::NAN, 0.0, 0.0, 1.0])).err(),
+        Some(QpSetupError::NonFinite)
+    );
+    let mut p = ok(vec![1.0, 0.0, 0.0, 1.0]);
+    p.g = vec![f64::INFINITY, 0.0];
+    assert_eq!(ActiveSetSolver::new(p).err(), Some(QpSetupError::NonFinite));
+    let mut p = ok(vec![1.0, 0.0, 0.0, 1.0]);
+    p.a = vec![1.0, 0.0, 3.0];
+    assert_eq!(ActiveSetSolver::new(p).err(), Some(QpSetupError::Dimensions));
+    let mut p = ok(vec![1.0, 0.0, 0.0, 1.0]);
+    p.n_eq = 2;
+    assert_eq!(ActiveSetSolver::new(p).err(), Some(QpSetupError::Dimensions));
+    let mut p = ok(vec![1.0, 0.0, 0.0]);
+    p.n = 2;
+    assert_eq!(ActiveSetSolver::new(p).err(), Some(QpSetupError::Dimensions));
+    let p = QpProblem {
+        n: 0,
+        h: vec![],
+        g: vec![],
+        a: vec![],
+        m: 0,
+        n_eq: 0,
+    };
+    assert_eq!(ActiveSetSolver::new(p).err(), Some(QpSetupError::Dimensions));
+    let p = QpProblem {
+        n: usize::MAX,
+        h: vec![],
+        g: vec![],
+        a: vec![],
+        m: 3,
+        n_eq: 0,
+    };
+    assert_eq!(ActiveSetSolver::new(p).err(), Some(QpSetupError::Dimensions));
+}
+
+#[test]
+fn bad_right_hand_sides_and_warm_sets_do_not_panic() {
+    let corpus = corpus();
+    for inst in corpus.iter().take(80) {
+        let p = &inst.problem;
+        let mut s = solver(p);
+        let cold = s.solve(&inst.b, None, &options(p));
+        if p.m > 0 {
+            for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                let mut b = inst.b.clone();
+                b[p.m / 2] = bad;
+                let sol = s.solve(&b, Some(&cold.active), &options(p));
+                assert!(
+                    matches!(sol.status, QpStatus::Numerical | QpStatus::Infeasible),
+                    "{}: {:?}",
+                    inst.label,
+                    sol.status
+                );
+                assert_eq!(sol.z.len(), p.n);
+            }
+        }
+        assert_eq!(s.solve(&inst.b[..p.m.saturating_sub(1)], None, &options(p)).status, if p.m == 0 { QpStatus::Optimal } else { QpStatus::Numerical });
+        let mut long = inst.b.clone();
+        long.push(0.0);
+        assert_eq!(s.solve(&long, None, &options(p)).status, QpStatus::Numerical);
+        // Garbage warm sets are ignored.
+        let garbage: [Vec<usize>; 4] = [
+            vec![p.m, p.m + 7, usize::MAX],
+            vec![0, 0],
+            (0..p.m).chain(0..1).collect(),
+            cold.active.iter().copied().chain([usize::MAX]).collect(),
+        ];
+        for w in &garbage {
+            let sol = s.solve(&inst.b, Some(w), &options(p));
+            assert!(!sol.warm_start_used || (p.m == 0 && w.is_empty()));
+            assert_eq!(sol.status, cold.status, "{}", inst.label);
+            assert_eq!(sol.z, cold.z, "{}", inst.label);
+        }
+        // Odd options.
+        for o in [
+            QpOptions {
+                feasibility_tolerance: f64::NAN,
+                max_iterations: 0,
+                cutoff: f64::NAN,
+            },
+            QpOptions {
+                feasibility_tolerance: -1.0,
+                max_iterations: usize::MAX,
+                cutoff: f64::NEG_INFINITY,
+            },
+            QpOptions {
+                feasibility_tolerance: f64::INFINITY,
+                max_iterations: 3,
+                cutoff: f64::INFINITY,
+            },
+        ] {
+            let sol = s.solve(&inst.b, Some(&cold.active), &o);
+            assert_eq!(sol.z.len(), p.n);
+        }
+        let sol = s.solve(&inst.b, None, &options(p));
+        assert_eq!(sol, cold, "state does not leak between solves");
+    }
+}
+
+/// Two solvers fed the same calls give bit-identical results, and a result does not
+/// depend on what the solver solved before.
+#[test]
+fn solves_are_bit_identical() {
+    let corpus = corpus();
+    let mut s1: Vec<ActiveSetSolver> = corpus.iter().take(40).map(|i| solver(&i.problem)).collect();
+    let mut s2: Vec<ActiveSetSolver> = corpus.iter().take(40).map(|i| solver(&i.problem)).collect();
+    let bits = |s: &QpSolution| {
+        (
+            s.status,
+            s.z.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            s.objective.to_bits(),
+            s.active.clone(),
+            s.multipliers.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            s.iterations,
+        )
+    };
+    for (k, inst) in corpus.iter().take(40).enumerate() {
+        let p = &inst.problem;
+        let a = s1[k].solve(&inst.b, None, &options(p));
+        let b = s2[k].solve(&inst.b, None, &options(p));
+        assert_eq!(bits(&a), bits(&b));
+        let wa = s1[k].solve(&inst.b, Some(&a.active), &options(p));
+        // s2 solves something else first, then the same warm solve.
+        let shifted: Vec<f64> = inst.b.iter().map(|v| v - 0.3).collect();
+        let _ = s2[k].solve(&shifted, None, &options(p));
+        let wb = s2[k].solve(&inst.b, Some(&b.active), &options(p));
+        assert_eq!(bits(&wa), bits(&wb));
+        assert_eq!(bits(&s1[k].solve(&inst.b, None, &options(p))), bits(&a));
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+
+    /// Arbitrary (also non-finite, huge or tiny) data never panics.
+    #[test]
+    fn arbitrary_data_never_panics(
+        n in 1usize..5,
+        m in 0usize..7,
+        eq in 0usize..3,
+        data in proptest::collection::vec(
+            prop_oneof![
+                4 => -10.0f64..10.0,
+                1 => Just(0.0),
+                1 => Just(f64::NAN),
+                1 => Just(f64::INFINITY),
+                1 => Just(1e300),
+                1 => Just(-1e-300),
+            ],
+            80,
+        ),
+        warm in proptest::collection::vec(0usize..9, 0..6),
+    ) {
+        let n_eq = eq.min(m);
+        let mut it = data.iter().copied().cycle();
+        let mut h: Vec<f64> = (0..n * n).map(|_| it.next().unwrap()).collect();
+        // Mostly PD: dominant diagonal unless the data says otherwise.
+        for i in 0..n {
+            h[i * n + i] = h[i * n + i].abs() * 10.0 + 1.0;
+        }
+        let g: Vec<f64> = (0..n).map(|_| it.next().unwrap()).collect();
+        let a: Vec<f64> = (0..m * n).map(|_| it.next().unwrap()).collect();
+        let b: Vec<f64> = (0..m).map(|_| it.next().unwrap()).collect();
+        let p = QpProblem { n, h, g, a, m, n_eq };
+        if let Ok(mut s) = ActiveSetSolver::new(p) {
+            let o = s.default_options();
+            let sol = s.solve(&b, Some(&warm), &o);
+            prop_assert_eq!(sol.z.len(), n);
+            prop_assert_eq!(sol.active.len(), sol.multipliers.len());
+            let sol2 = s.solve(&b, None, &o);
+            prop_assert_eq!(sol2.z.len(), n);
+        }
+    }
+}
+
+/// Not a benchmark with assertions: prints the mean cold and warm solve times and
+/// iteration counts on n = 40, m = 200 instances (80 bound rows, 120 general rows),
+/// warm starts in the branch-and-bound pattern.
+#[test]
+fn timing_cold_vs_warm_n40_m200() {
+    let mut rng = Rng::new(4040);
+    let shape = Shape {
+        n: 40,
+        n_eq: 0,
+        n_general: 120,
+        n_bounded: 40,
+        push: 0.0,
+    };
+    let instances: Vec<Instance> = (0..20).map(|k| generate(&mut rng, shape, &format!("t{k}"))).collect();
+    let reps = 20;
+    let (mut cold_time, mut warm_time, mut own_time) = (0.0, 0.0, 0.0);
+    let (mut cold_it, mut warm_it, mut solves, mut active) = (0usize, 0usize, 0usize, 0usize);
+    for inst in &instances {
+        let p = &inst.problem;
+        let mut s = solver(p);
+        let o = options(p);
+        let root = s.solve(&inst.b, None, &o);
+        assert_eq!(root.status, QpStatus::Optimal);
+        active += root.active.len();
+        // Children: tighten the bounds of 5 variables, one at a time, both ways.
+        let mut children = Vec::new();
+        for &(j, lo_row, hi_row) in inst.bounds.iter().take(5) {
+            let (lo, hi, zj) = (inst.b[lo_row], -inst.b[hi_row], root.z[j]);
+            let mut down = inst.b.clone();
+            down[hi_row] = -(lo + 0.5 * (zj - lo));
+            let mut up = inst.b.clone();
+            up[lo_row] = zj + 0.5 * (hi - zj);
+            children.push(down);
+            children.push(up);
+        }
+        for b in &children {
+            let t = std::time::Instant::now();
+            let mut last = None;
+            for _ in 0..reps {
+                last = Some(s.solve(b, None, &o));
+            }
+            cold_time += t.elapsed().as_secs_f64() / reps as f64;
+            let cold = last.unwrap();
+            let t = std::time::Instant::now();
+            let mut last = None;
+            for _ in 0..reps {
+                last = Some(s.solve(b, Some(&root.active), &o));
+            }
+            warm_time += t.elapsed().as_secs_f64() / reps as f64;
+            let warm = last.unwrap();
+            assert_eq!(cold.status, warm.status);
+            cold_it += cold.iterations;
+            warm_it += warm.iterations;
+            solves += 1;
+        }
+        let t = std::time::Instant::now();
+        for _ in 0..reps {
+            let _ = s.solve(&inst.b, Some(&root.active), &o);
+        }
+        own_time += t.elapsed().as_secs_f64() / reps as f64;
+    }
+    let k = solves as f64;
+    eprintln!(
+        "n=40 m=200: root active {:.1} rows; {} child solves: cold {:.1} us ({:.1} it), warm {:.1} us ({:.1} it); warm from own optimum {:.1} us",
+        active as f64 / instances.len() as f64,
+        solves,
+        1e6 * cold_time / k,
+        cold_it as f64 / k,
+        1e6 * warm_time / k,
+        warm_it as f64 / k,
+        1e6 * own_time / instances.len() as f64,
+    );
+}
