@@ -17,22 +17,44 @@ fn sim(name: &str, seed: u64, extra: &[&str]) -> Value {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run.log");
     let output = Command::new(env!("CARGO_BIN_EXE_platoon"))
-        .args(["sim", &config(name), "--json", "--seed", &seed.to_string(), "--out"])
+        .args([
+            "sim",
+            &config(name),
+            "--json",
+            "--seed",
+            &seed.to_string(),
+            "--out",
+        ])
         .arg(&out)
         .args(extra)
         .output()
         .unwrap();
-    assert_eq!(output.status.code(), Some(0), "{}", String::from_utf8_lossy(&output.stderr));
+    assert_eq!(
+        output.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
     let stdout = String::from_utf8(output.stdout).unwrap();
     serde_json::from_str(stdout.lines().last().unwrap()).unwrap()
 }
 
 fn total(v: &Value, key: &str) -> u64 {
-    v[key].as_array().unwrap().iter().map(|x| x.as_u64().unwrap()).sum()
+    v[key]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_u64().unwrap())
+        .sum()
 }
 
 fn min_gap(v: &Value) -> f64 {
-    v["min_gap"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).fold(f64::INFINITY, f64::min)
+    v["min_gap"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// Case 1, DHMPC with a packet every tick at tau = 1 s: the full-information
@@ -54,9 +76,17 @@ fn case2_dhmpc_is_string_stable_on_the_paper_profile() {
     let s = sim("case2-dhmpc", 1, &[]);
     assert_eq!(s["collisions"].as_array().unwrap().len(), 0);
     assert_eq!(total(&s, "emergency_ticks"), 0);
-    let gaps: Vec<f64> = s["min_gap"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let gaps: Vec<f64> = s["min_gap"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
     assert!(gaps.iter().all(|g| (2.35..3.65).contains(g)), "{gaps:?}");
-    assert!(gaps[1..].windows(2).all(|w| w[1] > w[0]), "growing from the second follower: {gaps:?}");
+    assert!(
+        gaps[1..].windows(2).all(|w| w[1] > w[0]),
+        "growing from the second follower: {gaps:?}"
+    );
 }
 
 struct Row {
@@ -77,14 +107,20 @@ fn case3_rows() -> Vec<Row> {
         for seed in 1..=5 {
             let s = sim(name, seed, &[]);
             let collisions = s["collisions"].as_array().unwrap();
-            let mut colliders: Vec<String> =
-                collisions.iter().map(|c| c["follower"].to_string()).collect();
+            let mut colliders: Vec<String> = collisions
+                .iter()
+                .map(|c| c["follower"].to_string())
+                .collect();
             colliders.dedup();
             rows.push(Row {
                 controller,
                 seed,
                 collisions: collisions.len(),
-                colliders: if colliders.is_empty() { "-".into() } else { colliders.join(", ") },
+                colliders: if colliders.is_empty() {
+                    "-".into()
+                } else {
+                    colliders.join(", ")
+                },
                 min_gap: min_gap(&s),
                 emergency: total(&s, "emergency_ticks"),
                 fallbacks: s["fallbacks"].as_u64().unwrap(),
@@ -103,8 +139,15 @@ fn case3_table(rows: &[Row]) -> String {
     for r in rows {
         t.push_str(&format!(
             "| {} | {} | {} | {} | {:.2} | {} | {} | {} / {} |\n",
-            r.controller, r.seed, r.collisions, r.colliders, r.min_gap, r.emergency, r.fallbacks,
-            r.delivered, r.scheduled
+            r.controller,
+            r.seed,
+            r.collisions,
+            r.colliders,
+            r.min_gap,
+            r.emergency,
+            r.fallbacks,
+            r.delivered,
+            r.scheduled
         ));
     }
     t
@@ -128,7 +171,11 @@ fn docs_case3_table_matches_fresh_runs() {
         let updated = format!("{}{}{}", &text[..start], table, &text[end..]);
         std::fs::write(&path, updated).unwrap();
     } else {
-        assert_eq!(&text[start..end], table, "docs/results.md is stale: rerun with UPDATE_RESULTS=1");
+        assert_eq!(
+            &text[start..end],
+            table,
+            "docs/results.md is stale: rerun with UPDATE_RESULTS=1"
+        );
     }
     // The paper's verdict for DH-DHSMPC holds on every seed: no collision.
     for r in rows.iter().filter(|r| r.controller == "DH-DHSMPC") {

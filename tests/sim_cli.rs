@@ -6,7 +6,10 @@ use std::process::Command;
 use platoon_shared::runlog::{self, RunLogWriter};
 use serde_json::Value;
 
-const CASE3: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/paper/case3-dh-dhsmpc.toml");
+const CASE3: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/configs/paper/case3-dh-dhsmpc.toml"
+);
 
 fn sim(config: &str, out: &Path, extra: &[&str]) -> Value {
     let output = Command::new(env!("CARGO_BIN_EXE_platoon"))
@@ -36,7 +39,11 @@ fn canonical_bytes(path: &Path) -> Vec<u8> {
         writer.write_tick(&tick).unwrap();
     }
     let footer = writer.finish().unwrap();
-    assert_eq!(Some(footer), log.footer, "the footer is recomputed identically");
+    assert_eq!(
+        Some(footer),
+        log.footer,
+        "the footer is recomputed identically"
+    );
     out
 }
 
@@ -67,7 +74,11 @@ fn other_seeds_give_other_delivery_patterns() {
         .iter()
         .map(|seed| {
             let out = tmp(&dir, &format!("s{seed}.log"));
-            let s = sim(CASE3, &out, &["--duration", "6", "--seed", &seed.to_string()]);
+            let s = sim(
+                CASE3,
+                &out,
+                &["--duration", "6", "--seed", &seed.to_string()],
+            );
             let pattern = runlog::read(&out)
                 .unwrap()
                 .ticks
@@ -79,7 +90,10 @@ fn other_seeds_give_other_delivery_patterns() {
         .collect();
     assert_eq!(runs[0].1.len(), runs[1].1.len(), "the same schedule");
     assert_ne!(runs[0].1, runs[1].1, "different drops");
-    assert_ne!(runs[0].0["trajectory_digest"], runs[1].0["trajectory_digest"]);
+    assert_ne!(
+        runs[0].0["trajectory_digest"],
+        runs[1].0["trajectory_digest"]
+    );
 }
 
 #[test]
@@ -88,9 +102,20 @@ fn the_summary_has_every_field_of_the_contract() {
     let out = tmp(&dir, "c.log");
     let s = sim(CASE3, &out, &["--duration", "3"]);
     for key in [
-        "run_id", "vehicles", "ticks", "collisions", "min_gap", "emergency_ticks", "fallbacks",
-        "deadline_misses", "agent_restarts", "packets_scheduled", "packets_delivered",
-        "packets_rejected", "solve_time_us", "trajectory_digest",
+        "run_id",
+        "vehicles",
+        "ticks",
+        "collisions",
+        "min_gap",
+        "emergency_ticks",
+        "fallbacks",
+        "deadline_misses",
+        "agent_restarts",
+        "packets_scheduled",
+        "packets_delivered",
+        "packets_rejected",
+        "solve_time_us",
+        "trajectory_digest",
     ] {
         assert!(s.get(key).is_some(), "missing {key}");
     }
@@ -112,7 +137,16 @@ fn the_summary_has_every_field_of_the_contract() {
 fn dump_instances_writes_every_step_problem_solvable_by_platoon_solve() {
     let dir = tempfile::tempdir().unwrap();
     let dump = dir.path().join("instances");
-    sim(CASE3, &tmp(&dir, "d.log"), &["--duration", "0.3", "--dump-instances", dump.to_str().unwrap()]);
+    sim(
+        CASE3,
+        &tmp(&dir, "d.log"),
+        &[
+            "--duration",
+            "0.3",
+            "--dump-instances",
+            dump.to_str().unwrap(),
+        ],
+    );
     let mut names: Vec<String> = std::fs::read_dir(&dump)
         .unwrap()
         .map(|e| e.unwrap().file_name().into_string().unwrap())
@@ -125,7 +159,12 @@ fn dump_instances_writes_every_step_problem_solvable_by_platoon_solve() {
         .arg(dump.join("t1-v3.json"))
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["status"], "optimal");
 }
@@ -140,12 +179,21 @@ fn bad_configs_and_overrides_exit_2_naming_the_field() {
         vec!["sim", CASE3, "--duration", "-5"],
         vec!["sim", "/nonexistent.toml"],
     ] {
-        let out = Command::new(env!("CARGO_BIN_EXE_platoon")).args(&args).output().unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_platoon"))
+            .args(&args)
+            .output()
+            .unwrap();
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
         assert!(!stderr.contains("panicked"));
     }
-    let out = Command::new(env!("CARGO_BIN_EXE_platoon")).args(["sim", bad.to_str().unwrap()]).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_platoon"))
+        .args(["sim", bad.to_str().unwrap()])
+        .output()
+        .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("tau") && stderr.contains("bad.toml"), "{stderr}");
+    assert!(
+        stderr.contains("tau") && stderr.contains("bad.toml"),
+        "{stderr}"
+    );
 }

@@ -54,28 +54,52 @@ mod tests {
         for ((seed, t, r), want) in cases {
             assert_eq!(loss_draw(seed, t, r), want, "U({seed}, {t}, {r})");
         }
-        let channel = Channel { period_ticks: 10, loss: 0.25, seed: 1 };
+        let channel = Channel {
+            period_ticks: 10,
+            loss: 0.25,
+            seed: 1,
+        };
         assert!(channel.delivers(0, 1));
         assert!(!channel.delivers(0, 2), "the spec's dropped example");
     }
 
     #[test]
     fn schedule_follows_the_period() {
-        let channel = Channel { period_ticks: 10, loss: 0.0, seed: 0 };
+        let channel = Channel {
+            period_ticks: 10,
+            loss: 0.0,
+            seed: 0,
+        };
         let sent: Vec<u64> = (0..35).filter(|&t| channel.scheduled(t)).collect();
         assert_eq!(sent, vec![0, 10, 20, 30]);
-        let every = Channel { period_ticks: 1, ..channel };
+        let every = Channel {
+            period_ticks: 1,
+            ..channel
+        };
         assert!((0..20).all(|t| every.scheduled(t)));
     }
 
     #[test]
     fn the_loss_rate_is_close_to_p_and_other_seeds_drop_other_packets() {
-        let a = Channel { period_ticks: 1, loss: 0.25, seed: 1 };
+        let a = Channel {
+            period_ticks: 1,
+            loss: 0.25,
+            seed: 1,
+        };
         let b = Channel { seed: 2, ..a };
         let draws = 40_000u64;
         let lost = (0..draws).filter(|&t| !a.delivers(t, 3)).count() as f64;
-        assert!((lost / draws as f64 - 0.25).abs() < 0.01, "{}", lost / draws as f64);
-        let differ = (0..1000).filter(|&t| a.delivers(t, 3) != b.delivers(t, 3)).count();
-        assert!(differ > 200, "seeds 1 and 2 should give different patterns ({differ})");
+        assert!(
+            (lost / draws as f64 - 0.25).abs() < 0.01,
+            "{}",
+            lost / draws as f64
+        );
+        let differ = (0..1000)
+            .filter(|&t| a.delivers(t, 3) != b.delivers(t, 3))
+            .count();
+        assert!(
+            differ > 200,
+            "seeds 1 and 2 should give different patterns ({differ})"
+        );
     }
 }

@@ -163,29 +163,40 @@ pub fn run(loaded: &LoadedConfig, options: &SimOptions) -> Result<Summary, SimEr
             inputs.push(out.command.u);
             outbox[i] = out.packet;
             let state = controller.state();
-            partial.push((out.command, link, state.last_packet.as_ref().map(|p| tick - p.tick_sent.min(tick)), state.packets_lost, solve_time_us));
+            partial.push((
+                out.command,
+                link,
+                state
+                    .last_packet
+                    .as_ref()
+                    .map(|p| tick - p.tick_sent.min(tick)),
+                state.packets_lost,
+                solve_time_us,
+            ));
         }
         let events = world.step(&inputs);
         let vehicles = partial
             .into_iter()
             .enumerate()
-            .map(|(i, (command, link, packet_age, packets_lost, solve_time_us))| {
-                let body = world.bodies()[i];
-                VehicleTick {
-                    position: body.position,
-                    speed: body.speed,
-                    accel: body.accel,
-                    input: command.u,
-                    mode: command.mode,
-                    gap: world.gap(i),
-                    link,
-                    packet_age,
-                    packets_lost,
-                    status: command.status,
-                    nodes: command.nodes,
-                    solve_time_us,
-                }
-            })
+            .map(
+                |(i, (command, link, packet_age, packets_lost, solve_time_us))| {
+                    let body = world.bodies()[i];
+                    VehicleTick {
+                        position: body.position,
+                        speed: body.speed,
+                        accel: body.accel,
+                        input: command.u,
+                        mode: command.mode,
+                        gap: world.gap(i),
+                        link,
+                        packet_age,
+                        packets_lost,
+                        status: command.status,
+                        nodes: command.nodes,
+                        solve_time_us,
+                    }
+                },
+            )
             .collect();
         let record = TickRecord {
             tick,
@@ -247,8 +258,10 @@ fn progress_bar(enabled: bool, ticks: u64) -> Option<indicatif::ProgressBar> {
     }
     let bar = indicatif::ProgressBar::new(ticks);
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} ticks  {elapsed} (eta {eta})")
-            .expect("a valid template"),
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} ticks  {elapsed} (eta {eta})",
+        )
+        .expect("a valid template"),
     );
     Some(bar)
 }

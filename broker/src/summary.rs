@@ -33,7 +33,11 @@ impl Percentiles {
     pub fn of(values: &[f64]) -> Self {
         let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
         if v.is_empty() {
-            return Self { p50: 0.0, p99: 0.0, max: 0.0 };
+            return Self {
+                p50: 0.0,
+                p99: 0.0,
+                max: 0.0,
+            };
         }
         v.sort_by(f64::total_cmp);
         let at = |q: f64| v[((v.len() as f64 * q).ceil() as usize).clamp(1, v.len()) - 1];
@@ -121,7 +125,8 @@ impl SummaryBuilder {
     pub fn add(&mut self, record: &TickRecord) {
         self.ticks += 1;
         for (i, v) in record.vehicles.iter().enumerate() {
-            if v.status == SolveStatus::Optimal || v.status == SolveStatus::BudgetExhausted
+            if v.status == SolveStatus::Optimal
+                || v.status == SolveStatus::BudgetExhausted
                 || v.status == SolveStatus::Fallback
             {
                 self.solve_times.push(v.solve_time_us);
@@ -141,7 +146,10 @@ impl SummaryBuilder {
         }
         for e in &record.events {
             match e {
-                Event::Collision { follower, rel_speed } => self.collisions.push(Collision {
+                Event::Collision {
+                    follower,
+                    rel_speed,
+                } => self.collisions.push(Collision {
                     tick: record.tick,
                     follower: *follower,
                     rel_speed: *rel_speed,
@@ -219,8 +227,18 @@ impl Summary {
         ));
         out.push_str("follower  min gap [m]  emergency ticks  collisions\n");
         for (i, (g, e)) in self.min_gap.iter().zip(&self.emergency_ticks).enumerate() {
-            let c = self.collisions.iter().filter(|c| c.follower as usize == i + 1).count();
-            out.push_str(&format!("{:>8}  {:>11.3}  {:>15}  {:>10}\n", i + 1, g, e, c));
+            let c = self
+                .collisions
+                .iter()
+                .filter(|c| c.follower as usize == i + 1)
+                .count();
+            out.push_str(&format!(
+                "{:>8}  {:>11.3}  {:>15}  {:>10}\n",
+                i + 1,
+                g,
+                e,
+                c
+            ));
         }
         out.push_str(&format!(
             "packets: {} scheduled, {} delivered, {} rejected\n",

@@ -81,7 +81,11 @@ impl World {
         SensorReading {
             tick,
             gap: self.gap(i),
-            dv: if i > 0 { self.bodies[i - 1].speed - me.speed } else { 0.0 },
+            dv: if i > 0 {
+                self.bodies[i - 1].speed - me.speed
+            } else {
+                0.0
+            },
             v: me.speed,
             a: me.accel,
         }
@@ -156,7 +160,10 @@ mod tests {
 
     #[test]
     fn a_stopped_vehicle_neither_reverses_nor_accelerates_backwards() {
-        let mut w = World::new(WorldSetup { initial_speed: 0.3, ..setup() });
+        let mut w = World::new(WorldSetup {
+            initial_speed: 0.3,
+            ..setup()
+        });
         for _ in 0..5 {
             w.step(&[-4.0, -4.0, -4.0]);
         }
@@ -168,7 +175,10 @@ mod tests {
 
     #[test]
     fn a_collision_is_reported_once_per_episode_and_the_world_goes_on() {
-        let mut w = World::new(WorldSetup { initial_speed: 10.0, ..setup() });
+        let mut w = World::new(WorldSetup {
+            initial_speed: 10.0,
+            ..setup()
+        });
         let mut first = Vec::new();
         for t in 0..80 {
             // The leader brakes hard; the others keep going.
@@ -179,14 +189,24 @@ mod tests {
         let followers: Vec<u32> = first
             .iter()
             .map(|(_, e)| match e {
-                Event::Collision { follower, rel_speed } => {
+                Event::Collision {
+                    follower,
+                    rel_speed,
+                } => {
                     assert!(*rel_speed > 0.0);
                     *follower
                 }
                 other => panic!("{other:?}"),
             })
             .collect();
-        assert_eq!(followers, vec![1], "one episode, follower 1 (follower 2 keeps its gap)");
-        assert!(w.gap(1).unwrap() < 0.0, "the record goes on through the collision");
+        assert_eq!(
+            followers,
+            vec![1],
+            "one episode, follower 1 (follower 2 keeps its gap)"
+        );
+        assert!(
+            w.gap(1).unwrap() < 0.0,
+            "the record goes on through the collision"
+        );
     }
 }

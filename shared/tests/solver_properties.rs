@@ -202,7 +202,10 @@ fn a_measured_margin_a_rounding_error_inside_the_epsilon_band_is_feasible() {
     let p = &inst.params;
     let dd1 = inst.x0[0] + p.ts * inst.x0[1] - p.tau * p.ts * inst.x0[2];
     let margin = dd1 + p.d_min;
-    assert!(margin > 0.0 && margin < p.eps, "the instance sits in the band: {margin:e}");
+    assert!(
+        margin > 0.0 && margin < p.eps,
+        "the instance sits in the band: {margin:e}"
+    );
     let out = solve_step(&inst, &SolveOptions::default());
     assert_eq!(out.status, SearchStatus::Optimal);
     let sol = out.solution.unwrap();

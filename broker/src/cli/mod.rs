@@ -121,10 +121,16 @@ pub fn main() -> i32 {
         Command::Solve { file, node_budget } => solve::run(&file, node_budget),
         Command::Gp { file } => gp::run(&file),
         Command::Check { config } => check::run(&config),
-        Command::Report { log, svg, csv, json } => {
-            report::run(&log, svg.as_deref(), csv.as_deref(), json)
-        }
-        Command::Sim { run, dump_instances } => sim::run(&run, dump_instances),
+        Command::Report {
+            log,
+            svg,
+            csv,
+            json,
+        } => report::run(&log, svg.as_deref(), csv.as_deref(), json),
+        Command::Sim {
+            run,
+            dump_instances,
+        } => sim::run(&run, dump_instances),
     };
     match result {
         Ok(()) => 0,

@@ -38,7 +38,13 @@ pub fn new_run_id(config: &Path) -> String {
         .and_then(|s| s.to_str())
         .unwrap_or("run")
         .chars()
-        .map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '-' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '-'
+            }
+        })
         .collect::<String>();
     let nanos = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
@@ -90,7 +96,10 @@ pub fn run(args: &RunArgs, dump_instances: Option<PathBuf>) -> Result<(), CliErr
         write_figure(&out, svg)?;
     }
     if args.json {
-        println!("{}", serde_json::to_string(&summary).expect("summaries serialise"));
+        println!(
+            "{}",
+            serde_json::to_string(&summary).expect("summaries serialise")
+        );
     } else {
         print!("{}", summary.table());
     }

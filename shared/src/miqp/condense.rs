@@ -185,18 +185,25 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
     // Rows, `>=` form.
     let mut rows = Vec::new();
     let mut rhs = Vec::new();
-    let push = |terms: &[(usize, f64)], b: f64, sign: f64, rows: &mut Vec<f64>, rhs: &mut Vec<f64>| {
-        let mut dense = vec![0.0; width];
-        for &(j, c) in terms {
-            for (slot, x) in dense.iter_mut().zip(expr(j)) {
-                *slot += sign * c * x;
+    let push =
+        |terms: &[(usize, f64)], b: f64, sign: f64, rows: &mut Vec<f64>, rhs: &mut Vec<f64>| {
+            let mut dense = vec![0.0; width];
+            for &(j, c) in terms {
+                for (slot, x) in dense.iter_mut().zip(expr(j)) {
+                    *slot += sign * c * x;
+                }
             }
-        }
-        rows.extend_from_slice(&dense[..nz]);
-        rhs.push(sign * b - dense[nz]);
-    };
+            rows.extend_from_slice(&dense[..nz]);
+            rhs.push(sign * b - dense[nz]);
+        };
     for &r in &other_eq {
-        push(&problem.eq[r].terms, problem.eq[r].rhs, 1.0, &mut rows, &mut rhs);
+        push(
+            &problem.eq[r].terms,
+            problem.eq[r].rhs,
+            1.0,
+            &mut rows,
+            &mut rhs,
+        );
     }
     let n_eq = other_eq.len();
     // terms . x <= rhs  <=>  -terms . x >= -rhs

@@ -72,7 +72,8 @@ impl VehicleController {
     /// A controller at tick 0: window full of the initial speed, no packet, u = 0.
     pub fn new(setup: VehicleSetup) -> Self {
         let state = ControllerState {
-            speed_window: std::iter::repeat_n(setup.initial_speed, setup.gp_window.max(1)).collect(),
+            speed_window: std::iter::repeat_n(setup.initial_speed, setup.gp_window.max(1))
+                .collect(),
             last_packet: None,
             lost_since_packet: false,
             packets_lost: 0,
@@ -209,7 +210,13 @@ impl VehicleController {
             v: reading.v,
             a: reading.a,
         };
-        follower_instance(&s.params, &m, self.state.u_prev, self.state.mode_prev, &prediction)
+        follower_instance(
+            &s.params,
+            &m,
+            self.state.u_prev,
+            self.state.mode_prev,
+            &prediction,
+        )
     }
 
     /// The previous tick's plan shifted by one step (its last input repeated).
@@ -231,7 +238,9 @@ impl VehicleController {
     fn packet(&self, tick: u64, horizon: Vec<f64>) -> Option<MbcPacket> {
         let s = &self.setup;
         let w = self.state.speed_window.len();
-        let times: Vec<f64> = (0..w).map(|j| (j as f64 - (w - 1) as f64) * s.params.ts).collect();
+        let times: Vec<f64> = (0..w)
+            .map(|j| (j as f64 - (w - 1) as f64) * s.params.ts)
+            .collect();
         let speeds: Vec<f64> = self.state.speed_window.iter().copied().collect();
         let hyper = if s.kind.uses_gp() {
             fit(&times, &speeds, &s.gp_fit).ok()?.hyper
