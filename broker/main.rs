@@ -1,6 +1,44 @@
-//! The one `platoon` executable. All behaviour lives in the library crates; this file only
-//! hands the process over to the command-line front end and turns its result into an exit code.
+//! The one `platoon` executable: every process of a run is this binary with another
+//! subcommand, so a launcher always finds its agents beside itself and `cargo run`
+//! builds all of them at once.
+//!
+//! The clock agent, simulator and tools live in `platoon-broker`, the vehicle agents and
+//! monitors in `platoon-agents`; neither links the other. Only this file sees both.
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(
+    name = "platoon",
+    version,
+    about = "CACC platoon runtime with hybrid stochastic MPC"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Top,
+}
+
+#[derive(Subcommand)]
+enum Top {
+    #[command(flatten)]
+    Broker(platoon_broker::cli::Command),
+    /// (internal) One vehicle agent of a run; started by `platoon run`.
+    #[command(hide = true)]
+    Vehicle(platoon_agents::vehicle::VehicleArgs),
+}
 
 fn main() {
-    std::process::exit(platoon_broker::cli::main());
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            std::process::exit(code);
+        }
+    };
+    let code = match cli.command {
+        Top::Broker(command) => platoon_broker::cli::run(command),
+        Top::Vehicle(args) => platoon_agents::vehicle::run(&args),
+    };
+    std::process::exit(code);
 }

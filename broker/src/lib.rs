@@ -5,8 +5,12 @@
 
 pub mod channel;
 pub mod cli;
+pub mod clock;
 pub mod input;
+pub mod launcher;
 pub mod report;
+pub mod signals;
 pub mod sim;
 pub mod summary;
+pub mod watchdog;
 pub mod world;

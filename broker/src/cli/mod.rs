@@ -7,12 +7,13 @@
 mod check;
 mod gp;
 mod report;
+mod run;
 mod sim;
 mod solve;
 
 use std::path::PathBuf;
 
-use clap::{Parser, Subcommand};
+use clap::Subcommand;
 
 use crate::input::InputError;
 
@@ -34,7 +35,8 @@ impl From<InputError> for CliError {
 }
 
 impl CliError {
-    fn exit_code(&self) -> i32 {
+    /// The process exit code of this failure.
+    pub fn exit_code(&self) -> i32 {
         match self {
             CliError::Input(_) | CliError::Invalid(_) => 2,
             CliError::Failed(_) => 1,
@@ -52,19 +54,9 @@ impl std::fmt::Display for CliError {
     }
 }
 
-#[derive(Parser)]
-#[command(
-    name = "platoon",
-    version,
-    about = "CACC platoon runtime with hybrid stochastic MPC"
-)]
-struct Cli {
-    #[command(subcommand)]
-    command: Command,
-}
-
+/// The broker's subcommands (the root binary adds the agents' ones).
 #[derive(Subcommand)]
-enum Command {
+pub enum Command {
     /// Solve one step problem (JSON instance) and print the plan as JSON.
     Solve {
         /// The instance file (interfaces.md, "Step-problem instance").
@@ -105,35 +97,42 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         dump_instances: Option<PathBuf>,
     },
+    /// Run the platoon with one OS process per vehicle under a clock agent.
+    Run {
+        #[command(flatten)]
+        run: sim::RunArgs,
+        #[command(flatten)]
+        realtime: run::RealtimeArgs,
+    },
+    /// (internal) The clock agent of a run; started by `platoon run`.
+    #[command(hide = true)]
+    Clock(run::ClockArgs),
 }
 
-/// Runs the command line and returns the process exit code.
-pub fn main() -> i32 {
-    let cli = match Cli::try_parse() {
-        Ok(cli) => cli,
-        Err(e) => {
-            let code = if e.use_stderr() { 2 } else { 0 };
-            let _ = e.print();
-            return code;
-        }
-    };
-    let result = match cli.command {
-        Command::Solve { file, node_budget } => solve::run(&file, node_budget),
-        Command::Gp { file } => gp::run(&file),
-        Command::Check { config } => check::run(&config),
+/// Runs one broker subcommand and returns the process exit code.
+pub fn run(command: Command) -> i32 {
+    let result = match command {
+        Command::Solve { file, node_budget } => solve::run(&file, node_budget).map(|()| 0),
+        Command::Gp { file } => gp::run(&file).map(|()| 0),
+        Command::Check { config } => check::run(&config).map(|()| 0),
         Command::Report {
             log,
             svg,
             csv,
             json,
-        } => report::run(&log, svg.as_deref(), csv.as_deref(), json),
+        } => report::run(&log, svg.as_deref(), csv.as_deref(), json).map(|()| 0),
         Command::Sim {
             run,
             dump_instances,
-        } => sim::run(&run, dump_instances),
+        } => sim::run(&run, dump_instances).map(|()| 0),
+        Command::Run {
+            run: args,
+            realtime,
+        } => run::run(&args, &realtime),
+        Command::Clock(args) => run::clock(&args),
     };
     match result {
-        Ok(()) => 0,
+        Ok(code) => code,
         Err(e) => {
             eprintln!("platoon: {e}");
             e.exit_code()

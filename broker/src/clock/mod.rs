@@ -1,0 +1,219 @@
+//! The clock agent: owner of time, physics and the radio channel in a multi-process run.
+//!
+//! It runs the very world and channel of `platoon sim`. Each tick it publishes every
+//! vehicle's sensor reading and delivered packet, waits for every vehicle's command (a
+//! barrier on tick-tagged messages, never on arrival order), applies the channel to the
+//! outgoing packets, advances the plant, writes the run log and publishes telemetry.
+//!
+//! Lockstep (the default) waits as long as the agents need, up to the hang timeout, so
+//! its trajectory is that of `platoon sim` bit for bit. `--realtime` paces ticks at
+//! ts / rate of wall time; a command missing at its deadline is replaced by the actuator
+//! watchdog and logged as a deadline miss.
+
+mod barrier;
+mod ports;
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use platoon_shared::config::LoadedConfig;
+use platoon_shared::predictor::MbcPacket;
+use platoon_shared::runlog::{self, Event, RunHeader, SolveStatus, TickRecord, VehicleTick};
+use platoon_wire::agent_to_broker::status;
+
+use crate::sim::{channel, deliver, link_event, world_setup};
+use crate::watchdog::{watchdog, WatchdogInput};
+use crate::world::World;
+use barrier::{Barrier, Received};
+use ports::ClockPorts;
+
+/// How to run the clock agent.
+#[derive(Clone, Debug)]
+pub struct ClockOptions {
+    /// The run id.
+    pub run_id: String,
+    /// The scenario.
+    pub loaded: LoadedConfig,
+    /// Seed of the channel.
+    pub seed: u64,
+    /// Ticks to run.
+    pub ticks: u64,
+    /// Run log path.
+    pub out: PathBuf,
+    /// Pace ticks in wall time.
+    pub realtime: bool,
+    /// Speed-up of real time (2 = twice as fast).
+    pub rate: f64,
+}
+
+/// How the clock agent's run ended.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClockReport {
+    /// Ticks executed.
+    pub ticks: u64,
+    /// Stopped early by a signal.
+    pub interrupted: bool,
+}
+
+/// Runs the clock agent until the last tick or a termination signal.
+pub fn run(options: &ClockOptions, terminate: Arc<AtomicBool>) -> Result<ClockReport, String> {
+    let c = &options.loaded.config;
+    let n = c.vehicles;
+    let ports = ClockPorts::open(&options.run_id)?;
+    let header = RunHeader {
+        program_version: env!("CARGO_PKG_VERSION").to_string(),
+        run_id: options.run_id.clone(),
+        source: if options.realtime {
+            "run --realtime"
+        } else {
+            "run"
+        }
+        .into(),
+        config_path: options.loaded.path.display().to_string(),
+        config_text: options.loaded.text.clone(),
+        seed: options.seed,
+        vehicles: n as u32,
+        ts: c.ts,
+        ticks_planned: options.ticks,
+    };
+    let mut log = runlog::create(&options.out, &header)
+        .map_err(|e| format!("run log {}: {e}", options.out.display()))?;
+    let start_timeout = Duration::from_secs_f64(c.runtime.start_timeout);
+    let mut barrier = Barrier::new(n);
+    barrier.wait_ready(&ports, start_timeout, &terminate)?;
+
+    let mut world = World::new(world_setup(&options.loaded));
+    let channel = channel(&options.loaded, options.seed);
+    let follower = c.follower_params();
+    let leader = c.leader_params();
+    let mut outbox: Vec<Option<MbcPacket>> = vec![None; n];
+    let mut applied: Vec<(f64, u8)> = vec![(0.0, 0); n];
+    let mut missing: Vec<u64> = vec![0; n];
+    let period = Duration::from_secs_f64(c.ts / options.rate.max(1e-9));
+    let hang_timeout = Duration::from_secs_f64(c.runtime.hang_timeout);
+    let started = Instant::now();
+    let mut executed = 0;
+    let mut interrupted = false;
+    for tick in 0..options.ticks {
+        if terminate.load(Ordering::Relaxed) {
+            interrupted = true;
+            break;
+        }
+        let tick_start = if options.realtime {
+            let due = started + period.mul_f64(tick as f64);
+            if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                std::thread::sleep(wait);
+            }
+            due
+        } else {
+            Instant::now()
+        };
+        let (deliveries, inbox) = deliver(&channel, tick, &mut outbox);
+        let readings: Vec<_> = (0..n).map(|i| world.reading(i, tick)).collect();
+        ports.publish_tick(tick, &readings, &inbox)?;
+        let deadline = if options.realtime {
+            tick_start + period
+        } else {
+            Instant::now() + hang_timeout
+        };
+        let received = barrier.collect(&ports, tick, deadline, &terminate)?;
+        let mut events = Vec::new();
+        let mut inputs = Vec::with_capacity(n);
+        let mut rows = Vec::with_capacity(n);
+        for i in 0..n {
+            let params = if i == 0 { &leader } else { &follower };
+            match &received[i] {
+                Received::Command(cmd) => {
+                    missing[i] = 0;
+                    applied[i] = (cmd.u, cmd.mode);
+                    outbox[i] = cmd.packet.clone();
+                    if cmd.packets_rejected > 0 {
+                        events.push(Event::PacketRejected {
+                            vehicle: i as u32,
+                            reason: "malformed packet".into(),
+                        });
+                    }
+                    let status = match cmd.status {
+                        status::OPTIMAL => SolveStatus::Optimal,
+                        status::BUDGET_EXHAUSTED => SolveStatus::BudgetExhausted,
+                        _ => SolveStatus::Fallback,
+                    };
+                    rows.push((
+                        cmd.u,
+                        cmd.mode,
+                        status,
+                        cmd.nodes,
+                        cmd.solve_time_us,
+                        cmd.packet_age(tick),
+                        cmd.packets_lost,
+                    ));
+                }
+                Received::Missing => {
+                    missing[i] += 1;
+                    let reading = &readings[i];
+                    let (u, mode) = watchdog(
+                        params,
+                        c.watchdog.hold_ticks,
+                        c.watchdog.brake_decel,
+                        WatchdogInput {
+                            missing_ticks: missing[i],
+                            u_last: applied[i].0,
+                            spacing_error: reading
+                                .gap
+                                .map(|g| g - (params.tau * reading.v + params.d_standstill)),
+                            v: reading.v,
+                        },
+                    );
+                    applied[i] = (u, mode);
+                    outbox[i] = None;
+                    events.push(Event::DeadlineMiss { vehicle: i as u32 });
+                    let (age, lost) = barrier.last_link(i, tick);
+                    rows.push((u, mode, SolveStatus::Watchdog, 0, 0.0, age, lost));
+                }
+            }
+            inputs.push(applied[i].0);
+        }
+        events.extend(world.step(&inputs));
+        let vehicles = rows
+            .into_iter()
+            .enumerate()
+            .map(
+                |(i, (u, mode, status, nodes, solve_time_us, packet_age, packets_lost))| {
+                    let body = world.bodies()[i];
+                    VehicleTick {
+                        position: body.position,
+                        speed: body.speed,
+                        accel: body.accel,
+                        input: u,
+                        mode,
+                        gap: world.gap(i),
+                        link: link_event(&deliveries, i),
+                        packet_age,
+                        packets_lost,
+                        status,
+                        nodes,
+                        solve_time_us,
+                    }
+                },
+            )
+            .collect::<Vec<_>>();
+        let record = TickRecord {
+            tick,
+            vehicles,
+            deliveries,
+            events,
+        };
+        log.write_tick(&record)
+            .map_err(|e| format!("run log: {e}"))?;
+        ports.publish_telemetry(&record, false)?;
+        executed += 1;
+    }
+    ports.publish_shutdown()?;
+    log.finish().map_err(|e| format!("run log: {e}"))?;
+    Ok(ClockReport {
+        ticks: executed,
+        interrupted,
+    })
+}

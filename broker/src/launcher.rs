@@ -1,0 +1,262 @@
+//! `platoon run`: the launcher of a multi-process run.
+//!
+//! It starts the clock agent and one vehicle process per vehicle — all its own children,
+//! found beside its own executable, each in its own process group so that a terminal's
+//! Ctrl-C reaches the launcher alone — waits for them, and prints the same summary as
+//! `platoon sim`, computed from the run log by the same code. The launcher owns signals:
+//! on SIGINT or SIGTERM it stops the run (the clock agent first, so the log is closed
+//! properly; then graceful, SIGTERM, SIGKILL for what is left) and exits 130.
+
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use platoon_shared::config::LoadedConfig;
+use platoon_shared::runlog;
+
+use crate::summary::{RunIdentity, Summary, SummaryBuilder};
+
+/// How to launch a run.
+#[derive(Clone, Debug)]
+pub struct LaunchOptions {
+    /// The run id.
+    pub run_id: String,
+    /// The scenario.
+    pub loaded: LoadedConfig,
+    /// Seed of the channel.
+    pub seed: u64,
+    /// Ticks to run.
+    pub ticks: u64,
+    /// Run log path.
+    pub out: PathBuf,
+    /// Pace in wall time.
+    pub realtime: bool,
+    /// Speed-up of real time.
+    pub rate: f64,
+}
+
+/// How a launched run ended.
+pub struct LaunchOutcome {
+    /// The summary of what ran (from the log).
+    pub summary: Option<Summary>,
+    /// Stopped by a signal.
+    pub interrupted: bool,
+    /// Why the run failed, if it did.
+    pub failure: Option<String>,
+}
+
+/// A child process of the run.
+struct Agent {
+    name: String,
+    child: Child,
+    status: Option<ExitStatus>,
+}
+
+impl Agent {
+    fn spawn(name: String, exe: &Path, args: &[String]) -> Result<Self, String> {
+        let child = Command::new(exe)
+            .args(args)
+            .stdin(Stdio::null())
+            .process_group(0)
+            .spawn()
+            .map_err(|e| format!("cannot start {name} ({}): {e}", exe.display()))?;
+        Ok(Self {
+            name,
+            child,
+            status: None,
+        })
+    }
+
+    fn poll(&mut self) -> Option<ExitStatus> {
+        if self.status.is_none() {
+            self.status = self.child.try_wait().ok().flatten();
+        }
+        self.status
+    }
+
+    fn signal(&self, signal: i32) {
+        if self.status.is_none() {
+            // SAFETY: kill(2) on our own child's pid; no memory is touched.
+            unsafe {
+                libc::kill(self.child.id() as i32, signal);
+            }
+        }
+    }
+}
+
+/// Waits until every agent in `agents` has exited or `timeout` passes.
+fn wait_all(agents: &mut [Agent], timeout: Duration) -> bool {
+    let deadline = Instant::now() + timeout;
+    loop {
+        if agents.iter_mut().all(|a| a.poll().is_some()) {
+            return true;
+        }
+        if Instant::now() >= deadline {
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// Stops what is still running: graceful wait, then SIGTERM, then SIGKILL.
+fn stop(agents: &mut [Agent], grace: Duration) {
+    if wait_all(agents, grace) {
+        return;
+    }
+    agents.iter().for_each(|a| a.signal(libc::SIGTERM));
+    if wait_all(agents, Duration::from_secs(2)) {
+        return;
+    }
+    agents.iter().for_each(|a| a.signal(libc::SIGKILL));
+    wait_all(agents, Duration::from_secs(5));
+}
+
+/// The executable of this program (vehicle and clock agents are subcommands of it).
+pub fn own_executable() -> Result<PathBuf, String> {
+    std::env::current_exe().map_err(|e| format!("cannot find the platoon executable: {e}"))
+}
+
+/// Runs the platoon; `terminate` is set by the launcher's signal handler.
+pub fn launch(options: &LaunchOptions, terminate: Arc<AtomicBool>) -> LaunchOutcome {
+    let started = Instant::now();
+    let exe = match own_executable() {
+        Ok(exe) => exe,
+        Err(e) => {
+            return LaunchOutcome {
+                summary: None,
+                interrupted: false,
+                failure: Some(e),
+            }
+        }
+    };
+    let config = options.loaded.path.display().to_string();
+    let mut clock_args = vec![
+        "clock".to_string(),
+        "--run-id".into(),
+        options.run_id.clone(),
+        "--config".into(),
+        config.clone(),
+        "--seed".into(),
+        options.seed.to_string(),
+        "--ticks".into(),
+        options.ticks.to_string(),
+        "--out".into(),
+        options.out.display().to_string(),
+        "--rate".into(),
+        options.rate.to_string(),
+    ];
+    if options.realtime {
+        clock_args.push("--realtime".into());
+    }
+    let mut clock = match Agent::spawn("clock agent".into(), &exe, &clock_args) {
+        Ok(a) => a,
+        Err(e) => {
+            return LaunchOutcome {
+                summary: None,
+                interrupted: false,
+                failure: Some(e),
+            }
+        }
+    };
+    let mut vehicles = Vec::new();
+    let mut failure = None;
+    for i in 0..options.loaded.config.vehicles {
+        let args = vec![
+            "vehicle".to_string(),
+            "--run-id".into(),
+            options.run_id.clone(),
+            "--vehicle-id".into(),
+            i.to_string(),
+            "--config".into(),
+            config.clone(),
+        ];
+        match Agent::spawn(format!("vehicle {i}"), &exe, &args) {
+            Ok(a) => vehicles.push(a),
+            Err(e) => {
+                failure = Some(e);
+                break;
+            }
+        }
+    }
+    let mut interrupted = false;
+    if failure.is_some() {
+        clock.signal(libc::SIGTERM);
+    }
+    // Supervise until the clock agent is done.
+    loop {
+        if clock.poll().is_some() {
+            break;
+        }
+        if terminate.load(Ordering::Relaxed) && !interrupted {
+            interrupted = true;
+            clock.signal(libc::SIGTERM);
+        }
+        for v in vehicles.iter_mut() {
+            if let Some(status) = v.poll() {
+                if !status.success() && failure.is_none() && !interrupted {
+                    failure = Some(format!("{} exited with {status}", v.name));
+                }
+            }
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let clock_status = clock.status;
+    stop(&mut vehicles, Duration::from_secs(3));
+    if failure.is_none() && !clock_status.is_some_and(|s| s.success()) && !interrupted {
+        failure = Some(format!(
+            "the clock agent exited with {}",
+            clock_status.map_or("no status".into(), |s| s.to_string())
+        ));
+    }
+    cleanup_stale_resources(&options.run_id);
+    let summary = summarise(options, started.elapsed().as_secs_f64());
+    LaunchOutcome {
+        summary,
+        interrupted,
+        failure,
+    }
+}
+
+/// Creating a node makes iceoryx2 remove the resources of dead nodes (a killed agent's).
+fn cleanup_stale_resources(run_id: &str) {
+    if let Ok(node) = platoon_wire::iox::node(&format!("platoon-launcher-{run_id}")) {
+        let _ = node.try_cleanup_dead_nodes();
+    }
+}
+
+/// The summary of what the log holds (everything before a cut, if the run was cut).
+pub fn summarise(options: &LaunchOptions, wall_time_s: f64) -> Option<Summary> {
+    let log = runlog::read(&options.out).ok()?;
+    let mut builder = SummaryBuilder::new(options.loaded.config.vehicles);
+    let mut deterministic = true;
+    for tick in &log.ticks {
+        builder.add(tick);
+        // Only a watchdog tick in lockstep makes a lockstep run timing-dependent.
+        if !options.realtime
+            && tick
+                .vehicles
+                .iter()
+                .any(|v| v.status == runlog::SolveStatus::Watchdog)
+        {
+            deterministic = false;
+        }
+    }
+    Some(builder.finish(RunIdentity {
+        run_id: options.run_id.clone(),
+        vehicles: options.loaded.config.vehicles as u32,
+        ts: options.loaded.config.ts,
+        digest: log.footer.map(|f| f.digest).unwrap_or_else(|| {
+            let mut d = runlog::TrajectoryDigest::new();
+            log.ticks.iter().for_each(|t| d.update(t));
+            d.hex()
+        }),
+        seed: options.seed,
+        controller: options.loaded.config.controller.name().to_string(),
+        log: options.out.display().to_string(),
+        wall_time_s,
+        deterministic: deterministic && !options.realtime,
+    }))
+}

@@ -1,0 +1,192 @@
+//! iceoryx2 set-up shared by every process of a run: the config and every service with
+//! every QoS value spelled out.
+//!
+//! The config is built in code (never looked up from the working directory), and all
+//! processes open services with the same QoS through these functions, so a service can
+//! be created by whichever process comes first. iceoryx2's defaults (8 subscribers,
+//! 2 publishers, 20 nodes) are too small for a platoon; the limits here leave room for
+//! [`MAX_VEHICLES`] vehicles, a restart of each, and [`MAX_MONITORS`] monitors.
+
+use iceoryx2::config::Config;
+use iceoryx2::node::Node;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::{event as event_factory, publish_subscribe as ps_factory};
+
+use crate::agent_to_broker::CommandMsg;
+use crate::broker_to_agent::{HandoverMsg, TickMsg};
+use crate::names::{self, Channel, IOX_PREFIX, IOX_ROOT};
+use crate::telemetry::TelemetryMsg;
+use crate::MAX_VEHICLES;
+
+/// Most monitors attached to one run at once.
+pub const MAX_MONITORS: usize = 16;
+/// Port slots per vehicle: its process and one restarted process whose predecessor's
+/// slots are not cleaned up yet.
+const SLOTS_PER_VEHICLE: usize = 2;
+const MAX_AGENT_PORTS: usize = MAX_VEHICLES * SLOTS_PER_VEHICLE;
+/// Every node that may open a service of a run.
+const MAX_NODES: usize = MAX_AGENT_PORTS + MAX_MONITORS + 8;
+
+/// A failure to set up iceoryx2, with what was being set up.
+#[derive(Debug, thiserror::Error)]
+#[error("iceoryx2: {what}: {detail}")]
+pub struct IoxError {
+    /// What was being set up.
+    pub what: String,
+    /// iceoryx2's description.
+    pub detail: String,
+}
+
+fn fail(what: impl Into<String>) -> impl FnOnce(String) -> IoxError {
+    let what = what.into();
+    move |detail| IoxError { what, detail }
+}
+
+/// The project's iceoryx2 config: fixed prefix, fixed root folder, defaults otherwise.
+pub fn config() -> Config {
+    let mut config = Config::default();
+    config.global.prefix = FileName::new(IOX_PREFIX.as_bytes()).expect("a valid prefix");
+    config
+        .global
+        .set_root_path(&Path::new(IOX_ROOT.as_bytes()).expect("a valid root path"));
+    config
+}
+
+/// A node named `name` with iceoryx2's signal handling off: the launcher owns signals.
+pub fn node(name: &str) -> Result<Node<ipc::Service>, IoxError> {
+    let node_name = NodeName::new(name).map_err(|e| IoxError {
+        what: format!("node name {name}"),
+        detail: format!("{e:?}"),
+    })?;
+    NodeBuilder::new()
+        .name(&node_name)
+        .config(&config())
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| IoxError {
+            what: format!("node {name}"),
+            detail: format!("{e:?}"),
+        })
+}
+
+fn service_name(run_id: &str, channel: Channel) -> Result<ServiceName, IoxError> {
+    let name = names::service(run_id, channel);
+    ServiceName::new(&name).map_err(|e| IoxError {
+        what: format!("service name {name}"),
+        detail: format!("{e:?}"),
+    })
+}
+
+/// Pub-sub port factory of payload `T`.
+pub type PubSub<T> = ps_factory::PortFactory<ipc::Service, T, ()>;
+/// Event port factory.
+pub type Event = event_factory::PortFactory<ipc::Service>;
+
+/// Limits of one pub-sub service.
+struct PubSubQos {
+    publishers: usize,
+    subscribers: usize,
+    buffer: usize,
+    history: usize,
+}
+
+fn pub_sub<T: std::fmt::Debug + ZeroCopySend>(
+    node: &Node<ipc::Service>,
+    run_id: &str,
+    channel: Channel,
+    qos: PubSubQos,
+) -> Result<PubSub<T>, IoxError> {
+    let name = service_name(run_id, channel)?;
+    node.service_builder(&name)
+        .publish_subscribe::<T>()
+        .max_publishers(qos.publishers)
+        .max_subscribers(qos.subscribers)
+        .max_nodes(MAX_NODES)
+        .subscriber_max_buffer_size(qos.buffer)
+        .subscriber_max_borrowed_samples(2)
+        .history_size(qos.history)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(|e| format!("{e:?}"))
+        .map_err(fail(names::service(run_id, channel)))
+}
+
+fn event(
+    node: &Node<ipc::Service>,
+    run_id: &str,
+    channel: Channel,
+    notifiers: usize,
+    listeners: usize,
+) -> Result<Event, IoxError> {
+    let name = service_name(run_id, channel)?;
+    node.service_builder(&name)
+        .event()
+        .max_notifiers(notifiers)
+        .max_listeners(listeners)
+        .max_nodes(MAX_NODES)
+        .event_id_max_value(MAX_VEHICLES)
+        .disable_deadline()
+        .disable_notifier_created_event()
+        .disable_notifier_dropped_event()
+        .disable_notifier_dead_event()
+        .open_or_create()
+        .map_err(|e| format!("{e:?}"))
+        .map_err(fail(names::service(run_id, channel)))
+}
+
+/// Every service of a run, opened (or created) with the project's QoS.
+pub struct RunServices {
+    /// Clock -> vehicles ticks.
+    pub tick: PubSub<TickMsg>,
+    /// Wakes vehicles.
+    pub tick_event: Event,
+    /// Vehicles -> clock commands.
+    pub command: PubSub<CommandMsg>,
+    /// Wakes the clock.
+    pub command_event: Event,
+    /// Clock -> restarted vehicles.
+    pub handover: PubSub<HandoverMsg>,
+    /// Clock -> monitors.
+    pub telemetry: PubSub<TelemetryMsg>,
+    /// Wakes monitors.
+    pub telemetry_event: Event,
+}
+
+impl RunServices {
+    /// Opens every service of run `run_id` on `node`.
+    pub fn open(node: &Node<ipc::Service>, run_id: &str) -> Result<Self, IoxError> {
+        let tick_qos = PubSubQos {
+            publishers: 2,
+            subscribers: MAX_AGENT_PORTS,
+            buffer: 2,
+            history: 0,
+        };
+        let command_qos = PubSubQos {
+            publishers: MAX_AGENT_PORTS,
+            subscribers: 2,
+            buffer: 8,
+            history: 0,
+        };
+        let handover_qos = PubSubQos {
+            publishers: 2,
+            subscribers: MAX_AGENT_PORTS,
+            buffer: 4,
+            history: 0,
+        };
+        let telemetry_qos = PubSubQos {
+            publishers: 2,
+            subscribers: MAX_MONITORS,
+            buffer: 2,
+            history: 1,
+        };
+        Ok(Self {
+            tick: pub_sub(node, run_id, Channel::Tick, tick_qos)?,
+            tick_event: event(node, run_id, Channel::TickEvent, 2, MAX_AGENT_PORTS)?,
+            command: pub_sub(node, run_id, Channel::Command, command_qos)?,
+            command_event: event(node, run_id, Channel::CommandEvent, MAX_AGENT_PORTS, 2)?,
+            handover: pub_sub(node, run_id, Channel::Handover, handover_qos)?,
+            telemetry: pub_sub(node, run_id, Channel::Telemetry, telemetry_qos)?,
+            telemetry_event: event(node, run_id, Channel::TelemetryEvent, 2, MAX_MONITORS)?,
+        })
+    }
+}

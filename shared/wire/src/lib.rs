@@ -1,0 +1,32 @@
+//! # platoon-wire: what the processes of a run say to each other
+//!
+//! Processes of a run share nothing but these types and the iceoryx2 services named in
+//! [`names`]. Every payload is `#[repr(C)]`, `ZeroCopySend`, with an explicit
+//! `#[type_name]` (so services never depend on crate paths) and a format version, and
+//! holds fixed-capacity containers only: nothing is serialised on the wire, a sample is
+//! read in place from shared memory. Capacities are checked when a message is built
+//! ([`WireError`]) and again when it is read (a receiver never trusts a length field).
+//!
+//! Files are named by direction, as the data flows:
+//! [`broker_to_agent`] (the clock's tick and restart hand-over), [`agent_to_broker`]
+//! (a vehicle's command and its outgoing packet), [`telemetry`] (the clock's per-tick
+//! picture for monitors). [`packet`] is the MBC packet both directions carry.
+
+pub mod agent_to_broker;
+pub mod broker_to_agent;
+pub mod iox;
+pub mod names;
+pub mod packet;
+pub mod state;
+pub mod telemetry;
+
+pub use packet::{WireError, WirePacket};
+
+/// Version of the message layouts; every message carries it and receivers check it.
+pub const FORMAT_VERSION: u32 = 1;
+/// Most vehicles a run can have on the wire.
+pub const MAX_VEHICLES: usize = 64;
+/// Most horizon steps a message carries.
+pub const MAX_HORIZON: usize = platoon_shared::params::MAX_HORIZON;
+/// Most GP window samples a packet carries.
+pub const MAX_WINDOW: usize = 16;

@@ -1,0 +1,91 @@
+//! Names of a run's services.
+//!
+//! One fixed iceoryx2 prefix for the whole project (a new prefix leaves a management file
+//! behind for good, so prefixes are never per run) and the run id inside every service
+//! name: runs never collide, a monitor finds every live run by listing the services of
+//! the prefix, and nothing of a run outlives it.
+
+/// The iceoryx2 prefix of every platoon file.
+pub const IOX_PREFIX: &str = "platoon_";
+/// iceoryx2's root folder for platoon (static service configs, node files, sockets).
+pub const IOX_ROOT: &str = "/tmp/platoon-iceoryx2/";
+
+/// The services of one run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Channel {
+    /// Clock -> vehicles: the tick (pub-sub).
+    Tick,
+    /// Clock -> vehicles: wake-up (event).
+    TickEvent,
+    /// Vehicles -> clock: commands (pub-sub).
+    Command,
+    /// Vehicles -> clock: wake-up (event).
+    CommandEvent,
+    /// Clock -> restarted vehicle: state hand-over (pub-sub).
+    Handover,
+    /// Clock -> monitors: telemetry (pub-sub).
+    Telemetry,
+    /// Clock -> monitors: wake-up (event).
+    TelemetryEvent,
+}
+
+impl Channel {
+    fn suffix(self) -> &'static str {
+        match self {
+            Channel::Tick => "tick",
+            Channel::TickEvent => "tick-event",
+            Channel::Command => "command",
+            Channel::CommandEvent => "command-event",
+            Channel::Handover => "handover",
+            Channel::Telemetry => "telemetry",
+            Channel::TelemetryEvent => "telemetry-event",
+        }
+    }
+}
+
+/// The service name of `channel` in run `run_id`.
+pub fn service(run_id: &str, channel: Channel) -> String {
+    format!("platoon/{run_id}/{}", channel.suffix())
+}
+
+/// The run id of a telemetry service name (how monitors discover runs).
+pub fn run_of_telemetry(service_name: &str) -> Option<&str> {
+    let rest = service_name.strip_prefix("platoon/")?;
+    let (run, what) = rest.split_once('/')?;
+    (what == Channel::Telemetry.suffix() && valid_run_id(run)).then_some(run)
+}
+
+/// Whether `id` can be a run id: 1 to 64 characters of [a-z0-9-].
+pub fn valid_run_id(id: &str) -> bool {
+    !id.is_empty()
+        && id.len() <= 64
+        && id
+            .bytes()
+            .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-')
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn telemetry_names_round_trip_and_others_are_not_runs() {
+        let name = service("case3-1a2b3c4d", Channel::Telemetry);
+        assert_eq!(name, "platoon/case3-1a2b3c4d/telemetry");
+        assert_eq!(run_of_telemetry(&name), Some("case3-1a2b3c4d"));
+        assert_eq!(run_of_telemetry(&service("x", Channel::Tick)), None);
+        assert_eq!(run_of_telemetry("platoon/BAD ID/telemetry"), None);
+        assert!(!valid_run_id(""));
+        assert!(!valid_run_id(&"a".repeat(65)));
+    }
+}
+
+/// iceoryx2 node name of a run's clock agent (vehicles watch it to notice its death).
+pub fn clock_node(run_id: &str) -> String {
+    format!("platoon-clock-{run_id}")
+}
+
+/// iceoryx2 node name of vehicle `id` of a run.
+pub fn vehicle_node(run_id: &str, id: u32) -> String {
+    format!("platoon-vehicle-{run_id}-{id}")
+}

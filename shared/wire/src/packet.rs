@@ -1,0 +1,126 @@
+//! The MBC packet on the wire: the sender's horizon and its GP model, in place.
+
+use iceoryx2::prelude::ZeroCopySend;
+use iceoryx2_bb_container::vector::{StaticVec, Vector};
+use platoon_shared::gp::GpHyper;
+use platoon_shared::predictor::{GpModel, MbcPacket};
+
+use crate::{FORMAT_VERSION, MAX_HORIZON, MAX_WINDOW};
+
+/// Why a message could not be built or read.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum WireError {
+    /// A sequence is longer than its fixed capacity.
+    #[error("{what} has {len} entries, the wire carries at most {capacity}")]
+    Capacity {
+        /// Which sequence.
+        what: &'static str,
+        /// Its length.
+        len: usize,
+        /// The capacity.
+        capacity: usize,
+    },
+    /// The message was written by another format version.
+    #[error("format version {found}, expected {expected}")]
+    Version {
+        /// What the message says.
+        found: u32,
+        /// What this build speaks.
+        expected: u32,
+    },
+}
+
+/// Copies `values` into a fixed-capacity vector, or says which one is too long.
+pub fn fixed<const N: usize>(
+    what: &'static str,
+    values: &[f64],
+) -> Result<StaticVec<f64, N>, WireError> {
+    StaticVec::try_from(values).map_err(|_| WireError::Capacity {
+        what,
+        len: values.len(),
+        capacity: N,
+    })
+}
+
+/// An MBC packet in shared memory.
+#[repr(C)]
+#[derive(Debug, Clone, ZeroCopySend)]
+#[type_name("platoon::WirePacket")]
+pub struct WirePacket {
+    /// [`FORMAT_VERSION`] of the writer.
+    pub format_version: u32,
+    /// Sending vehicle.
+    pub sender: u32,
+    /// Tick it was sent.
+    pub tick_sent: u64,
+    /// Planned accelerations a(t0+1 .. t0+N).
+    pub horizon: StaticVec<f64, MAX_HORIZON>,
+    /// GP hyper-parameters: lengthscale, signal variance, noise variance.
+    pub hyper: [f64; 3],
+    /// GP window sample times (s, relative to the newest sample).
+    pub times: StaticVec<f64, MAX_WINDOW>,
+    /// GP window speeds (m/s).
+    pub speeds: StaticVec<f64, MAX_WINDOW>,
+}
+
+impl WirePacket {
+    /// The wire form of `packet`.
+    pub fn from_packet(packet: &MbcPacket) -> Result<Self, WireError> {
+        Ok(Self {
+            format_version: FORMAT_VERSION,
+            sender: packet.sender,
+            tick_sent: packet.tick_sent,
+            horizon: fixed("horizon", &packet.horizon)?,
+            hyper: [
+                packet.gp.hyper.lengthscale,
+                packet.gp.hyper.signal_var,
+                packet.gp.hyper.noise_var,
+            ],
+            times: fixed("gp times", &packet.gp.times)?,
+            speeds: fixed("gp speeds", &packet.gp.speeds)?,
+        })
+    }
+
+    /// The packet it carries. The version is checked here; the content (finite values,
+    /// bounds, sender) is the receiver's to validate.
+    pub fn to_packet(&self) -> Result<MbcPacket, WireError> {
+        if self.format_version != FORMAT_VERSION {
+            return Err(WireError::Version {
+                found: self.format_version,
+                expected: FORMAT_VERSION,
+            });
+        }
+        Ok(MbcPacket {
+            sender: self.sender,
+            tick_sent: self.tick_sent,
+            horizon: self.horizon.to_vec(),
+            gp: GpModel {
+                hyper: GpHyper {
+                    lengthscale: self.hyper[0],
+                    signal_var: self.hyper[1],
+                    noise_var: self.hyper[2],
+                },
+                times: self.times.to_vec(),
+                speeds: self.speeds.to_vec(),
+            },
+        })
+    }
+
+    /// An empty packet (for slots that carry none).
+    pub fn empty() -> Self {
+        Self {
+            format_version: FORMAT_VERSION,
+            sender: 0,
+            tick_sent: 0,
+            horizon: StaticVec::new(),
+            hyper: [0.0; 3],
+            times: StaticVec::new(),
+            speeds: StaticVec::new(),
+        }
+    }
+}
+
+/// Length of a fixed vector (a helper that names the trait).
+pub fn len<T, const N: usize>(v: &StaticVec<T, N>) -> usize {
+    v.len()
+}
