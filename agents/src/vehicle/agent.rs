@@ -227,6 +227,17 @@ fn run_inner(args: &VehicleArgs) -> Result<(), String> {
         }
         if last_check.elapsed() >= LIVENESS_PERIOD {
             last_check = Instant::now();
+            // Until the first tick arrives, the clock may not have been connected when
+            // READY went out (a sample reaches only subscribers already connected).
+            if last_tick.is_none() {
+                send(command(
+                    id,
+                    args.incarnation,
+                    kind::READY,
+                    u64::MAX,
+                    &controller,
+                )?)?;
+            }
             if !liveness::node_alive(&iox_config, &clock_name) {
                 return Err("the clock agent is gone".into());
             }

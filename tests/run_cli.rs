@@ -1,0 +1,144 @@
+//! `platoon run` end to end: the multi-process platoon against the simulator, process
+//! structure, isolation of concurrent runs, and what a run leaves behind.
+
+mod common;
+
+use std::time::Duration;
+
+use common::*;
+
+#[test]
+fn run_gives_the_digest_of_sim_with_one_process_per_vehicle() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let case3 = config("case3-dh-dhsmpc");
+    let args = ["--duration", "25", "--seed", "4"];
+    let launched = launch(&case3, &dir.path().join("run.log"), &args);
+    let launcher_pid = launched.child.id();
+    let run_id = launched.run_id.clone();
+    // While it runs: one process per vehicle, each a child of the launcher, each with
+    // --vehicle-id on its command line; and a clock agent without one.
+    let mut seen = Vec::new();
+    eventually(Duration::from_secs(20), || {
+        seen = processes_with(&run_id);
+        seen.iter()
+            .filter(|(_, _, c)| c.contains("--vehicle-id"))
+            .count()
+            == 10
+    });
+    let vehicles: Vec<_> = seen
+        .iter()
+        .filter(|(_, _, c)| c.contains("--vehicle-id"))
+        .collect();
+    assert_eq!(vehicles.len(), 10, "{seen:?}");
+    assert!(
+        vehicles.iter().all(|(_, ppid, _)| *ppid == launcher_pid),
+        "{seen:?}"
+    );
+    let ids: std::collections::BTreeSet<String> = vehicles
+        .iter()
+        .map(|(_, _, c)| {
+            c.split("--vehicle-id ")
+                .nth(1)
+                .unwrap()
+                .split(' ')
+                .next()
+                .unwrap()
+                .to_string()
+        })
+        .collect();
+    assert_eq!(ids.len(), 10);
+    assert!(seen
+        .iter()
+        .any(|(_, ppid, c)| c.contains(" clock ") && *ppid == launcher_pid));
+    let (code, summary) = launched.finish();
+    assert_eq!(code, 0);
+    assert_eq!(summary["ticks"], 250);
+    assert_eq!(summary["run_id"], run_id.as_str());
+    let reference = sim(&case3, &dir.path().join("sim.log"), &args);
+    assert_eq!(summary["trajectory_digest"], reference["trajectory_digest"]);
+    for key in [
+        "min_gap",
+        "emergency_ticks",
+        "packets_delivered",
+        "fallbacks",
+        "collisions",
+    ] {
+        assert_eq!(summary[key], reference[key], "{key}");
+    }
+    assert_eq!(summary["deadline_misses"], 0);
+    // Nothing of the run is left.
+    assert!(eventually(Duration::from_secs(5), || processes_with(
+        &run_id
+    )
+    .is_empty()));
+    assert_eq!(files_with(&run_id), Vec::<std::path::PathBuf>::new());
+}
+
+#[test]
+fn two_platoons_at_once_do_not_interfere() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let case3 = config("case3-dh-dhsmpc");
+    let a = launch(
+        &case3,
+        &dir.path().join("a.log"),
+        &["--duration", "6", "--seed", "1"],
+    );
+    let b = launch(
+        &case3,
+        &dir.path().join("b.log"),
+        &["--duration", "6", "--seed", "2"],
+    );
+    assert_ne!(a.run_id, b.run_id);
+    let (ids, ((ca, sa), (cb, sb))) = (
+        (a.run_id.clone(), b.run_id.clone()),
+        (a.finish(), b.finish()),
+    );
+    assert_eq!((ca, cb), (0, 0));
+    let ra = sim(
+        &case3,
+        &dir.path().join("ra.log"),
+        &["--duration", "6", "--seed", "1"],
+    );
+    let rb = sim(
+        &case3,
+        &dir.path().join("rb.log"),
+        &["--duration", "6", "--seed", "2"],
+    );
+    assert_eq!(sa["trajectory_digest"], ra["trajectory_digest"]);
+    assert_eq!(sb["trajectory_digest"], rb["trajectory_digest"]);
+    assert_ne!(sa["trajectory_digest"], sb["trajectory_digest"]);
+    for id in [ids.0, ids.1] {
+        assert!(eventually(Duration::from_secs(5), || processes_with(&id).is_empty()));
+        assert!(files_with(&id).is_empty());
+    }
+}
+
+#[test]
+fn ctrl_c_stops_everything_prints_what_ran_and_exits_130() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("int.log");
+    let launched = launch(&config("case3-dh-dhsmpc"), &log, &["--realtime"]);
+    let run_id = launched.run_id.clone();
+    assert!(eventually(Duration::from_secs(20), || {
+        platoon_shared::runlog::read(&log).is_ok_and(|l| l.ticks.len() >= 10)
+    }));
+    // SAFETY: kill(2) on our own child.
+    unsafe {
+        libc::kill(launched.child.id() as i32, libc::SIGINT);
+    }
+    let (code, summary) = launched.finish();
+    assert_eq!(code, 130);
+    let ticks = summary["ticks"].as_u64().unwrap();
+    assert!(ticks >= 10 && ticks < 600, "{ticks}");
+    let read = platoon_shared::runlog::read(&log).unwrap();
+    assert!(!read.truncated, "the clock closes the log on a signal");
+    assert_eq!(read.ticks.len() as u64, ticks);
+    assert!(eventually(Duration::from_secs(5), || processes_with(
+        &run_id
+    )
+    .is_empty()));
+    assert!(files_with(&run_id).is_empty());
+}
