@@ -25,6 +25,8 @@ enum Top {
     /// (internal) One vehicle agent of a run; started by `platoon run`.
     #[command(hide = true)]
     Vehicle(platoon_agents::vehicle::VehicleArgs),
+    /// Watch a live run: every vehicle's gap, speed, input, mode, link and solve time.
+    Monitor(platoon_agents::monitor::MonitorArgs),
 }
 
 fn main() {
@@ -39,6 +41,7 @@ fn main() {
     let code = match cli.command {
         Top::Broker(command) => platoon_broker::cli::run(command),
         Top::Vehicle(args) => platoon_agents::vehicle::run(&args),
+        Top::Monitor(args) => platoon_agents::monitor::run(&args),
     };
     std::process::exit(code);
 }

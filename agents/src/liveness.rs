@@ -1,8 +1,8 @@
 //! Staying alive only as long as the run: the orphan guard and the clock watch.
 //!
 //! An agent must never outlive its run. Three independent signs end it: the kernel's
-//! parent-death signal (set at start: if the launcher dies, even by SIGKILL, the agent is
-//! killed), a changed parent pid (the same, checked by polling, in case the signal was
+//! parent-death signal (set at start: if the launcher dies, even by SIGKILL, the agent gets
+//! SIGTERM and shuts down in order, removing its shared memory), a changed parent pid (the same, checked by polling, in case the signal was
 //! missed), and the clock agent's iceoryx2 node no longer alive.
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -11,13 +11,14 @@ use std::sync::Arc;
 use iceoryx2::node::{Node, NodeState, NodeView};
 use iceoryx2::prelude::*;
 
-/// Asks the kernel to SIGKILL this process when its parent dies (Linux).
+/// Asks the kernel to send SIGTERM to this process when its parent dies (Linux); the
+/// termination flag then ends the agent's loop in order.
 pub fn die_with_parent() {
     // SAFETY: prctl(PR_SET_PDEATHSIG) takes a signal number and no pointers.
     unsafe {
         libc::prctl(
             libc::PR_SET_PDEATHSIG,
-            libc::SIGKILL as libc::c_ulong,
+            libc::SIGTERM as libc::c_ulong,
             0,
             0,
             0,

@@ -36,6 +36,8 @@ pub struct LaunchOptions {
     pub realtime: bool,
     /// Speed-up of real time.
     pub rate: f64,
+    /// (tests only) A misbehaviour for one vehicle's first process: (vehicle, fault).
+    pub fault: Option<(usize, String)>,
 }
 
 /// How a launched run ended.
@@ -119,6 +121,28 @@ pub fn own_executable() -> Result<PathBuf, String> {
     std::env::current_exe().map_err(|e| format!("cannot find the platoon executable: {e}"))
 }
 
+/// The command line of vehicle `i`'s process of `incarnation` (the first one carries
+/// the test fault of `options`, if any).
+fn vehicle_args(options: &LaunchOptions, config: &str, i: usize, incarnation: u64) -> Vec<String> {
+    let mut args = vec![
+        "vehicle".to_string(),
+        "--run-id".into(),
+        options.run_id.clone(),
+        "--vehicle-id".into(),
+        i.to_string(),
+        "--config".into(),
+        config.to_string(),
+        "--incarnation".into(),
+        incarnation.to_string(),
+    ];
+    if let Some((vehicle, fault)) = &options.fault {
+        if *vehicle == i && incarnation == 0 {
+            args.extend(["--fault".to_string(), fault.clone()]);
+        }
+    }
+    args
+}
+
 /// Runs the platoon; `terminate` is set by the launcher's signal handler.
 pub fn launch(options: &LaunchOptions, terminate: Arc<AtomicBool>) -> LaunchOutcome {
     let started = Instant::now();
@@ -164,15 +188,7 @@ pub fn launch(options: &LaunchOptions, terminate: Arc<AtomicBool>) -> LaunchOutc
     let mut vehicles = Vec::new();
     let mut failure = None;
     for i in 0..options.loaded.config.vehicles {
-        let args = vec![
-            "vehicle".to_string(),
-            "--run-id".into(),
-            options.run_id.clone(),
-            "--vehicle-id".into(),
-            i.to_string(),
-            "--config".into(),
-            config.clone(),
-        ];
+        let args = vehicle_args(options, &config, i, 0);
         match Agent::spawn(format!("vehicle {i}"), &exe, &args) {
             Ok(a) => vehicles.push(a),
             Err(e) => {
@@ -185,7 +201,13 @@ pub fn launch(options: &LaunchOptions, terminate: Arc<AtomicBool>) -> LaunchOutc
     if failure.is_some() {
         clock.signal(libc::SIGTERM);
     }
-    // Supervise until the clock agent is done.
+    // Supervise until the clock agent is done: a vehicle process that dies is restarted
+    // (on failure, at most max_restarts times per vehicle, after a backoff); its new
+    // incarnation takes its state over from the clock agent.
+    let runtime = &options.loaded.config.runtime;
+    let backoff = Duration::from_secs_f64(runtime.restart_backoff);
+    let mut restarts = vec![0u32; vehicles.len()];
+    let mut pending: Vec<(usize, Instant)> = Vec::new();
     loop {
         if clock.poll().is_some() {
             break;
@@ -194,11 +216,38 @@ pub fn launch(options: &LaunchOptions, terminate: Arc<AtomicBool>) -> LaunchOutc
             interrupted = true;
             clock.signal(libc::SIGTERM);
         }
-        for v in vehicles.iter_mut() {
-            if let Some(status) = v.poll() {
-                if !status.success() && failure.is_none() && !interrupted {
-                    failure = Some(format!("{} exited with {status}", v.name));
-                }
+        for (i, v) in vehicles.iter_mut().enumerate() {
+            if v.status.is_some() {
+                continue;
+            }
+            let Some(status) = v.poll() else { continue };
+            if interrupted {
+                continue;
+            }
+            // A clean exit is a vehicle that saw the end of the run.
+            if status.success() {
+                continue;
+            }
+            if restarts[i] < runtime.max_restarts {
+                eprintln!("platoon run: {} exited with {status}; restarting", v.name);
+                pending.push((i, Instant::now() + backoff));
+            } else if failure.is_none() {
+                failure = Some(format!("{} exited with {status}, no restarts left", v.name));
+            }
+        }
+        let now = Instant::now();
+        let due: Vec<usize> = pending
+            .iter()
+            .filter(|(_, at)| *at <= now)
+            .map(|(i, _)| *i)
+            .collect();
+        pending.retain(|(_, at)| *at > now);
+        for i in due {
+            restarts[i] += 1;
+            let args = vehicle_args(options, &config, i, u64::from(restarts[i]));
+            match Agent::spawn(format!("vehicle {i}"), &exe, &args) {
+                Ok(a) => vehicles[i] = a,
+                Err(e) => failure = failure.or(Some(e)),
             }
         }
         std::thread::sleep(Duration::from_millis(10));

@@ -33,6 +33,34 @@ pub struct VehicleArgs {
     /// for the clock agent's hand-over before it takes a tick).
     #[arg(long, default_value_t = 0)]
     pub incarnation: u64,
+    /// (tests only) Misbehave: `crash-after:N` (abort at tick N), `hang-after:N` (stop
+    /// answering at tick N, stay alive), `garbage-packets` (send malformed packets).
+    #[arg(long, hide = true)]
+    pub fault: Option<Fault>,
+}
+
+/// A deliberate misbehaviour, for the fault tests (tests/fixtures).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Fault {
+    /// Abort (as a crash would) when tick N arrives.
+    CrashAfter(u64),
+    /// Stop answering from tick N on, staying alive.
+    HangAfter(u64),
+    /// Corrupt every outgoing packet (NaN horizon, bad hyper-parameters, wrong sender).
+    GarbagePackets,
+}
+
+impl std::str::FromStr for Fault {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let tick = |n: &str| n.parse::<u64>().map_err(|e| format!("{s}: {e}"));
+        match s.split_once(':') {
+            Some(("crash-after", n)) => Ok(Fault::CrashAfter(tick(n)?)),
+            Some(("hang-after", n)) => Ok(Fault::HangAfter(tick(n)?)),
+            None if s == "garbage-packets" => Ok(Fault::GarbagePackets),
+            _ => Err(format!("unknown fault {s}")),
+        }
+    }
 }
 
 /// How often the agent checks that its run still exists while it waits.
@@ -136,6 +164,7 @@ fn run_inner(args: &VehicleArgs) -> Result<(), String> {
 
     if args.incarnation > 0 {
         let deadline = Instant::now() + HANDOVER_TIMEOUT;
+        let mut asked = Instant::now();
         'wait: loop {
             while let Some(sample) = handovers.receive().map_err(|e| format!("{e:?}"))? {
                 if sample.vehicle == id && sample.incarnation == args.incarnation {
@@ -146,6 +175,17 @@ fn run_inner(args: &VehicleArgs) -> Result<(), String> {
             }
             if Instant::now() > deadline || liveness::terminating(&terminate) {
                 return Err("no hand-over from the clock agent".into());
+            }
+            // READY may have gone out before the clock's subscriber was connected.
+            if asked.elapsed() >= LIVENESS_PERIOD {
+                asked = Instant::now();
+                send(command(
+                    id,
+                    args.incarnation,
+                    kind::READY,
+                    u64::MAX,
+                    &controller,
+                )?)?;
             }
             std::thread::sleep(Duration::from_millis(2));
         }
@@ -182,6 +222,17 @@ fn run_inner(args: &VehicleArgs) -> Result<(), String> {
             }
             if last_tick.is_some_and(|t| msg.tick <= t) {
                 continue;
+            }
+            match args.fault {
+                Some(Fault::CrashAfter(n)) if msg.tick >= n => std::process::abort(),
+                Some(Fault::HangAfter(n)) if msg.tick >= n => {
+                    // Alive but silent: keep the node, answer nothing, until killed.
+                    while !liveness::terminating(&terminate) {
+                        std::thread::sleep(Duration::from_millis(50));
+                    }
+                    return Ok(());
+                }
+                _ => {}
             }
             let Some(entry) = msg.entries.get(id as usize) else {
                 return Err(format!("tick {} has no entry for vehicle {id}", msg.tick));
@@ -221,6 +272,9 @@ fn run_inner(args: &VehicleArgs) -> Result<(), String> {
             if let Some(packet) = &out.packet {
                 reply.packet = WirePacket::from_packet(packet).map_err(|e| e.to_string())?;
                 reply.has_packet = 1;
+                if args.fault == Some(Fault::GarbagePackets) {
+                    garble(&mut reply.packet, msg.tick);
+                }
             }
             drop(msg);
             send(reply)?;
@@ -239,6 +293,12 @@ fn run_inner(args: &VehicleArgs) -> Result<(), String> {
                 )?)?;
             }
             if !liveness::node_alive(&iox_config, &clock_name) {
+                // Its last words may be the shutdown tick, sent just before it left.
+                while let Some(sample) = ticks.receive().map_err(|e| format!("{e:?}"))? {
+                    if sample.shutdown != 0 {
+                        return Ok(());
+                    }
+                }
                 return Err("the clock agent is gone".into());
             }
         }
@@ -269,4 +329,19 @@ fn command(
         packet: WirePacket::empty(),
         state: WireState::from_state(controller.state()).map_err(|e| e.to_string())?,
     })
+}
+
+/// Corrupts a packet in one of several ways, chosen by the tick (the fixture of the
+/// malformed-packet tests).
+fn garble(packet: &mut WirePacket, tick: u64) {
+    match tick % 4 {
+        0 => {
+            if let Some(first) = packet.horizon.first_mut() {
+                *first = f64::NAN;
+            }
+        }
+        1 => packet.hyper[0] = 1e9,
+        2 => packet.sender = packet.sender.wrapping_add(7),
+        _ => packet.format_version = FORMAT_VERSION + 1,
+    }
 }

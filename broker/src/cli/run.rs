@@ -19,6 +19,10 @@ pub struct RealtimeArgs {
     /// Speed-up of real time with --realtime (2 = twice as fast).
     #[arg(long, default_value_t = 1.0)]
     pub rate: f64,
+    /// (tests only) VEHICLE:FAULT — start that vehicle's first process misbehaving
+    /// (crash-after:N, hang-after:N, garbage-packets).
+    #[arg(long, hide = true)]
+    pub fault: Option<String>,
 }
 
 /// Arguments of the internal `platoon clock` subcommand.
@@ -99,6 +103,10 @@ pub fn run(args: &RunArgs, realtime: &RealtimeArgs) -> Result<i32, CliError> {
         out: out.clone(),
         realtime: realtime.realtime,
         rate: realtime.rate,
+        fault: match &realtime.fault {
+            None => None,
+            Some(spec) => Some(parse_fault(&args.config, spec)?),
+        },
     };
     println!("platoon run: run {run_id}, log {}", out.display());
     let outcome = launcher::launch(&options, terminate);
@@ -131,6 +139,18 @@ pub fn run(args: &RunArgs, realtime: &RealtimeArgs) -> Result<i32, CliError> {
 
 /// Runs the clock agent (`platoon clock`, started by the launcher).
 pub fn clock(args: &ClockArgs) -> Result<i32, CliError> {
+    // Orphan guard: if the launcher dies (even by SIGKILL) the kernel sends SIGTERM,
+    // and the clock ends the run in order (log closed, vehicles told).
+    // SAFETY: prctl(PR_SET_PDEATHSIG) takes a signal number and no pointers.
+    unsafe {
+        libc::prctl(
+            libc::PR_SET_PDEATHSIG,
+            libc::SIGTERM as libc::c_ulong,
+            0,
+            0,
+            0,
+        );
+    }
     let loaded = load_config(&args.config)?;
     let terminate = crate::signals::termination_flag();
     let options = ClockOptions {
@@ -146,4 +166,17 @@ pub fn clock(args: &ClockArgs) -> Result<i32, CliError> {
         Ok(_) => Ok(0),
         Err(e) => Err(CliError::Failed(format!("clock agent: {e}"))),
     }
+}
+
+/// `VEHICLE:FAULT` of `--fault`.
+fn parse_fault(config: &std::path::Path, spec: &str) -> Result<(usize, String), CliError> {
+    let bad = || {
+        CliError::Input(InputError::new(
+            config,
+            "--fault",
+            format!("{spec}: expected VEHICLE:FAULT"),
+        ))
+    };
+    let (vehicle, fault) = spec.split_once(':').ok_or_else(bad)?;
+    Ok((vehicle.parse().map_err(|_| bad())?, fault.to_string()))
 }

@@ -1,17 +1,25 @@
-//! The lockstep barrier: waiting for every vehicle's command of one tick.
+//! The lockstep barrier: waiting for every live vehicle's command of one tick.
 //!
-//! Commands are matched by their tick tag, never by arrival order: a late command of an
-//! earlier tick is dropped, one of this tick is kept once per vehicle. Wake-up events
-//! coalesce, so after every wake-up the command queue is drained completely.
+//! Commands are matched by their tick tag and the sender's incarnation, never by arrival
+//! order: a late command of an earlier tick is dropped, one of this tick is kept once per
+//! vehicle. Wake-up events coalesce, so after every wake-up the queue is drained. While
+//! it waits, the barrier watches the node registry, so a dead vehicle is given up on at
+//! once instead of at the deadline, and it answers restarted vehicles' READY with their
+//! hand-over.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use platoon_shared::predictor::MbcPacket;
+use platoon_shared::runlog::Event;
+use platoon_shared::vehicle::VehicleController;
 use platoon_wire::agent_to_broker::{kind, CommandMsg};
+use platoon_wire::broker_to_agent::HandoverMsg;
+use platoon_wire::state::WireState;
 use platoon_wire::FORMAT_VERSION;
 
 use super::ports::ClockPorts;
+use super::supervise::{vehicle_nodes, Slot};
 
 /// A vehicle's command for the tick, copied out of shared memory.
 #[derive(Clone, Debug)]
@@ -30,17 +38,6 @@ pub struct Command {
     pub packet: Option<MbcPacket>,
     /// Packets the vehicle rejected this tick.
     pub packets_rejected: u32,
-    /// Tick the vehicle's newest packet was sent (None before the first).
-    pub last_packet_sent: Option<u64>,
-    /// Scheduled deliveries lost so far.
-    pub packets_lost: u64,
-}
-
-impl Command {
-    /// Age of the vehicle's newest packet at `tick`.
-    pub fn packet_age(&self, tick: u64) -> Option<u64> {
-        self.last_packet_sent.map(|sent| tick.saturating_sub(sent))
-    }
 }
 
 /// What arrived from one vehicle for a tick.
@@ -48,113 +45,141 @@ impl Command {
 pub enum Received {
     /// Its command.
     Command(Command),
-    /// Nothing by the deadline.
+    /// Nothing by the deadline (or the vehicle is down).
     Missing,
-}
-
-/// Per-vehicle bookkeeping across ticks.
-pub struct Barrier {
-    vehicles: usize,
-    last_link: Vec<(Option<u64>, u64)>,
 }
 
 const SLICE: Duration = Duration::from_millis(20);
 
-impl Barrier {
-    /// A barrier for `vehicles` vehicles.
-    pub fn new(vehicles: usize) -> Self {
-        Self {
-            vehicles,
-            last_link: vec![(None, 0); vehicles],
+/// Waits until every vehicle has said it is ready (first incarnations).
+pub fn wait_ready(
+    ports: &ClockPorts,
+    slots: &mut [Slot],
+    timeout: Duration,
+    terminate: &AtomicBool,
+) -> Result<(), String> {
+    let deadline = Instant::now() + timeout;
+    while !slots.iter().all(|s| s.up) {
+        if terminate.load(Ordering::Relaxed) {
+            return Err("interrupted while waiting for the vehicle agents".into());
         }
-    }
-
-    /// The last known link state of vehicle `i` (for watchdog ticks): packet age, lost.
-    pub fn last_link(&self, i: usize, tick: u64) -> (Option<u64>, u64) {
-        let (sent, lost) = self.last_link[i];
-        (sent.map(|s| tick.saturating_sub(s)), lost)
-    }
-
-    /// Waits until every vehicle has said it is ready.
-    pub fn wait_ready(
-        &mut self,
-        ports: &ClockPorts,
-        timeout: Duration,
-        terminate: &AtomicBool,
-    ) -> Result<(), String> {
-        let deadline = Instant::now() + timeout;
-        let mut ready = vec![false; self.vehicles];
-        while !ready.iter().all(|r| *r) {
-            if terminate.load(Ordering::Relaxed) {
-                return Err("interrupted while waiting for the vehicle agents".into());
-            }
-            if Instant::now() > deadline {
-                let absent: Vec<String> = (0..self.vehicles)
-                    .filter(|&i| !ready[i])
-                    .map(|i| i.to_string())
-                    .collect();
-                return Err(format!(
-                    "vehicle agents {} did not attach within {:.1} s",
-                    absent.join(", "),
-                    timeout.as_secs_f64()
-                ));
-            }
-            let _ = ports.command_listener.timed_wait(|_| {}, SLICE);
-            while let Ok(Some(sample)) = ports.commands.receive() {
-                let i = sample.vehicle as usize;
-                if sample.format_version == FORMAT_VERSION
-                    && sample.kind == kind::READY
-                    && i < self.vehicles
-                {
-                    ready[i] = true;
-                }
-            }
+        if Instant::now() > deadline {
+            let absent: Vec<String> = (0..slots.len())
+                .filter(|&i| !slots[i].up)
+                .map(|i| i.to_string())
+                .collect();
+            return Err(format!(
+                "vehicle agents {} did not attach within {:.1} s",
+                absent.join(", "),
+                timeout.as_secs_f64()
+            ));
         }
-        Ok(())
-    }
-
-    /// Collects the commands of `tick` until all are in or `deadline` passes.
-    pub fn collect(
-        &mut self,
-        ports: &ClockPorts,
-        tick: u64,
-        deadline: Instant,
-        terminate: &AtomicBool,
-    ) -> Result<Vec<Received>, String> {
-        let mut got: Vec<Received> = vec![Received::Missing; self.vehicles];
-        let mut count = 0;
-        loop {
-            while let Some(sample) = ports
-                .commands
-                .receive()
-                .map_err(|e| format!("command receive: {e:?}"))?
+        let _ = ports.command_listener.timed_wait(|_| {}, SLICE);
+        while let Ok(Some(sample)) = ports.commands.receive() {
+            let i = sample.vehicle as usize;
+            if sample.format_version == FORMAT_VERSION
+                && sample.kind == kind::READY
+                && i < slots.len()
             {
-                let i = sample.vehicle as usize;
-                if sample.format_version != FORMAT_VERSION || i >= self.vehicles {
-                    continue;
-                }
-                if sample.kind == kind::COMMAND
-                    && sample.tick == tick
-                    && matches!(got[i], Received::Missing)
-                {
-                    let cmd = copy(&sample);
-                    self.last_link[i] = (cmd.last_packet_sent, cmd.packets_lost);
-                    got[i] = Received::Command(cmd);
-                    count += 1;
-                }
+                slots[i].up = true;
+                slots[i].incarnation = sample.incarnation;
             }
-            if count == self.vehicles {
-                return Ok(got);
-            }
-            let now = Instant::now();
-            if now >= deadline || terminate.load(Ordering::Relaxed) {
-                return Ok(got);
-            }
-            let _ = ports
-                .command_listener
-                .timed_wait(|_| {}, (deadline - now).min(SLICE));
         }
     }
+    Ok(())
+}
+
+/// Collects the commands of `tick` from every vehicle that is up, until all are in, the
+/// deadline passes, or the vehicles still missing are dead.
+#[allow(clippy::too_many_arguments)]
+pub fn collect(
+    ports: &ClockPorts,
+    run_id: &str,
+    slots: &mut [Slot],
+    tick: u64,
+    deadline: Instant,
+    terminate: &AtomicBool,
+    events: &mut Vec<Event>,
+) -> Result<Vec<Received>, String> {
+    let n = slots.len();
+    let mut got: Vec<Received> = vec![Received::Missing; n];
+    let mut last_check = Instant::now();
+    loop {
+        while let Some(sample) = ports
+            .commands
+            .receive()
+            .map_err(|e| format!("command receive: {e:?}"))?
+        {
+            let i = sample.vehicle as usize;
+            if sample.format_version != FORMAT_VERSION || i >= n {
+                continue;
+            }
+            let slot = &mut slots[i];
+            if sample.kind == kind::READY && sample.incarnation > slot.incarnation {
+                handover(ports, i, sample.incarnation, &slot.shadow)?;
+                slot.incarnation = sample.incarnation;
+                slot.up = true;
+                slot.silent_since = None;
+                events.push(Event::AgentRestart { vehicle: i as u32 });
+            } else if sample.kind == kind::COMMAND
+                && sample.tick == tick
+                && sample.incarnation == slot.incarnation
+                && matches!(got[i], Received::Missing)
+            {
+                got[i] = Received::Command(copy(&sample));
+                if let Ok(state) = sample.state.to_state() {
+                    slot.shadow = VehicleController::restore(slot.shadow.setup().clone(), state);
+                }
+            }
+        }
+        let waiting: Vec<usize> = (0..n)
+            .filter(|&i| slots[i].up && matches!(got[i], Received::Missing))
+            .collect();
+        if waiting.is_empty() {
+            return Ok(got);
+        }
+        let now = Instant::now();
+        if now >= deadline || terminate.load(Ordering::Relaxed) {
+            return Ok(got);
+        }
+        if now.duration_since(last_check) >= SLICE {
+            last_check = now;
+            let mut died = false;
+            for (i, alive, pid) in vehicle_nodes(run_id, n) {
+                if alive {
+                    slots[i].pid = pid;
+                } else if slots[i].up && waiting.contains(&i) {
+                    slots[i].up = false;
+                    died = true;
+                    events.push(Event::Note {
+                        text: format!("vehicle {i} died (incarnation {})", slots[i].incarnation),
+                    });
+                }
+            }
+            if died {
+                // Frees the dead process's port slots for its successor.
+                let _ = ports.node.try_cleanup_dead_nodes();
+            }
+        }
+        let _ = ports
+            .command_listener
+            .timed_wait(|_| {}, (deadline - now).min(SLICE));
+    }
+}
+
+fn handover(
+    ports: &ClockPorts,
+    vehicle: usize,
+    incarnation: u64,
+    shadow: &VehicleController,
+) -> Result<(), String> {
+    let state = WireState::from_state(shadow.state()).map_err(|e| e.to_string())?;
+    ports.publish_handover(HandoverMsg {
+        format_version: FORMAT_VERSION,
+        vehicle: vehicle as u32,
+        incarnation,
+        state,
+    })
 }
 
 fn copy(msg: &CommandMsg) -> Command {
@@ -163,8 +188,6 @@ fn copy(msg: &CommandMsg) -> Command {
     } else {
         None
     };
-    let last_packet_sent =
-        (msg.state.has_last_packet != 0).then_some(msg.state.last_packet.tick_sent);
     Command {
         u: msg.u,
         mode: msg.mode,
@@ -173,7 +196,5 @@ fn copy(msg: &CommandMsg) -> Command {
         solve_time_us: msg.solve_time_us,
         packet,
         packets_rejected: msg.packets_rejected,
-        last_packet_sent,
-        packets_lost: msg.state.packets_lost,
     }
 }

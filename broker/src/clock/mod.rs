@@ -12,6 +12,7 @@
 
 mod barrier;
 mod ports;
+mod supervise;
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -26,8 +27,10 @@ use platoon_wire::agent_to_broker::status;
 use crate::sim::{channel, deliver, link_event, world_setup};
 use crate::watchdog::{watchdog, WatchdogInput};
 use crate::world::World;
-use barrier::{Barrier, Received};
+use barrier::Received;
+use platoon_shared::vehicle::VehicleSetup;
 use ports::ClockPorts;
+use supervise::Slot;
 
 /// How to run the clock agent.
 #[derive(Clone, Debug)]
@@ -81,8 +84,10 @@ pub fn run(options: &ClockOptions, terminate: Arc<AtomicBool>) -> Result<ClockRe
     let mut log = runlog::create(&options.out, &header)
         .map_err(|e| format!("run log {}: {e}", options.out.display()))?;
     let start_timeout = Duration::from_secs_f64(c.runtime.start_timeout);
-    let mut barrier = Barrier::new(n);
-    barrier.wait_ready(&ports, start_timeout, &terminate)?;
+    let mut slots: Vec<Slot> = (0..n)
+        .map(|i| Slot::new(VehicleSetup::from_config(c, i as u32)))
+        .collect();
+    barrier::wait_ready(&ports, &mut slots, start_timeout, &terminate)?;
 
     let mut world = World::new(world_setup(&options.loaded));
     let channel = channel(&options.loaded, options.seed);
@@ -90,9 +95,8 @@ pub fn run(options: &ClockOptions, terminate: Arc<AtomicBool>) -> Result<ClockRe
     let leader = c.leader_params();
     let mut outbox: Vec<Option<MbcPacket>> = vec![None; n];
     let mut applied: Vec<(f64, u8)> = vec![(0.0, 0); n];
-    let mut missing: Vec<u64> = vec![0; n];
     let period = Duration::from_secs_f64(c.ts / options.rate.max(1e-9));
-    let hang_timeout = Duration::from_secs_f64(c.runtime.hang_timeout);
+    let hang_timeout = supervise::hang_timeout(c.runtime.hang_timeout);
     let started = Instant::now();
     let mut executed = 0;
     let mut interrupted = false;
@@ -118,15 +122,25 @@ pub fn run(options: &ClockOptions, terminate: Arc<AtomicBool>) -> Result<ClockRe
         } else {
             Instant::now() + hang_timeout
         };
-        let received = barrier.collect(&ports, tick, deadline, &terminate)?;
         let mut events = Vec::new();
+        let received = barrier::collect(
+            &ports,
+            &options.run_id,
+            &mut slots,
+            tick,
+            deadline,
+            &terminate,
+            &mut events,
+        )?;
         let mut inputs = Vec::with_capacity(n);
         let mut rows = Vec::with_capacity(n);
-        for i in 0..n {
+        for (i, got) in received.into_iter().enumerate() {
             let params = if i == 0 { &leader } else { &follower };
-            match &received[i] {
+            let slot = &mut slots[i];
+            match got {
                 Received::Command(cmd) => {
-                    missing[i] = 0;
+                    slot.misses = 0;
+                    slot.silent_since = None;
                     applied[i] = (cmd.u, cmd.mode);
                     outbox[i] = cmd.packet.clone();
                     if cmd.packets_rejected > 0 {
@@ -140,25 +154,17 @@ pub fn run(options: &ClockOptions, terminate: Arc<AtomicBool>) -> Result<ClockRe
                         status::BUDGET_EXHAUSTED => SolveStatus::BudgetExhausted,
                         _ => SolveStatus::Fallback,
                     };
-                    rows.push((
-                        cmd.u,
-                        cmd.mode,
-                        status,
-                        cmd.nodes,
-                        cmd.solve_time_us,
-                        cmd.packet_age(tick),
-                        cmd.packets_lost,
-                    ));
+                    rows.push((cmd.u, cmd.mode, status, cmd.nodes, cmd.solve_time_us));
                 }
                 Received::Missing => {
-                    missing[i] += 1;
+                    slot.misses += 1;
                     let reading = &readings[i];
                     let (u, mode) = watchdog(
                         params,
                         c.watchdog.hold_ticks,
                         c.watchdog.brake_decel,
                         WatchdogInput {
-                            missing_ticks: missing[i],
+                            missing_ticks: slot.misses,
                             u_last: applied[i].0,
                             spacing_error: reading
                                 .gap
@@ -167,10 +173,26 @@ pub fn run(options: &ClockOptions, terminate: Arc<AtomicBool>) -> Result<ClockRe
                         },
                     );
                     applied[i] = (u, mode);
+                    // The radio is silent while the watchdog drives.
                     outbox[i] = None;
+                    slot.shadow.skip(reading, inbox[i].clone(), (u, mode));
                     events.push(Event::DeadlineMiss { vehicle: i as u32 });
-                    let (age, lost) = barrier.last_link(i, tick);
-                    rows.push((u, mode, SolveStatus::Watchdog, 0, 0.0, age, lost));
+                    if slot.up {
+                        let since = *slot.silent_since.get_or_insert(tick_start);
+                        if Instant::now().duration_since(since) >= hang_timeout {
+                            if let Some(pid) = slot.pid {
+                                events.push(Event::Note {
+                                    text: format!(
+                                        "vehicle {i} hung for {:.1} s: killed",
+                                        hang_timeout.as_secs_f64()
+                                    ),
+                                });
+                                supervise::kill(pid);
+                            }
+                            slot.up = false;
+                        }
+                    }
+                    rows.push((u, mode, SolveStatus::Watchdog, 0, 0.0));
                 }
             }
             inputs.push(applied[i].0);
@@ -179,25 +201,27 @@ pub fn run(options: &ClockOptions, terminate: Arc<AtomicBool>) -> Result<ClockRe
         let vehicles = rows
             .into_iter()
             .enumerate()
-            .map(
-                |(i, (u, mode, status, nodes, solve_time_us, packet_age, packets_lost))| {
-                    let body = world.bodies()[i];
-                    VehicleTick {
-                        position: body.position,
-                        speed: body.speed,
-                        accel: body.accel,
-                        input: u,
-                        mode,
-                        gap: world.gap(i),
-                        link: link_event(&deliveries, i),
-                        packet_age,
-                        packets_lost,
-                        status,
-                        nodes,
-                        solve_time_us,
-                    }
-                },
-            )
+            .map(|(i, (u, mode, status, nodes, solve_time_us))| {
+                let body = world.bodies()[i];
+                let state = slots[i].shadow.state();
+                VehicleTick {
+                    position: body.position,
+                    speed: body.speed,
+                    accel: body.accel,
+                    input: u,
+                    mode,
+                    gap: world.gap(i),
+                    link: link_event(&deliveries, i),
+                    packet_age: state
+                        .last_packet
+                        .as_ref()
+                        .map(|p| tick.saturating_sub(p.tick_sent)),
+                    packets_lost: state.packets_lost,
+                    status,
+                    nodes,
+                    solve_time_us,
+                }
+            })
             .collect::<Vec<_>>();
         let record = TickRecord {
             tick,

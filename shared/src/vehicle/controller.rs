@@ -103,11 +103,7 @@ impl VehicleController {
     /// the tick (if any), decides the command, and produces the packet to transmit.
     pub fn step(&mut self, reading: &SensorReading, delivered: Option<MbcPacket>) -> StepOutput {
         let tick = reading.tick;
-        self.receive(tick, delivered);
-        self.state.speed_window.push_back(reading.v);
-        while self.state.speed_window.len() > self.setup.gp_window.max(1) {
-            self.state.speed_window.pop_front();
-        }
+        self.sense(reading, delivered);
         let instance = self.instance(reading);
         let options = SolveOptions {
             search: SearchOptions {
@@ -166,6 +162,30 @@ impl VehicleController {
             command,
             packet,
             instance,
+        }
+    }
+
+    /// A tick the vehicle's process missed (dead, hung, restarting): what the vehicle
+    /// would have sensed and received is remembered, and the input the actuator
+    /// watchdog applied becomes its previous input. The clock agent keeps its copy of a
+    /// vehicle's state current this way, so a restarted process resumes from the truth.
+    pub fn skip(
+        &mut self,
+        reading: &SensorReading,
+        delivered: Option<MbcPacket>,
+        applied: (f64, u8),
+    ) {
+        self.sense(reading, delivered);
+        self.state.u_prev = applied.0;
+        self.state.mode_prev = applied.1;
+    }
+
+    /// The sensing half of a tick: deliveries, losses, the own speed window.
+    fn sense(&mut self, reading: &SensorReading, delivered: Option<MbcPacket>) {
+        self.receive(reading.tick, delivered);
+        self.state.speed_window.push_back(reading.v);
+        while self.state.speed_window.len() > self.setup.gp_window.max(1) {
+            self.state.speed_window.pop_front();
         }
     }
 

@@ -53,7 +53,11 @@ pub fn config() -> Config {
 }
 
 /// A node named `name` with iceoryx2's signal handling off: the launcher owns signals.
+///
+/// iceoryx2's own log is set to errors only (its warnings about cleaning up after a dead
+/// process are expected events here); `IOX2_LOG_LEVEL` overrides that.
 pub fn node(name: &str) -> Result<Node<ipc::Service>, IoxError> {
+    set_log_level_from_env_or(LogLevel::Error);
     let node_name = NodeName::new(name).map_err(|e| IoxError {
         what: format!("node name {name}"),
         detail: format!("{e:?}"),
