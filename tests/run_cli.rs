@@ -142,3 +142,56 @@ fn ctrl_c_stops_everything_prints_what_ran_and_exits_130() {
     .is_empty()));
     assert!(files_with(&run_id).is_empty());
 }
+
+#[test]
+fn a_monitor_attached_mid_run_sees_every_vehicle_and_changes_nothing() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let case3 = config("case3-dh-dhsmpc");
+    let args = ["--duration", "30", "--seed", "2"];
+    let launched = launch(&case3, &dir.path().join("m.log"), &args);
+    let run_id = launched.run_id.clone();
+    let output = platoon()
+        .args(["monitor", "--run", &run_id, "--json", "--count", "15"])
+        .output()
+        .unwrap();
+    assert_eq!(
+        output.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let lines: Vec<serde_json::Value> = String::from_utf8(output.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 15);
+    let ticks: Vec<u64> = lines.iter().map(|l| l["tick"].as_u64().unwrap()).collect();
+    assert!(
+        ticks.windows(2).all(|w| w[1] > w[0]),
+        "strictly increasing: {ticks:?}"
+    );
+    for line in &lines {
+        assert_eq!(line["run_id"], run_id.as_str());
+        let vehicles = line["vehicles"].as_array().unwrap();
+        assert_eq!(vehicles.len(), 10);
+        assert!(vehicles[0]["gap"].is_null() && vehicles[0]["packet_age"].is_null());
+        assert!(vehicles[5]["gap"].as_f64().unwrap() > 0.0);
+        for key in ["v", "a", "u", "mode", "packets_lost", "solve_time_us"] {
+            assert!(!vehicles[3][key].is_null(), "{key}");
+        }
+    }
+    let (code, summary) = launched.finish();
+    assert_eq!(code, 0);
+    let reference = sim(&case3, &dir.path().join("ms.log"), &args);
+    assert_eq!(
+        summary["trajectory_digest"], reference["trajectory_digest"],
+        "monitors change nothing"
+    );
+    assert!(eventually(Duration::from_secs(5), || processes_with(
+        &run_id
+    )
+    .is_empty()));
+    assert!(files_with(&run_id).is_empty());
+}

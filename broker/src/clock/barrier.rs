@@ -38,6 +38,8 @@ pub struct Command {
     pub packet: Option<MbcPacket>,
     /// Packets the vehicle rejected this tick.
     pub packets_rejected: u32,
+    /// 1 if the vehicle's outgoing packet could not be decoded (and was dropped).
+    pub undecodable: u32,
 }
 
 /// What arrived from one vehicle for a tick.
@@ -183,18 +185,18 @@ fn handover(
 }
 
 fn copy(msg: &CommandMsg) -> Command {
-    let packet = if msg.has_packet != 0 {
-        msg.packet.to_packet().ok()
-    } else {
-        None
-    };
+    // An undecodable packet (another format version) cannot travel the channel; it is
+    // rejected here, on its receiver's behalf, and counted like the receiver's rejects.
+    let decoded = (msg.has_packet != 0).then(|| msg.packet.to_packet());
+    let undecodable = u32::from(matches!(decoded, Some(Err(_))));
     Command {
         u: msg.u,
         mode: msg.mode,
         status: msg.status,
         nodes: msg.nodes,
         solve_time_us: msg.solve_time_us,
-        packet,
+        packet: decoded.and_then(Result::ok),
         packets_rejected: msg.packets_rejected,
+        undecodable,
     }
 }

@@ -143,10 +143,16 @@ pub fn run(options: &ClockOptions, terminate: Arc<AtomicBool>) -> Result<ClockRe
                     slot.silent_since = None;
                     applied[i] = (cmd.u, cmd.mode);
                     outbox[i] = cmd.packet.clone();
-                    if cmd.packets_rejected > 0 {
+                    for _ in 0..cmd.packets_rejected {
                         events.push(Event::PacketRejected {
                             vehicle: i as u32,
-                            reason: "malformed packet".into(),
+                            reason: "malformed packet from the predecessor".into(),
+                        });
+                    }
+                    if cmd.undecodable > 0 && i + 1 < n {
+                        events.push(Event::PacketRejected {
+                            vehicle: i as u32 + 1,
+                            reason: format!("undecodable packet from vehicle {i}"),
                         });
                     }
                     let status = match cmd.status {

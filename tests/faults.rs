@@ -1,0 +1,240 @@
+//! Faults of a multi-process run: killed, hung and misbehaving agents, a dead clock
+//! agent, a killed launcher. Nothing may hang, nothing recorded may be lost, no process
+//! or file of the run may be left.
+//!
+//! Time bounds here are generous (CI machines are loaded); the measured figures are in
+//! docs/reliability.md.
+
+mod common;
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use common::*;
+
+fn sigkill(pid: u32) {
+    // SAFETY: kill(2) on a process of the run under test.
+    unsafe {
+        libc::kill(pid as i32, libc::SIGKILL);
+    }
+}
+
+fn vehicle_pids(run_id: &str) -> Vec<(u32, usize)> {
+    processes_with(run_id)
+        .into_iter()
+        .filter_map(|(pid, _, c)| {
+            let id = c
+                .split("--vehicle-id ")
+                .nth(1)?
+                .split(' ')
+                .next()?
+                .parse()
+                .ok()?;
+            Some((pid, id))
+        })
+        .collect()
+}
+
+/// A copy of a paper case with extra TOML appended (e.g. a short hang timeout).
+fn variant(dir: &Path, name: &str, extra: &str) -> String {
+    let text = std::fs::read_to_string(config(name)).unwrap();
+    let path = dir.join(format!("{name}-variant.toml"));
+    std::fs::write(&path, format!("{text}\n{extra}\n")).unwrap();
+    path.display().to_string()
+}
+
+fn assert_nothing_left(run_id: &str) {
+    assert!(
+        eventually(Duration::from_secs(5), || processes_with(run_id).is_empty()),
+        "processes left: {:?}",
+        processes_with(run_id)
+    );
+    // A later start cleans what killed processes left; listing runs is such a start.
+    let _ = platoon().args(["monitor", "--list"]).output();
+    assert!(
+        eventually(Duration::from_secs(5), || files_with(run_id).is_empty()),
+        "files left: {:?}",
+        files_with(run_id)
+    );
+}
+
+#[test]
+fn killed_vehicles_are_restarted_and_every_tick_is_logged() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("kill.log");
+    let launched = launch(
+        &config("case3-dh-dhsmpc"),
+        &log,
+        &["--realtime", "--duration", "14"],
+    );
+    let run_id = launched.run_id.clone();
+    let mut kills = 0;
+    for (victim, after) in [(3usize, 3.0f64), (7, 7.0)] {
+        let started = Instant::now();
+        assert!(eventually(Duration::from_secs(30), || {
+            platoon_shared::runlog::read(&log).is_ok_and(|l| l.ticks.len() as f64 >= after * 10.0)
+        }));
+        let pid = vehicle_pids(&run_id)
+            .into_iter()
+            .find(|(_, id)| *id == victim)
+            .expect("victim running")
+            .0;
+        sigkill(pid);
+        kills += 1;
+        // Noticed and restarted: a new process for the vehicle within 5 s.
+        assert!(eventually(Duration::from_secs(5), || {
+            vehicle_pids(&run_id)
+                .iter()
+                .any(|(p, id)| *id == victim && *p != pid)
+        }));
+        let _ = started;
+    }
+    let (code, summary) = launched.finish();
+    assert_eq!(code, 0, "{summary}");
+    assert_eq!(summary["ticks"], 140);
+    assert_eq!(summary["agent_restarts"], kills);
+    assert_eq!(summary["collisions"].as_array().unwrap().len(), 0);
+    let read = platoon_shared::runlog::read(&log).unwrap();
+    assert_eq!(read.ticks.len(), 140);
+    assert!(
+        read.ticks.windows(2).all(|w| w[1].tick == w[0].tick + 1),
+        "every tick logged"
+    );
+    // Each killed vehicle was driven by the watchdog, then came back under control.
+    for victim in [3usize, 7] {
+        let statuses: Vec<_> = read
+            .ticks
+            .iter()
+            .map(|t| t.vehicles[victim].status)
+            .collect();
+        let first = statuses
+            .iter()
+            .position(|s| *s == platoon_shared::runlog::SolveStatus::Watchdog)
+            .unwrap();
+        assert!(statuses[first..]
+            .iter()
+            .any(|s| *s != platoon_shared::runlog::SolveStatus::Watchdog));
+    }
+    assert_nothing_left(&run_id);
+}
+
+#[test]
+fn a_hung_vehicle_is_killed_and_restarted() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = variant(
+        dir.path(),
+        "case3-dh-dhsmpc",
+        "[runtime]\nhang_timeout = 1.0",
+    );
+    let log = dir.path().join("hang.log");
+    let launched = launch(
+        &cfg,
+        &log,
+        &[
+            "--realtime",
+            "--duration",
+            "6",
+            "--fault",
+            "4:hang-after:20",
+        ],
+    );
+    let run_id = launched.run_id.clone();
+    let (code, summary) = launched.finish();
+    assert_eq!(code, 0, "{summary}");
+    assert_eq!(summary["agent_restarts"], 1);
+    assert_eq!(summary["ticks"], 60);
+    assert!(
+        summary["deadline_misses"].as_u64().unwrap() >= 10,
+        "about 1 s of misses"
+    );
+    assert_nothing_left(&run_id);
+}
+
+#[test]
+fn a_hang_in_lockstep_is_reported_as_not_deterministic() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = variant(
+        dir.path(),
+        "case3-dh-dhsmpc",
+        "[runtime]\nhang_timeout = 1.0",
+    );
+    let launched = launch(
+        &cfg,
+        &dir.path().join("l.log"),
+        &["--duration", "30", "--fault", "2:hang-after:10"],
+    );
+    let run_id = launched.run_id.clone();
+    let (code, summary) = launched.finish();
+    assert_eq!(code, 0, "{summary}");
+    assert_eq!(summary["deterministic"], false);
+    assert_eq!(summary["agent_restarts"], 1);
+    assert_nothing_left(&run_id);
+}
+
+#[test]
+fn a_dead_clock_agent_ends_the_run_with_exit_1_and_a_readable_log() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("clock.log");
+    let launched = launch(&config("case3-dh-dhsmpc"), &log, &["--realtime"]);
+    let run_id = launched.run_id.clone();
+    assert!(eventually(Duration::from_secs(30), || {
+        platoon_shared::runlog::read(&log).is_ok_and(|l| l.ticks.len() >= 15)
+    }));
+    let clock = processes_with(&run_id)
+        .into_iter()
+        .find(|(_, _, c)| c.contains(" clock "))
+        .unwrap()
+        .0;
+    let killed = Instant::now();
+    sigkill(clock);
+    let (code, _) = launched.finish();
+    assert_eq!(code, 1);
+    assert!(killed.elapsed() < Duration::from_secs(10));
+    let read = platoon_shared::runlog::read(&log).unwrap();
+    assert!(
+        read.truncated && read.ticks.len() >= 15,
+        "readable up to the last complete tick"
+    );
+    assert_nothing_left(&run_id);
+}
+
+#[test]
+fn a_killed_launcher_takes_its_run_with_it() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("launcher.log");
+    let mut launched = launch(&config("case3-dh-dhsmpc"), &log, &["--realtime"]);
+    let run_id = launched.run_id.clone();
+    assert!(eventually(Duration::from_secs(30), || {
+        platoon_shared::runlog::read(&log).is_ok_and(|l| l.ticks.len() >= 10)
+    }));
+    sigkill(launched.child.id());
+    let _ = launched.child.wait();
+    assert_nothing_left(&run_id);
+    let read = platoon_shared::runlog::read(&log).unwrap();
+    assert!(read.ticks.len() >= 10);
+}
+
+#[test]
+fn malformed_packets_are_rejected_counted_and_survived() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let case1 = config("case1-dhsmpc");
+    let launched = launch(
+        &case1,
+        &dir.path().join("g.log"),
+        &["--duration", "3", "--fault", "2:garbage-packets"],
+    );
+    let run_id = launched.run_id.clone();
+    let (code, summary) = launched.finish();
+    assert_eq!(code, 0, "{summary}");
+    // Vehicle 2 sends every tick (case 1); vehicle 3 rejects every one of them.
+    let rejected = summary["packets_rejected"].as_u64().unwrap();
+    assert!(rejected >= 25, "{rejected}");
+    assert_eq!(summary["agent_restarts"], 0);
+    assert_nothing_left(&run_id);
+}
