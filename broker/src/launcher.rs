@@ -309,3 +309,8 @@ pub fn summarise(options: &LaunchOptions, wall_time_s: f64) -> Option<Summary> {
         deterministic: deterministic && !options.realtime,
     }))
 }
+
+/// Complete ticks in the run log at `path` so far (0 if there is none yet).
+pub fn log_ticks(path: &Path) -> usize {
+    runlog::read(path).map_or(0, |l| l.ticks.len())
+}

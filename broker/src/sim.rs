@@ -251,7 +251,8 @@ fn dump(
     })
 }
 
-fn progress_bar(enabled: bool, ticks: u64) -> Option<indicatif::ProgressBar> {
+/// A progress bar on stderr when it is a terminal.
+pub fn progress_bar(enabled: bool, ticks: u64) -> Option<indicatif::ProgressBar> {
     use std::io::IsTerminal;
     if !enabled || !std::io::stderr().is_terminal() {
         return None;

@@ -9,6 +9,7 @@ mod gp;
 mod report;
 mod run;
 mod sim;
+mod soak;
 mod solve;
 
 use std::path::PathBuf;
@@ -104,6 +105,8 @@ pub enum Command {
         #[command(flatten)]
         realtime: run::RealtimeArgs,
     },
+    /// A real-time run with random vehicle kills: restarts, collisions, memory, files.
+    Soak(soak::SoakArgs),
     /// (internal) The clock agent of a run; started by `platoon run`.
     #[command(hide = true)]
     Clock(run::ClockArgs),
@@ -129,6 +132,7 @@ pub fn run(command: Command) -> i32 {
             run: args,
             realtime,
         } => run::run(&args, &realtime),
+        Command::Soak(args) => soak::run(&args),
         Command::Clock(args) => run::clock(&args),
     };
     match result {

@@ -1,0 +1,68 @@
+//! `platoon soak CONFIG --duration S --kill-every S --seed N [--json]`.
+
+use std::path::PathBuf;
+
+use super::sim::load_config;
+use super::CliError;
+use crate::input::InputError;
+use crate::soak::{self, SoakOptions};
+
+/// Command line of `platoon soak`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct SoakArgs {
+    /// Scenario config (TOML).
+    pub config: PathBuf,
+    /// Wall-clock duration of the soak (s).
+    #[arg(long)]
+    pub duration: f64,
+    /// Mean time between vehicle kills (s), jittered by up to half of it.
+    #[arg(long)]
+    pub kill_every: f64,
+    /// Seed of the kill schedule and of the channel.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Print the summary as one JSON object on the last stdout line.
+    #[arg(long)]
+    pub json: bool,
+    /// Run log to write (default: runs/soak-<config>-<seed>.log).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Runs `platoon soak`.
+pub fn run(args: &SoakArgs) -> Result<i32, CliError> {
+    load_config(&args.config)?;
+    for (field, value) in [
+        ("--duration", args.duration),
+        ("--kill-every", args.kill_every),
+    ] {
+        if !(value.is_finite() && value > 0.0) {
+            return Err(CliError::Input(InputError::new(
+                &args.config,
+                field,
+                "must be a positive number of seconds",
+            )));
+        }
+    }
+    let options = SoakOptions {
+        config: args.config.clone(),
+        duration: args.duration,
+        kill_every: args.kill_every,
+        seed: args.seed,
+        out: args
+            .out
+            .clone()
+            .unwrap_or_else(|| soak::default_log(&args.config, args.seed)),
+        progress: true,
+    };
+    let (summary, code) = soak::soak(&options).map_err(CliError::Failed)?;
+    if args.json {
+        println!("{summary}");
+    } else {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&summary).expect("JSON values serialise")
+        );
+    }
+    Ok(code)
+}

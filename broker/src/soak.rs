@@ -1,0 +1,234 @@
+//! `platoon soak`: a real-time platoon under random vehicle kills, watched from outside.
+//!
+//! The soak runs `platoon run --realtime` as a child and supervises it like an operator
+//! would: every `--kill-every` seconds (jittered by up to half of it, from the seed) it
+//! SIGKILLs one random vehicle process of the run, samples the resident memory of every
+//! process of the run, and counts the run's files in shared memory while it runs and
+//! after it ends. It passes when nobody collided and every kill was followed by a
+//! restart.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+use serde_json::Value;
+
+use crate::leftovers::{files_with, processes_with, rss_kib};
+
+/// How to soak.
+#[derive(Clone, Debug)]
+pub struct SoakOptions {
+    /// Scenario config.
+    pub config: PathBuf,
+    /// Wall-clock duration (s).
+    pub duration: f64,
+    /// Mean time between kills (s).
+    pub kill_every: f64,
+    /// Seed of the kill schedule and of the channel.
+    pub seed: u64,
+    /// Run log path.
+    pub out: PathBuf,
+    /// Show a progress bar.
+    pub progress: bool,
+}
+
+/// Peak and final resident memory of one kind of process (KiB).
+#[derive(Clone, Copy, Debug, Default, Serialize, PartialEq)]
+pub struct Rss {
+    /// Largest sample over the run.
+    pub peak: u64,
+    /// Largest process of the kind at the last sample.
+    #[serde(rename = "final")]
+    pub final_: u64,
+    /// Largest process of the kind once warmed up (a fifth into the run).
+    pub warm: u64,
+}
+
+/// The soak's findings (merged into the run summary).
+#[derive(Clone, Debug, Serialize)]
+pub struct SoakReport {
+    /// Vehicle processes killed.
+    pub kills: u64,
+    /// Resident memory per process kind.
+    pub rss_kib: std::collections::BTreeMap<String, Rss>,
+    /// Entries carrying the run id in /dev/shm and iceoryx2's root, while running.
+    pub shm_files_before: usize,
+    /// The same after the run.
+    pub shm_files_after: usize,
+    /// Memory stayed bounded: final <= 1.2 x warm + 5 MiB for every kind.
+    pub rss_bounded: bool,
+}
+
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    fn unit(&mut self) -> f64 {
+        (self.next() >> 11) as f64 * 2f64.powi(-53)
+    }
+}
+
+fn kind_of(cmdline: &str) -> &'static str {
+    if cmdline.contains("--vehicle-id") {
+        "vehicle"
+    } else if cmdline.contains(" clock ") {
+        "clock"
+    } else {
+        "launcher"
+    }
+}
+
+/// Runs the soak; returns (run summary merged with the report, exit code).
+pub fn soak(options: &SoakOptions) -> Result<(Value, i32), String> {
+    let exe =
+        std::env::current_exe().map_err(|e| format!("cannot find the platoon executable: {e}"))?;
+    let mut child = Command::new(exe)
+        .arg("run")
+        .arg(&options.config)
+        .args([
+            "--realtime",
+            "--json",
+            "--duration",
+            &options.duration.to_string(),
+        ])
+        .args(["--seed", &options.seed.to_string(), "--out"])
+        .arg(&options.out)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .spawn()
+        .map_err(|e| format!("cannot start the run: {e}"))?;
+    let mut lines = BufReader::new(child.stdout.take().ok_or("no stdout")?).lines();
+    let first = lines
+        .next()
+        .and_then(Result::ok)
+        .ok_or("the run printed nothing")?;
+    let run_id = first
+        .split_whitespace()
+        .nth(3)
+        .map(|s| s.trim_end_matches(',').to_string())
+        .ok_or_else(|| format!("no run id in {first:?}"))?;
+    eprintln!("platoon soak: run {run_id}, log {}", options.out.display());
+    let reader = std::thread::spawn(move || {
+        lines
+            .map_while(Result::ok)
+            .filter(|l| !l.trim().is_empty())
+            .last()
+    });
+    let launcher = child.id();
+
+    let mut rng = SplitMix(options.seed ^ 0x5A5A_5A5A);
+    let jittered = |rng: &mut SplitMix| options.kill_every * (0.5 + rng.unit());
+    let started = Instant::now();
+    let mut next_kill = jittered(&mut rng);
+    let mut kills = 0u64;
+    let mut rss: std::collections::BTreeMap<String, Rss> = Default::default();
+    let mut shm_files_before = 0;
+    let warm_at = options.duration / 5.0;
+    let bar = crate::sim::progress_bar(options.progress, (options.duration * 10.0) as u64);
+    let mut attached = false;
+    loop {
+        if child.try_wait().ok().flatten().is_some() {
+            break;
+        }
+        let elapsed = started.elapsed().as_secs_f64();
+        let procs = processes_with(&run_id);
+        let mut now_by_kind: std::collections::BTreeMap<&str, u64> = Default::default();
+        for (pid, _, cmdline) in &procs {
+            let kind = if *pid == launcher {
+                "launcher"
+            } else {
+                kind_of(cmdline)
+            };
+            let kib = rss_kib(*pid).unwrap_or(0);
+            let slot = now_by_kind.entry(kind).or_default();
+            *slot = (*slot).max(kib);
+        }
+        if let Some(kib) = rss_kib(launcher) {
+            let slot = now_by_kind.entry("launcher").or_default();
+            *slot = (*slot).max(kib);
+        }
+        for (kind, kib) in now_by_kind {
+            let entry = rss.entry(kind.to_string()).or_default();
+            entry.peak = entry.peak.max(kib);
+            entry.final_ = kib;
+            if elapsed <= warm_at || entry.warm == 0 {
+                entry.warm = kib;
+            }
+        }
+        // Agents have attached once the first tick is logged; kills start only then.
+        attached = attached || crate::launcher::log_ticks(&options.out) > 0;
+        if attached && shm_files_before == 0 {
+            shm_files_before = files_with(&run_id).len();
+        }
+        if attached && elapsed >= next_kill && elapsed < options.duration - 1.0 {
+            let vehicles: Vec<u32> = procs
+                .iter()
+                .filter(|(_, _, c)| c.contains("--vehicle-id"))
+                .map(|(pid, _, _)| *pid)
+                .collect();
+            if !vehicles.is_empty() {
+                let victim = vehicles[(rng.next() % vehicles.len() as u64) as usize];
+                // SAFETY: kill(2) on a vehicle process of the run under test.
+                unsafe {
+                    libc::kill(victim as i32, libc::SIGKILL);
+                }
+                kills += 1;
+            }
+            next_kill = elapsed + jittered(&mut rng);
+        }
+        if let Some(bar) = &bar {
+            bar.set_position((elapsed * 10.0) as u64);
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    if let Some(bar) = bar {
+        bar.finish_and_clear();
+    }
+    let status = child.wait().map_err(|e| e.to_string())?;
+    let last = reader.join().ok().flatten().unwrap_or_default();
+    let mut summary: Value = serde_json::from_str(&last).unwrap_or(Value::Null);
+    let shm_files_after = files_with(&run_id).len();
+    let rss_bounded = rss
+        .values()
+        .all(|r| r.final_ as f64 <= 1.2 * r.warm as f64 + 5.0 * 1024.0);
+    let report = SoakReport {
+        kills,
+        rss_kib: rss,
+        shm_files_before,
+        shm_files_after,
+        rss_bounded,
+    };
+    let restarts = summary["agent_restarts"].as_u64().unwrap_or(0);
+    let collisions = summary["collisions"].as_array().map_or(0, Vec::len);
+    let ok = status.success() && collisions == 0 && restarts == kills && !summary.is_null();
+    if let Value::Object(map) = &mut summary {
+        for (k, v) in serde_json::to_value(&report)
+            .map_err(|e| e.to_string())?
+            .as_object()
+            .into_iter()
+            .flatten()
+        {
+            map.insert(k.clone(), v.clone());
+        }
+    } else {
+        summary = serde_json::to_value(&report).map_err(|e| e.to_string())?;
+    }
+    Ok((summary, if ok { 0 } else { 1 }))
+}
+
+/// Where the soak writes its log when not told.
+pub fn default_log(config: &Path, seed: u64) -> PathBuf {
+    let stem = config
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("soak");
+    PathBuf::from("runs").join(format!("soak-{stem}-{seed}.log"))
+}
