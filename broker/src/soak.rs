@@ -9,6 +9,7 @@
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
+use std::os::unix::process::CommandExt;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -90,7 +91,8 @@ fn kind_of(cmdline: &str) -> &'static str {
 pub fn soak(options: &SoakOptions) -> Result<(Value, i32), String> {
     let exe =
         std::env::current_exe().map_err(|e| format!("cannot find the platoon executable: {e}"))?;
-    let mut child = Command::new(exe)
+    let mut command = Command::new(exe);
+    command
         .arg("run")
         .arg(&options.config)
         .args([
@@ -102,9 +104,16 @@ pub fn soak(options: &SoakOptions) -> Result<(Value, i32), String> {
         .args(["--seed", &options.seed.to_string(), "--out"])
         .arg(&options.out)
         .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .spawn()
-        .map_err(|e| format!("cannot start the run: {e}"))?;
+        .stdout(Stdio::piped());
+    // The run must not outlive its soak: SIGTERM to the launcher if the soak dies.
+    // SAFETY: prctl(PR_SET_PDEATHSIG) is async-signal-safe and touches no memory.
+    unsafe {
+        command.pre_exec(|| {
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM as libc::c_ulong, 0, 0, 0);
+            Ok(())
+        });
+    }
+    let mut child = command.spawn().map_err(|e| format!("cannot start the run: {e}"))?;
     let mut lines = BufReader::new(child.stdout.take().ok_or("no stdout")?).lines();
     let first = lines
         .next()
