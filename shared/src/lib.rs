@@ -20,6 +20,7 @@ pub mod gp;
 pub mod miqp;
 pub mod params;
 pub mod predictor;
+pub mod qp;
 pub mod runlog;
 pub mod step;
 pub mod vehicle;

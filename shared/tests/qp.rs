@@ -192,9 +192,7 @@ fn with_equalities(mut inst: Instance, extra: &[(Vec<f64>, f64)], label: &str) -
     let at = inst.problem.n_eq;
     for (k, (a, rhs)) in extra.iter().enumerate() {
         let pos = at + k;
-        inst.problem
-            .a
-            .splice(pos * n..pos * n, a.iter().copied());
+        inst.problem.a.splice(pos * n..pos * n, a.iter().copied());
         inst.b.insert(pos, *rhs);
     }
     inst.problem.m += extra.len();
@@ -216,14 +214,65 @@ fn unit(n: usize, j: usize, s: f64) -> Vec<f64> {
 /// The corpus compared with clarabel: feasible, maybe-infeasible and explicitly
 /// infeasible instances of many shapes.
 fn corpus() -> Vec<Instance> {
-    let mut rng = Rng::new(0x5EED_0001);
+    corpus_with(0x5EED_0001, 240, 40)
+}
+
+/// Duplicates, parallel copies and a fixed variable mixed into a feasible instance
+/// (it stays feasible at its generating point).
+fn degenerate_mix(rng: &mut Rng, mut inst: Instance, label: &str) -> Instance {
+    let n = inst.problem.n;
+    let m = inst.problem.m;
+    let n_eq = inst.problem.n_eq;
+    let mut extra = Vec::new();
+    if m > n_eq {
+        for _ in 0..1 + rng.below(4) {
+            let i = n_eq + rng.below(m - n_eq);
+            let row = inst.problem.a[i * n..(i + 1) * n].to_vec();
+            let rhs = inst.b[i];
+            extra.push((row.clone(), rhs));
+            let c = rng.range(0.5, 3.0);
+            let looser = rhs - rng.range(0.0, 0.5) * norm(&row);
+            extra.push((row.iter().map(|v| c * v).collect(), c * looser));
+        }
+    }
+    if let Some(&(_, lo_row, hi_row)) = inst.bounds.first() {
+        // lo == hi: the variable is fixed by two opposite inequalities.
+        let mid = 0.5 * (inst.b[lo_row] - inst.b[hi_row]);
+        inst.b[lo_row] = mid;
+        inst.b[hi_row] = -mid;
+    }
+    with_rows(inst, &extra, label)
+}
+
+fn corpus_with(seed: u64, random: usize, degenerate: usize) -> Vec<Instance> {
+    let mut rng = Rng::new(seed);
     let mut out = Vec::new();
-    for k in 0..240 {
+    for k in 0..degenerate {
+        let n = 2 + rng.below(40);
+        let shape = Shape {
+            n,
+            n_eq: if k % 3 == 0 { rng.below(n / 3 + 1) } else { 0 },
+            n_general: rng.below(120),
+            n_bounded: 1 + rng.below(n),
+            push: 0.0,
+        };
+        let inst = generate(&mut rng, shape, "");
+        out.push(degenerate_mix(&mut rng, inst, &format!("degenerate#{k}")));
+    }
+    for k in 0..random {
         let n = 2 + rng.below(49);
-        let n_eq = if rng.chance(0.35) { rng.below(n / 2 + 1) } else { 0 };
+        let n_eq = if rng.chance(0.35) {
+            rng.below(n / 2 + 1)
+        } else {
+            0
+        };
         let n_bounded = if rng.chance(0.6) { rng.below(n + 1) } else { 0 };
         let n_general = rng.below((200 - 2 * n_bounded).min(200) + 1);
-        let push = if k % 5 == 4 { rng.range(0.05, 1.0) } else { 0.0 };
+        let push = if k % 5 == 4 {
+            rng.range(0.05, 1.0)
+        } else {
+            0.0
+        };
         let shape = Shape {
             n,
             n_eq,
@@ -265,7 +314,11 @@ fn corpus() -> Vec<Instance> {
         let sum: Vec<f64> = a.iter().zip(&c).map(|(x, y)| -(x + y)).collect();
         let (na, nc) = (norm(&a), norm(&c));
         let rows = [(a, na), (c, nc), (sum, -0.5 * (na + nc))];
-        out.push(with_rows(inst, &rows, &format!("combination-infeasible#{k}")));
+        out.push(with_rows(
+            inst,
+            &rows,
+            &format!("combination-infeasible#{k}"),
+        ));
     }
     // Inconsistent equalities: a'z = 1 and 2a'z = 3; or a3 = a1 + a2 with a wrong rhs.
     for k in 0..20 {
@@ -287,7 +340,11 @@ fn corpus() -> Vec<Instance> {
             let sum: Vec<f64> = a1.iter().zip(&a2).map(|(x, y)| x + y).collect();
             vec![(a1, 1.0), (a2, -1.0), (sum, 0.5)]
         };
-        out.push(with_equalities(inst, &extra, &format!("equality-infeasible#{k}")));
+        out.push(with_equalities(
+            inst,
+            &extra,
+            &format!("equality-infeasible#{k}"),
+        ));
     }
     // Redundant but consistent equalities.
     for k in 0..15 {
@@ -304,7 +361,11 @@ fn corpus() -> Vec<Instance> {
         let a2 = random_row(&mut rng, n);
         let sum: Vec<f64> = a1.iter().zip(&a2).map(|(x, y)| 0.5 * x - 3.0 * y).collect();
         let extra = vec![(a1, 0.25), (a2, -0.5), (sum, 0.125 + 1.5)];
-        out.push(with_equalities(inst, &extra, &format!("equality-redundant#{k}")));
+        out.push(with_equalities(
+            inst,
+            &extra,
+            &format!("equality-redundant#{k}"),
+        ));
     }
     out
 }
@@ -358,9 +419,9 @@ fn clarabel_solve(p: &QpProblem, b: &[f64]) -> Reference {
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
         .max_iter(500)
-        .tol_gap_abs(1e-10)
-        .tol_gap_rel(1e-10)
-        .tol_feas(1e-10)
+        .tol_gap_abs(1e-12)
+        .tol_gap_rel(1e-12)
+        .tol_feas(1e-12)
         .tol_infeas_abs(1e-10)
         .tol_infeas_rel(1e-10)
         .tol_ktratio(1e-8)
@@ -417,21 +478,35 @@ fn check_kkt(p: &QpProblem, b: &[f64], sol: &QpSolution, what: &str) {
         let r = dotv(row(i), &sol.z) - b[i];
         let scale = norm(row(i)).max(b[i].abs()).max(1e-300);
         if i < p.n_eq {
-            assert!(r.abs() <= 1e-8 * scale.max(1.0), "{what}: equality {i} residual {r}");
+            assert!(
+                r.abs() <= 1e-8 * scale.max(1.0),
+                "{what}: equality {i} residual {r}"
+            );
         } else {
-            assert!(r >= -1e-8 * scale.max(1.0), "{what}: row {i} violated by {r}");
+            assert!(
+                r >= -1e-8 * scale.max(1.0),
+                "{what}: row {i} violated by {r}"
+            );
         }
     }
     // Active list: distinct, equalities first.
     let mut seen = vec![false; p.m];
     let mut past_eq = false;
     for &i in &sol.active {
-        assert!(i < p.m && !seen[i], "{what}: bad active list {:?}", sol.active);
+        assert!(
+            i < p.m && !seen[i],
+            "{what}: bad active list {:?}",
+            sol.active
+        );
         seen[i] = true;
         if i >= p.n_eq {
             past_eq = true;
         } else {
-            assert!(!past_eq, "{what}: equality after inequality in {:?}", sol.active);
+            assert!(
+                !past_eq,
+                "{what}: equality after inequality in {:?}",
+                sol.active
+            );
         }
     }
     // Dual feasibility and complementarity.
@@ -442,7 +517,10 @@ fn check_kkt(p: &QpProblem, b: &[f64], sol: &QpSolution, what: &str) {
         }
         let r = dotv(row(i), &sol.z) - b[i];
         let scale = 1.0_f64.max(u.abs() * norm(row(i)).max(b[i].abs()));
-        assert!((u * r).abs() <= 1e-8 * scale, "{what}: complementarity {i}: {u} * {r}");
+        assert!(
+            (u * r).abs() <= 1e-8 * scale,
+            "{what}: complementarity {i}: {u} * {r}"
+        );
     }
     // Stationarity: H z + g = A_W' u.
     let mut resid: Vec<f64> = (0..n)
@@ -455,16 +533,28 @@ fn check_kkt(p: &QpProblem, b: &[f64], sol: &QpSolution, what: &str) {
         }
     }
     let worst = inf_norm(&resid);
-    assert!(worst <= 1e-8 * scale, "{what}: stationarity residual {worst} (scale {scale})");
+    assert!(
+        worst <= 1e-8 * scale,
+        "{what}: stationarity residual {worst} (scale {scale})"
+    );
     // The reported objective is the objective at z.
     let f = objective(p, &sol.z);
-    assert!((f - sol.objective).abs() <= 1e-9 * f.abs().max(1.0), "{what}");
+    assert!(
+        (f - sol.objective).abs() <= 1e-9 * f.abs().max(1.0),
+        "{what}"
+    );
 }
 
 fn assert_close_z(a: &[f64], b: &[f64], tol: f64, what: &str) {
     let scale = inf_norm(b).max(1.0);
-    let diff = a.iter().zip(b).fold(0.0_f64, |s, (x, y)| s.max((x - y).abs()));
-    assert!(diff <= tol * scale, "{what}: |dz| = {diff:e} (scale {scale})");
+    let diff = a
+        .iter()
+        .zip(b)
+        .fold(0.0_f64, |s, (x, y)| s.max((x - y).abs()));
+    assert!(
+        diff <= tol * scale,
+        "{what}: |dz| = {diff:e} (scale {scale})"
+    );
 }
 
 // ---------------------------------------------------------------------------------
@@ -485,10 +575,23 @@ fn random_corpus_matches_clarabel_and_kkt() {
         match clarabel_solve(p, &inst.b) {
             Reference::Solved { z, objective } => {
                 optimal += 1;
-                assert_eq!(sol.status, QpStatus::Optimal, "{} (n {} m {})", inst.label, p.n, p.m);
+                assert_eq!(
+                    sol.status,
+                    QpStatus::Optimal,
+                    "{} (n {} m {})",
+                    inst.label,
+                    p.n,
+                    p.m
+                );
                 check_kkt(p, &inst.b, &sol, &inst.label);
                 let rel = (sol.objective - objective).abs() / objective.abs().max(1.0);
-                assert!(rel <= 1e-8, "{}: objective {} vs {}", inst.label, sol.objective, objective);
+                assert!(
+                    rel <= 1e-8,
+                    "{}: objective {} vs {}",
+                    inst.label,
+                    sol.objective,
+                    objective
+                );
                 assert_close_z(&sol.z, &z, 1e-6, &inst.label);
             }
             Reference::Infeasible => {
@@ -497,7 +600,10 @@ fn random_corpus_matches_clarabel_and_kkt() {
             }
             Reference::Unclear(status) => {
                 unclear += 1;
-                eprintln!("{}: clarabel {:?}, ours {:?}", inst.label, status, sol.status);
+                eprintln!(
+                    "{}: clarabel {:?}, ours {:?}",
+                    inst.label, status, sol.status
+                );
             }
         }
     }
@@ -510,6 +616,46 @@ fn random_corpus_matches_clarabel_and_kkt() {
         let sol = s.solve(&inst.b, None, &options(&inst.problem));
         assert_eq!(sol.status, QpStatus::Infeasible, "{}", inst.label);
     }
+}
+
+/// A larger corpus of other seeds (run with `--ignored`): status, objective and
+/// minimiser against clarabel, KKT, and warm starts from the optimum.
+#[test]
+#[ignore]
+fn extended_corpus_matches_clarabel() {
+    let (mut optimal, mut infeasible, mut unclear) = (0, 0, 0);
+    for seed in 1..=8u64 {
+        for inst in corpus_with(seed * 0x9E37_79B9, 400, 100) {
+            let p = &inst.problem;
+            let mut s = solver(p);
+            let sol = s.solve(&inst.b, None, &options(p));
+            let what = format!("seed {seed} {}", inst.label);
+            match clarabel_solve(p, &inst.b) {
+                Reference::Solved { z, objective } => {
+                    optimal += 1;
+                    assert_eq!(sol.status, QpStatus::Optimal, "{what}");
+                    check_kkt(p, &inst.b, &sol, &what);
+                    let rel = (sol.objective - objective).abs() / objective.abs().max(1.0);
+                    assert!(rel <= 1e-8, "{what}: {} vs {objective}", sol.objective);
+                    assert_close_z(&sol.z, &z, 1e-6, &what);
+                    let warm = s.solve(&inst.b, Some(&sol.active), &options(p));
+                    assert!(warm.iterations <= 1, "{what}");
+                    assert_close_z(&warm.z, &sol.z, 1e-10, &what);
+                    if inst.bounds.len() >= 3 {
+                        let mut count = 0;
+                        let vars = &inst.bounds[..3];
+                        dive_history(&mut s, p, &inst.b, &sol.active, vars, 0, &mut count);
+                    }
+                }
+                Reference::Infeasible => {
+                    infeasible += 1;
+                    assert_eq!(sol.status, QpStatus::Infeasible, "{what}");
+                }
+                Reference::Unclear(_) => unclear += 1,
+            }
+        }
+    }
+    eprintln!("extended: {optimal} optimal, {infeasible} infeasible, {unclear} unclear");
 }
 
 /// Warm start from the optimal active set of the same `b`: at most one step, same z.
@@ -527,7 +673,12 @@ fn warm_start_from_own_optimum_is_immediate() {
         let warm = s.solve(&inst.b, Some(&cold.active), &options(p));
         assert_eq!(warm.status, QpStatus::Optimal, "{}", inst.label);
         assert!(warm.warm_start_used);
-        assert!(warm.iterations <= 1, "{}: {} iterations", inst.label, warm.iterations);
+        assert!(
+            warm.iterations <= 1,
+            "{}: {} iterations",
+            inst.label,
+            warm.iterations
+        );
         assert_close_z(&warm.z, &cold.z, 1e-10, &inst.label);
         check_kkt(p, &inst.b, &warm, &inst.label);
     }
@@ -598,7 +749,10 @@ fn warm_start_after_branching_matches_cold_with_fewer_iterations() {
     }
     eprintln!("branching: {children} children, iterations cold {cold_total}, warm {warm_total}");
     assert!(children >= 150, "{children}");
-    assert!(2 * warm_total < cold_total, "warm {warm_total} vs cold {cold_total}");
+    assert!(
+        2 * warm_total < cold_total,
+        "warm {warm_total} vs cold {cold_total}"
+    );
 }
 
 /// Random (valid) warm sets, including equalities, dependent rows and rows that are far
@@ -659,7 +813,10 @@ fn solve_checked(p: &QpProblem, b: &[f64], what: &str) -> QpSolution {
     match clarabel_solve(p, b) {
         Reference::Solved { z, objective } => {
             check_kkt(p, b, &sol, what);
-            assert!((sol.objective - objective).abs() <= 1e-8 * objective.abs().max(1.0), "{what}");
+            assert!(
+                (sol.objective - objective).abs() <= 1e-8 * objective.abs().max(1.0),
+                "{what}"
+            );
             assert_close_z(&sol.z, &z, 1e-6, what);
         }
         Reference::Infeasible => assert_eq!(sol.status, QpStatus::Infeasible, "{what}"),
@@ -678,7 +835,12 @@ fn solve_checked(p: &QpProblem, b: &[f64], what: &str) -> QpSolution {
 fn degenerate_duplicated_rows() {
     let n = 4;
     let a = vec![1.0, 1.0, 1.0, 1.0];
-    let rows = vec![(a.clone(), 10.0), (a.clone(), 10.0), (a.clone(), 10.0), (unit(n, 0, 1.0), 3.0)];
+    let rows = vec![
+        (a.clone(), 10.0),
+        (a.clone(), 10.0),
+        (a.clone(), 10.0),
+        (unit(n, 0, 1.0), 3.0),
+    ];
     let (p, b) = small_problem(n, &rows, 0);
     let sol = solve_checked(&p, &b, "duplicated rows");
     assert_eq!(sol.status, QpStatus::Optimal);
@@ -695,12 +857,19 @@ fn degenerate_parallel_rows_with_different_rhs() {
     let (p, b) = small_problem(n, &rows, 0);
     let sol = solve_checked(&p, &b, "parallel rows");
     assert_eq!(sol.status, QpStatus::Optimal);
-    assert_eq!(sol.active, vec![1], "only the tightest parallel row is active");
+    assert_eq!(
+        sol.active,
+        vec![1],
+        "only the tightest parallel row is active"
+    );
     // Opposite parallel rows that cannot both hold.
     let neg: Vec<f64> = a.iter().map(|v| -2.0 * v).collect();
     let rows = vec![(a.clone(), 4.0), (neg, -2.0 * 3.0)];
     let (p, b) = small_problem(n, &rows, 0);
-    assert_eq!(solve_checked(&p, &b, "opposite").status, QpStatus::Infeasible);
+    assert_eq!(
+        solve_checked(&p, &b, "opposite").status,
+        QpStatus::Infeasible
+    );
 }
 
 #[test]
@@ -725,10 +894,16 @@ fn degenerate_redundant_equalities() {
     let mut bad = b.clone();
     bad[2] = 0.5;
     let (p2, _) = small_problem(n, &rows, 4);
-    assert_eq!(solve_checked(&p2, &bad, "inconsistent").status, QpStatus::Infeasible);
+    assert_eq!(
+        solve_checked(&p2, &bad, "inconsistent").status,
+        QpStatus::Infeasible
+    );
     let mut bad = b;
     bad[3] = 1.0 + 1e-3;
-    assert_eq!(solve_checked(&p2, &bad, "inconsistent duplicate").status, QpStatus::Infeasible);
+    assert_eq!(
+        solve_checked(&p2, &bad, "inconsistent duplicate").status,
+        QpStatus::Infeasible
+    );
 }
 
 #[test]
@@ -778,7 +953,10 @@ fn degenerate_all_inactive_and_no_rows() {
     assert_eq!(solve_checked(&p, &b, "zero row").status, QpStatus::Optimal);
     let rows = vec![(vec![0.0; n], 1.0)];
     let (p, b) = small_problem(n, &rows, 0);
-    assert_eq!(solve_checked(&p, &b, "zero row infeasible").status, QpStatus::Infeasible);
+    assert_eq!(
+        solve_checked(&p, &b, "zero row infeasible").status,
+        QpStatus::Infeasible
+    );
 }
 
 /// Cutoff below the optimum: status Cutoff, cutoff <= reported objective <= optimum.
@@ -809,7 +987,11 @@ fn cutoff_reports_a_valid_lower_bound() {
             let sol = s.solve(&inst.b, None, &o);
             assert_eq!(sol.status, QpStatus::Cutoff, "{} frac {frac}", inst.label);
             assert!(sol.objective >= cutoff, "{}", inst.label);
-            assert!(sol.objective <= hi + 1e-10 * hi.abs().max(1.0), "{}", inst.label);
+            assert!(
+                sol.objective <= hi + 1e-10 * hi.abs().max(1.0),
+                "{}",
+                inst.label
+            );
             assert!(sol.iterations <= opt.iterations, "{}", inst.label);
             // Warm-started solves cut off just the same.
             let w = s.solve(&inst.b, Some(&opt.active), &o);
@@ -897,13 +1079,22 @@ fn bad_problems_are_refused() {
     assert_eq!(ActiveSetSolver::new(p).err(), Some(QpSetupError::NonFinite));
     let mut p = ok(vec![1.0, 0.0, 0.0, 1.0]);
     p.a = vec![1.0, 0.0, 3.0];
-    assert_eq!(ActiveSetSolver::new(p).err(), Some(QpSetupError::Dimensions));
+    assert_eq!(
+        ActiveSetSolver::new(p).err(),
+        Some(QpSetupError::Dimensions)
+    );
     let mut p = ok(vec![1.0, 0.0, 0.0, 1.0]);
     p.n_eq = 2;
-    assert_eq!(ActiveSetSolver::new(p).err(), Some(QpSetupError::Dimensions));
+    assert_eq!(
+        ActiveSetSolver::new(p).err(),
+        Some(QpSetupError::Dimensions)
+    );
     let mut p = ok(vec![1.0, 0.0, 0.0]);
     p.n = 2;
-    assert_eq!(ActiveSetSolver::new(p).err(), Some(QpSetupError::Dimensions));
+    assert_eq!(
+        ActiveSetSolver::new(p).err(),
+        Some(QpSetupError::Dimensions)
+    );
     let p = QpProblem {
         n: 0,
         h: vec![],
@@ -912,7 +1103,10 @@ fn bad_problems_are_refused() {
         m: 0,
         n_eq: 0,
     };
-    assert_eq!(ActiveSetSolver::new(p).err(), Some(QpSetupError::Dimensions));
+    assert_eq!(
+        ActiveSetSolver::new(p).err(),
+        Some(QpSetupError::Dimensions)
+    );
     let p = QpProblem {
         n: usize::MAX,
         h: vec![],
@@ -921,7 +1115,10 @@ fn bad_problems_are_refused() {
         m: 3,
         n_eq: 0,
     };
-    assert_eq!(ActiveSetSolver::new(p).err(), Some(QpSetupError::Dimensions));
+    assert_eq!(
+        ActiveSetSolver::new(p).err(),
+        Some(QpSetupError::Dimensions)
+    );
 }
 
 #[test]
@@ -945,10 +1142,21 @@ fn bad_right_hand_sides_and_warm_sets_do_not_panic() {
                 assert_eq!(sol.z.len(), p.n);
             }
         }
-        assert_eq!(s.solve(&inst.b[..p.m.saturating_sub(1)], None, &options(p)).status, if p.m == 0 { QpStatus::Optimal } else { QpStatus::Numerical });
+        assert_eq!(
+            s.solve(&inst.b[..p.m.saturating_sub(1)], None, &options(p))
+                .status,
+            if p.m == 0 {
+                QpStatus::Optimal
+            } else {
+                QpStatus::Numerical
+            }
+        );
         let mut long = inst.b.clone();
         long.push(0.0);
-        assert_eq!(s.solve(&long, None, &options(p)).status, QpStatus::Numerical);
+        assert_eq!(
+            s.solve(&long, None, &options(p)).status,
+            QpStatus::Numerical
+        );
         // Garbage warm sets are ignored.
         let garbage: [Vec<usize>; 4] = [
             vec![p.m, p.m + 7, usize::MAX],
@@ -1001,7 +1209,10 @@ fn solves_are_bit_identical() {
             s.z.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
             s.objective.to_bits(),
             s.active.clone(),
-            s.multipliers.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            s.multipliers
+                .iter()
+                .map(|v| v.to_bits())
+                .collect::<Vec<_>>(),
             s.iterations,
         )
     };
@@ -1020,8 +1231,91 @@ fn solves_are_bit_identical() {
     }
 }
 
+/// A depth-first branch and bound where every node is warm-started from its parent's
+/// active set: each result is bit-identical to the same warm solve on a brand-new solver
+/// (the saved factorisations it reuses are exact), and to the cold result up to 1e-8.
+fn dive_history(
+    s: &mut ActiveSetSolver,
+    p: &QpProblem,
+    b: &[f64],
+    parent: &[usize],
+    vars: &[(usize, usize, usize)],
+    depth: usize,
+    count: &mut usize,
+) {
+    let o = options(p);
+    let w = s.solve(b, Some(parent), &o);
+    let fresh = solver(p).solve(b, Some(parent), &o);
+    assert_eq!(bits_of(&w), bits_of(&fresh), "depth {depth}");
+    let cold = solver(p).solve(b, None, &o);
+    assert_eq!(w.status, cold.status);
+    *count += 1;
+    if w.status != QpStatus::Optimal {
+        return;
+    }
+    check_kkt(p, b, &w, "dive");
+    assert_close_z(&w.z, &cold.z, 1e-8, "dive");
+    if depth == vars.len() {
+        return;
+    }
+    let (j, lo_row, hi_row) = vars[depth];
+    let (lo, hi, zj) = (b[lo_row], -b[hi_row], w.z[j]);
+    let mut down = b.to_vec();
+    down[hi_row] = -(lo + 0.5 * (zj - lo));
+    let mut up = b.to_vec();
+    up[lo_row] = zj + 0.5 * (hi - zj);
+    for child in [down, up] {
+        dive_history(s, p, &child, &w.active, vars, depth + 1, count);
+    }
+}
+
+type Bits = (QpStatus, Vec<u64>, u64, Vec<usize>, Vec<u64>, usize, bool);
+
+fn bits_of(s: &QpSolution) -> Bits {
+    (
+        s.status,
+        s.z.iter().map(|v| v.to_bits()).collect(),
+        s.objective.to_bits(),
+        s.active.clone(),
+        s.multipliers.iter().map(|v| v.to_bits()).collect(),
+        s.iterations,
+        s.warm_start_used,
+    )
+}
+
+#[test]
+fn warm_solves_do_not_depend_on_history() {
+    let mut count = 0;
+    for inst in corpus()
+        .into_iter()
+        .filter(|i| i.bounds.len() >= 4)
+        .take(40)
+    {
+        let p = &inst.problem;
+        let mut s = solver(p);
+        let root = s.solve(&inst.b, None, &options(p));
+        if root.status != QpStatus::Optimal {
+            continue;
+        }
+        dive_history(
+            &mut s,
+            p,
+            &inst.b,
+            &root.active,
+            &inst.bounds[..4],
+            0,
+            &mut count,
+        );
+    }
+    assert!(count >= 300, "{count}");
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        cases: 256,
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
 
     /// Arbitrary (also non-finite, huge or tiny) data never panics.
     #[test]
@@ -1064,9 +1358,93 @@ proptest! {
     }
 }
 
+#[derive(Default)]
+struct Tally {
+    cold_time: f64,
+    warm_time: f64,
+    cold_it: usize,
+    warm_it: usize,
+    solves: usize,
+    delta: isize,
+    own_time: f64,
+}
+
+/// One node of a depth-first branch and bound: solved warm (from the parent's active
+/// set) and cold (by a second solver), then branched on `vars[depth]` both ways.
+#[allow(clippy::too_many_arguments)]
+fn dive(
+    warm_solver: &mut ActiveSetSolver,
+    cold_solver: &mut ActiveSetSolver,
+    b: &[f64],
+    parent: &[usize],
+    vars: &[(usize, usize, usize)],
+    depth: usize,
+    o: &QpOptions,
+    tally: &mut Tally,
+) {
+    // Each solve is timed as the fastest of a few runs from copies of the same state
+    // (the machine is shared; the minimum is the least disturbed).
+    let timed = |s: &mut ActiveSetSolver, warm: Option<&[usize]>| {
+        let mut best = f64::INFINITY;
+        let mut out = None;
+        for _ in 0..5 {
+            let mut copy = s.clone();
+            let t = std::time::Instant::now();
+            let sol = copy.solve(b, warm, o);
+            best = best.min(t.elapsed().as_secs_f64());
+            out = Some((copy, sol));
+        }
+        let (copy, sol) = out.unwrap();
+        *s = copy;
+        (sol, best)
+    };
+    let (w, tw) = timed(warm_solver, Some(parent));
+    let (c, tc) = timed(cold_solver, None);
+    tally.warm_time += tw;
+    tally.cold_time += tc;
+    assert_eq!(w.status, c.status);
+    if w.status == QpStatus::Optimal {
+        assert_close_z(&w.z, &c.z, 1e-8, "dive");
+    }
+    tally.warm_it += w.iterations;
+    tally.delta += w.active.len() as isize - parent.len() as isize;
+    tally.cold_it += c.iterations;
+    tally.solves += 1;
+    if w.status != QpStatus::Optimal || depth == vars.len() {
+        return;
+    }
+    let (j, lo_row, hi_row) = vars[depth];
+    let (lo, hi, zj) = (b[lo_row], -b[hi_row], w.z[j]);
+    let mut down = b.to_vec();
+    down[hi_row] = -(lo + 0.5 * (zj - lo));
+    dive(
+        warm_solver,
+        cold_solver,
+        &down,
+        &w.active,
+        vars,
+        depth + 1,
+        o,
+        tally,
+    );
+    let mut up = b.to_vec();
+    up[lo_row] = zj + 0.5 * (hi - zj);
+    dive(
+        warm_solver,
+        cold_solver,
+        &up,
+        &w.active,
+        vars,
+        depth + 1,
+        o,
+        tally,
+    );
+}
+
 /// Not a benchmark with assertions: prints the mean cold and warm solve times and
 /// iteration counts on n = 40, m = 200 instances (80 bound rows, 120 general rows),
-/// warm starts in the branch-and-bound pattern.
+/// in a depth-first branch and bound of depth 5 (every node warm-started from its
+/// parent's active set; the same nodes solved cold by a second solver).
 #[test]
 fn timing_cold_vs_warm_n40_m200() {
     let mut rng = Rng::new(4040);
@@ -1077,63 +1455,75 @@ fn timing_cold_vs_warm_n40_m200() {
         n_bounded: 40,
         push: 0.0,
     };
-    let instances: Vec<Instance> = (0..20).map(|k| generate(&mut rng, shape, &format!("t{k}"))).collect();
-    let reps = 20;
-    let (mut cold_time, mut warm_time, mut own_time) = (0.0, 0.0, 0.0);
-    let (mut cold_it, mut warm_it, mut solves, mut active) = (0usize, 0usize, 0usize, 0usize);
+    let instances: Vec<Instance> = (0..20)
+        .map(|k| generate(&mut rng, shape, &format!("t{k}")))
+        .collect();
+    let mut tally = Tally::default();
+    let mut root_active = 0;
+    let reps = 1;
     for inst in &instances {
         let p = &inst.problem;
-        let mut s = solver(p);
         let o = options(p);
-        let root = s.solve(&inst.b, None, &o);
-        assert_eq!(root.status, QpStatus::Optimal);
-        active += root.active.len();
-        // Children: tighten the bounds of 5 variables, one at a time, both ways.
-        let mut children = Vec::new();
-        for &(j, lo_row, hi_row) in inst.bounds.iter().take(5) {
+        for _ in 0..reps {
+            let mut warm_solver = solver(p);
+            let mut cold_solver = solver(p);
+            let root = cold_solver.solve(&inst.b, None, &o);
+            assert_eq!(root.status, QpStatus::Optimal);
+            root_active += root.active.len();
+            // Branch on the variables most interior to their boxes at the root.
+            let mut vars = inst.bounds.clone();
+            vars.sort_by(|x, y| {
+                let gap = |&(j, l, u): &(usize, usize, usize)| {
+                    (root.z[j] - inst.b[l]).min(-inst.b[u] - root.z[j])
+                };
+                gap(y).total_cmp(&gap(x))
+            });
+            vars.truncate(5);
+            let (j, lo_row, hi_row) = vars[0];
             let (lo, hi, zj) = (inst.b[lo_row], -inst.b[hi_row], root.z[j]);
             let mut down = inst.b.clone();
             down[hi_row] = -(lo + 0.5 * (zj - lo));
             let mut up = inst.b.clone();
             up[lo_row] = zj + 0.5 * (hi - zj);
-            children.push(down);
-            children.push(up);
-        }
-        for b in &children {
-            let t = std::time::Instant::now();
-            let mut last = None;
-            for _ in 0..reps {
-                last = Some(s.solve(b, None, &o));
+            // A warm start from the root's own optimum on a solver with no history: a
+            // full factorisation of the active set and no iteration.
+            let fresh = solver(p);
+            let mut best = f64::INFINITY;
+            for _ in 0..5 {
+                let mut copy = fresh.clone();
+                let t = std::time::Instant::now();
+                let sol = copy.solve(&inst.b, Some(&root.active), &o);
+                best = best.min(t.elapsed().as_secs_f64());
+                assert!(sol.iterations <= 1);
             }
-            cold_time += t.elapsed().as_secs_f64() / reps as f64;
-            let cold = last.unwrap();
-            let t = std::time::Instant::now();
-            let mut last = None;
-            for _ in 0..reps {
-                last = Some(s.solve(b, Some(&root.active), &o));
+            tally.own_time += best;
+            for b in [down, up] {
+                dive(
+                    &mut warm_solver,
+                    &mut cold_solver,
+                    &b,
+                    &root.active,
+                    &vars,
+                    1,
+                    &o,
+                    &mut tally,
+                );
             }
-            warm_time += t.elapsed().as_secs_f64() / reps as f64;
-            let warm = last.unwrap();
-            assert_eq!(cold.status, warm.status);
-            cold_it += cold.iterations;
-            warm_it += warm.iterations;
-            solves += 1;
         }
-        let t = std::time::Instant::now();
-        for _ in 0..reps {
-            let _ = s.solve(&inst.b, Some(&root.active), &o);
-        }
-        own_time += t.elapsed().as_secs_f64() / reps as f64;
     }
-    let k = solves as f64;
+    let k = tally.solves as f64;
+    eprintln!("mean active-set growth {:.2}", tally.delta as f64 / k);
     eprintln!(
-        "n=40 m=200: root active {:.1} rows; {} child solves: cold {:.1} us ({:.1} it), warm {:.1} us ({:.1} it); warm from own optimum {:.1} us",
-        active as f64 / instances.len() as f64,
-        solves,
-        1e6 * cold_time / k,
-        cold_it as f64 / k,
-        1e6 * warm_time / k,
-        warm_it as f64 / k,
-        1e6 * own_time / instances.len() as f64,
+        "n=40 m=200: root active {:.1} rows; {} node solves: cold {:.1} us ({:.1} it), warm {:.1} us ({:.1} it)",
+        root_active as f64 / (reps * instances.len()) as f64,
+        tally.solves,
+        1e6 * tally.cold_time / k,
+        tally.cold_it as f64 / k,
+        1e6 * tally.warm_time / k,
+        tally.warm_it as f64 / k,
+    );
+    eprintln!(
+        "warm start from the root's own optimum on a new solver (factorisation from scratch): {:.1} us",
+        1e6 * tally.own_time / (reps * instances.len()) as f64
     );
 }

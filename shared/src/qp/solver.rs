@@ -1,0 +1,469 @@
+//! The solver object and the Goldfarb–Idnani iteration.
+
+use super::factor::{cholesky_inverse, CholeskyError, Factor};
+use super::rows::{dot, Rows};
+use super::{QpOptions, QpProblem, QpSetupError, QpSolution, QpStatus};
+
+/// `|d2| <= TOL_DEPENDENT |d|`: the row is a combination of the active rows.
+pub(crate) const TOL_DEPENDENT: f64 = 1e-10;
+/// A dual ratio `u_k / r_k` counts only when `r_k |a_k| > TOL_RATIO |a_p|`.
+const TOL_RATIO: f64 = 1e-12;
+/// Default feasibility tolerance.
+const DEFAULT_TOLERANCE: f64 = 1e-10;
+
+/// Scratch memory and the state of the current solve.
+#[derive(Clone, Debug)]
+pub(crate) struct Work {
+    /// The iterate.
+    pub(crate) z: Vec<f64>,
+    /// `J' a_p`.
+    pub(crate) d: Vec<f64>,
+    /// Primal direction `J2 d2`.
+    pub(crate) zstep: Vec<f64>,
+    /// Dual direction `R^{-1} d1`.
+    pub(crate) rdir: Vec<f64>,
+    /// Multipliers of the active rows (first `q` entries).
+    pub(crate) u: Vec<f64>,
+    /// Triangular-solve scratch.
+    pub(crate) w: Vec<f64>,
+    /// Right-hand side scratch.
+    pub(crate) rhs: Vec<f64>,
+    /// Refinement candidates.
+    pub(crate) z_ref: Vec<f64>,
+    pub(crate) u_ref: Vec<f64>,
+    /// Active rows in factorisation order.
+    pub(crate) active: Vec<usize>,
+    /// `is_active[i]` iff `i` is in `active`.
+    pub(crate) is_active: Vec<bool>,
+    /// Residuals `a_i'z - b_i`.
+    pub(crate) res: Vec<f64>,
+    /// Scratch for the residuals of the dense rows.
+    pub(crate) scratch: Vec<f64>,
+    /// Per-row violation threshold of this solve (unscaled units: `a_i'z - b_i < -thr`).
+    pub(crate) thr: Vec<f64>,
+    /// Redundant equalities skipped by the factorisation (the same in every solve: the
+    /// equalities are always factorised first, in index order).
+    pub(crate) skipped_eq: Vec<usize>,
+    /// Whether `active` describes the factorisation of this solve (false when the
+    /// solve ended before building one).
+    pub(crate) listed: bool,
+    /// Scratch flags for validating a warm set.
+    pub(crate) seen: Vec<bool>,
+    /// The candidate rows of this solve's start (equalities, then the warm rows).
+    pub(crate) cands: Vec<usize>,
+    /// When `fresh`: the current factorisation is exactly what processing `cur_cands`
+    /// row by row from `J0` gives (no row was ever dropped from it).
+    pub(crate) cur_cands: Vec<usize>,
+    pub(crate) fresh: bool,
+    /// Factorisations of recent warm starts, before their drops.
+    pub(crate) cache: Vec<Snapshot>,
+    /// Counts the starts (orders the saved factorisations by last use).
+    pub(crate) clock: u64,
+}
+
+/// A saved factorisation: the exact result of processing `cands` from `J0`.
+#[derive(Clone, Debug)]
+pub(crate) struct Snapshot {
+    pub(crate) cands: Vec<usize>,
+    pub(crate) fac: Factor,
+    pub(crate) active: Vec<usize>,
+    /// `clock` at the last use.
+    pub(crate) stamp: u64,
+}
+
+/// Dense dual active-set (Goldfarb–Idnani) solver for one fixed `(H, g, A)`; see the
+/// [module docs](super) for the method.
+#[derive(Clone, Debug)]
+pub struct ActiveSetSolver {
+    pub(crate) n: usize,
+    pub(crate) m: usize,
+    pub(crate) n_eq: usize,
+    /// Symmetric part of `H`, row-major.
+    pub(crate) h: Vec<f64>,
+    pub(crate) g: Vec<f64>,
+    pub(crate) rows: Rows,
+    /// `L^{-T}`, column-major (the initial `J`).
+    pub(crate) j0: Vec<f64>,
+    /// The unconstrained minimiser `-H^{-1} g`.
+    pub(crate) z0: Vec<f64>,
+    /// `a_i' z0` for every row.
+    pub(crate) az0: Vec<f64>,
+    pub(crate) fac: Factor,
+    pub(crate) ws: Work,
+}
+
+/// What a phase of the solve ended with, when it ended the solve.
+pub(crate) type Phase = Result<(), QpStatus>;
+
+impl ActiveSetSolver {
+    /// Checks the problem, factors `H` and precomputes the unconstrained minimiser.
+    pub fn new(problem: QpProblem) -> Result<Self, QpSetupError> {
+        let QpProblem {
+            n,
+            h,
+            g,
+            a,
+            m,
+            n_eq,
+        } = problem;
+        let nn = n.checked_mul(n).ok_or(QpSetupError::Dimensions)?;
+        let mn = m.checked_mul(n).ok_or(QpSetupError::Dimensions)?;
+        if n == 0 || h.len() != nn || g.len() != n || a.len() != mn || n_eq > m {
+            return Err(QpSetupError::Dimensions);
+        }
+        if h.iter().chain(&g).chain(&a).any(|v| !v.is_finite()) {
+            return Err(QpSetupError::NonFinite);
+        }
+        let mut hs = vec![0.0; nn];
+        for i in 0..n {
+            for j in 0..n {
+                hs[i * n + j] = 0.5 * (h[i * n + j] + h[j * n + i]);
+            }
+        }
+        let j0 = cholesky_inverse(&hs, n).map_err(|e| match e {
+            CholeskyError::NotPositiveDefinite => QpSetupError::NotPositiveDefinite,
+            CholeskyError::NonFinite => QpSetupError::NonFinite,
+        })?;
+        // z0 = -L^{-T} L^{-1} g = -J0 (J0' g).
+        let mut z0 = vec![0.0; n];
+        for c in 0..n {
+            let col = &j0[c * n..(c + 1) * n];
+            let y = dot(col, &g);
+            for (zi, ji) in z0.iter_mut().zip(col) {
+                *zi -= y * ji;
+            }
+        }
+        if z0.iter().any(|v| !v.is_finite()) {
+            return Err(QpSetupError::NonFinite);
+        }
+        let rows = Rows::new(a, m, n);
+        let az0: Vec<f64> = (0..m).map(|i| rows.dot(i, &z0)).collect();
+        let fac = Factor::new(&j0, n);
+        let ws = Work {
+            z: z0.clone(),
+            d: vec![0.0; n],
+            zstep: vec![0.0; n],
+            rdir: vec![0.0; n],
+            u: vec![0.0; n],
+            w: vec![0.0; n],
+            rhs: vec![0.0; n],
+            z_ref: vec![0.0; n],
+            u_ref: vec![0.0; n],
+            active: Vec::with_capacity(n),
+            is_active: vec![false; m],
+            thr: vec![0.0; m],
+            res: vec![0.0; m],
+            scratch: vec![0.0; m],
+            skipped_eq: Vec::new(),
+            listed: false,
+            seen: vec![false; m],
+            cands: Vec::with_capacity(m),
+            cur_cands: Vec::with_capacity(m),
+            fresh: false,
+            cache: Vec::new(),
+            clock: 0,
+        };
+        Ok(Self {
+            n,
+            m,
+            n_eq,
+            h: hs,
+            g,
+            rows,
+            j0,
+            z0,
+            az0,
+            fac,
+            ws,
+        })
+    }
+
+    /// Number of variables.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Number of rows.
+    pub fn m(&self) -> usize {
+        self.m
+    }
+
+    /// Number of equality rows (the first ones).
+    pub fn n_eq(&self) -> usize {
+        self.n_eq
+    }
+
+    /// [`QpOptions::for_size`] of this problem.
+    pub fn default_options(&self) -> QpOptions {
+        QpOptions::for_size(self.n, self.m)
+    }
+
+    /// `0.5 z'Hz + g'z`.
+    pub fn objective(&self, z: &[f64]) -> f64 {
+        let n = self.n;
+        if z.len() != n {
+            return f64::NAN;
+        }
+        let mut s = 0.0;
+        for i in 0..n {
+            s += z[i] * (0.5 * dot(&self.h[i * n..(i + 1) * n], z) + self.g[i]);
+        }
+        s
+    }
+
+    /// Solves with right-hand side `b` (length `m`). `warm`: an active set to start
+    /// from (e.g. a parent's `active`); rows that are linearly dependent on earlier ones
+    /// are skipped, inequality rows with negative multipliers are dropped until the start
+    /// is dual feasible; equality rows are always active. A bad warm set (out of range
+    /// indices, duplicates) is ignored (cold start), never a panic.
+    ///
+    /// Never panics: a `b` of the wrong length or with non-finite entries gives
+    /// [`QpStatus::Numerical`] (with the unconstrained minimiser and no active rows).
+    ///
+    /// The result depends on the arguments only, bit for bit: the factorisations this
+    /// solver saves from earlier calls are reused only where they are exactly what this
+    /// call would compute (see the [module docs](super#warm-start)).
+    pub fn solve(&mut self, b: &[f64], warm: Option<&[usize]>, options: &QpOptions) -> QpSolution {
+        let tol =
+            if options.feasibility_tolerance >= 0.0 && options.feasibility_tolerance.is_finite() {
+                options.feasibility_tolerance
+            } else {
+                DEFAULT_TOLERANCE
+            };
+        let cutoff = if options.cutoff.is_nan() {
+            f64::INFINITY
+        } else {
+            options.cutoff
+        };
+        let mut iterations = 0;
+        let warm = warm.filter(|w| self.warm_is_valid(w));
+        let warm_start_used = warm.is_some();
+        let status = match self.run(
+            b,
+            warm,
+            tol,
+            options.max_iterations,
+            cutoff,
+            &mut iterations,
+        ) {
+            Ok(()) => QpStatus::Optimal,
+            Err(status) => status,
+        };
+        let q = if self.ws.listed {
+            self.fac.q().min(self.ws.active.len())
+        } else {
+            0
+        };
+        QpSolution {
+            status,
+            z: self.ws.z.clone(),
+            objective: self.objective(&self.ws.z),
+            active: self.ws.active[..q].to_vec(),
+            multipliers: self.ws.u[..q].to_vec(),
+            iterations,
+            warm_start_used,
+        }
+    }
+
+    /// The whole solve; `Ok` is optimality.
+    fn run(
+        &mut self,
+        b: &[f64],
+        warm: Option<&[usize]>,
+        tol: f64,
+        max_iterations: usize,
+        cutoff: f64,
+        iterations: &mut usize,
+    ) -> Phase {
+        self.ws.z.copy_from_slice(&self.z0);
+        self.ws.listed = false;
+        if b.len() != self.m || b.iter().any(|v| !v.is_finite()) {
+            return Err(QpStatus::Numerical);
+        }
+        for i in 0..self.m {
+            let nrm = self.rows.norm(i);
+            self.ws.thr[i] = if nrm > 0.0 {
+                tol * nrm * (b[i].abs() / nrm).max(1.0)
+            } else {
+                tol * b[i].abs().max(1.0)
+            };
+            // A zero row is `0 = b_i` or `0 >= b_i`.
+            if nrm == 0.0 {
+                let violated = if i < self.n_eq {
+                    b[i].abs() > self.ws.thr[i]
+                } else {
+                    b[i] > self.ws.thr[i]
+                };
+                if violated {
+                    return Err(QpStatus::Infeasible);
+                }
+            }
+        }
+        self.ws.listed = true;
+        self.start(b, warm, max_iterations, iterations)?;
+        let mut f = self.objective(&self.ws.z);
+        if !f.is_finite() {
+            return Err(QpStatus::Numerical);
+        }
+        if f >= cutoff {
+            return Err(QpStatus::Cutoff);
+        }
+        loop {
+            let Some(p) = self.most_violated(b) else {
+                self.refine(b);
+                return Ok(());
+            };
+            self.add_violated(p, b, max_iterations, cutoff, iterations, &mut f)?;
+        }
+    }
+
+    /// The most violated inactive inequality (scaled by its norm; lowest index on ties).
+    fn most_violated(&mut self, b: &[f64]) -> Option<usize> {
+        let ws = &mut self.ws;
+        self.rows.residuals(&ws.z, b, &mut ws.res, &mut ws.scratch);
+        let mut best = 0.0;
+        let mut pick = usize::MAX;
+        let (res, thr, act) = (
+            &ws.res[..self.m],
+            &ws.thr[..self.m],
+            &ws.is_active[..self.m],
+        );
+        for i in self.n_eq..self.m {
+            let s = res[i];
+            // Branch-free masking: only the (rare) improvements branch.
+            let violated = (s < -thr[i]) & !act[i];
+            let v = if violated {
+                s * self.rows.inv_norm(i)
+            } else {
+                0.0
+            };
+            if v < best {
+                best = v;
+                pick = i;
+            }
+        }
+        (pick < self.m).then_some(pick)
+    }
+
+    /// Steps of the dual method until the violated row `p` is active (full step) or the
+    /// solve ends. `f` tracks the objective.
+    fn add_violated(
+        &mut self,
+        p: usize,
+        b: &[f64],
+        max_iterations: usize,
+        cutoff: f64,
+        iterations: &mut usize,
+        f: &mut f64,
+    ) -> Phase {
+        let n_eq = self.n_eq;
+        let norm_p = self.rows.norm(p);
+        let mut u_plus = 0.0;
+        loop {
+            if *iterations >= max_iterations {
+                return Err(QpStatus::IterationLimit);
+            }
+            *iterations += 1;
+            let q = self.fac.q();
+            let ws = &mut self.ws;
+            self.rows.project(p, self.fac.j(), self.fac.nz(), &mut ws.d);
+            let (dsq, d2sq) = self.fac.split_norms(&ws.d);
+            if !dsq.is_finite() {
+                return Err(QpStatus::Numerical);
+            }
+            self.fac.solve_r(&ws.d, &mut ws.rdir);
+            // Partial step: the first active inequality whose multiplier reaches zero.
+            let mut t1 = f64::INFINITY;
+            let mut drop_at = None;
+            for k in 0..q {
+                let row = ws.active[k];
+                if row < n_eq {
+                    continue;
+                }
+                let rk = ws.rdir[k];
+                if rk * self.rows.norm(row) > TOL_RATIO * norm_p {
+                    let ratio = ws.u[k] / rk;
+                    if ratio < t1 {
+                        t1 = ratio;
+                        drop_at = Some(k);
+                    }
+                }
+            }
+            let dependent = d2sq <= TOL_DEPENDENT * TOL_DEPENDENT * dsq;
+            if dependent {
+                let Some(k) = drop_at else {
+                    return Err(QpStatus::Infeasible);
+                };
+                // Dual step only: z does not move.
+                Self::dual_update(ws, q, n_eq, t1);
+                u_plus += t1;
+                if !u_plus.is_finite() {
+                    return Err(QpStatus::Numerical);
+                }
+                self.drop_active(k);
+                continue;
+            }
+            let s_p = self.rows.dot(p, &ws.z) - b[p];
+            let t2 = (-s_p / d2sq).max(0.0);
+            let t = t1.min(t2);
+            self.fac.primal_direction(&ws.d, &mut ws.zstep);
+            for (zi, si) in ws.z.iter_mut().zip(&ws.zstep) {
+                *zi += t * si;
+            }
+            Self::dual_update(ws, q, n_eq, t);
+            *f += t * d2sq * (0.5 * t + u_plus);
+            u_plus += t;
+            if !t.is_finite() || !f.is_finite() || ws.z.iter().any(|v| !v.is_finite()) {
+                return Err(QpStatus::Numerical);
+            }
+            let full = t2 <= t1;
+            if full {
+                if !self.fac.add(&mut ws.d) {
+                    return Err(QpStatus::Numerical);
+                }
+                ws.active.push(p);
+                ws.is_active[p] = true;
+                ws.u[q] = u_plus;
+                if ws.fresh {
+                    ws.cur_cands.push(p);
+                }
+            } else if let Some(k) = drop_at {
+                self.drop_active(k);
+            }
+            if cutoff.is_finite() && *f >= cutoff - 1e-9 * (1.0 + cutoff.abs()) {
+                *f = self.objective(&self.ws.z);
+                if *f >= cutoff {
+                    return Err(QpStatus::Cutoff);
+                }
+            }
+            if full {
+                return Ok(());
+            }
+        }
+    }
+
+    /// `u -= t r` on the first `q` multipliers, inequality multipliers clamped at zero.
+    fn dual_update(ws: &mut Work, q: usize, n_eq: usize, t: f64) {
+        if t == 0.0 {
+            return;
+        }
+        for k in 0..q {
+            let v = ws.u[k] - t * ws.rdir[k];
+            ws.u[k] = if ws.active[k] >= n_eq { v.max(0.0) } else { v };
+        }
+    }
+
+    /// Removes the active row in position `k` (factorisation, lists and multipliers).
+    pub(crate) fn drop_active(&mut self, k: usize) {
+        let q = self.fac.q();
+        if k >= q {
+            return;
+        }
+        self.fac.drop(k);
+        let ws = &mut self.ws;
+        ws.fresh = false;
+        let row = ws.active.remove(k);
+        ws.is_active[row] = false;
+        ws.u.copy_within(k + 1..q, k);
+    }
+}

@@ -1,0 +1,270 @@
+//! Starting points and the final refinement.
+//!
+//! Cold and warm starts are one procedure: factorise the equalities (skipping redundant
+//! ones), then the warm rows in the given order (skipping rows dependent on earlier
+//! ones), compute the minimiser on that active set directly,
+//!
+//! ```text
+//! w = R^{-T} (b_W - N' z0),   z = z0 + J1 w,   u = R^{-1} w,
+//! ```
+//!
+//! (`z0 = -H^{-1} g`; this is the KKT solution of the equality-constrained QP, since
+//! `N' H^{-1} N = R'R` and `H^{-1} N = J1 R`), and drop the inequality with the most
+//! negative scaled multiplier `u_k |a_k|` until every inequality multiplier is
+//! non-negative. Each drop costs one iteration. The result is dual feasible, which is
+//! all the Goldfarb–Idnani iteration needs from its start.
+
+use super::solver::{ActiveSetSolver, Phase, Snapshot, TOL_DEPENDENT};
+use super::QpStatus;
+
+/// Number of saved warm-start factorisations.
+const SNAPSHOTS: usize = 8;
+
+/// A multiplier is negative when `u_k |a_k| < -TOL_NEGATIVE * max(1, max_j |u_j| |a_j|)`.
+const TOL_NEGATIVE: f64 = 1e-12;
+
+impl ActiveSetSolver {
+    /// A warm set is usable when its indices are in range and distinct.
+    pub(crate) fn warm_is_valid(&mut self, warm: &[usize]) -> bool {
+        if warm.len() > self.m {
+            return false;
+        }
+        let seen = &mut self.ws.seen;
+        seen.fill(false);
+        let mut ok = true;
+        for &i in warm {
+            if i >= self.m || seen[i] {
+                ok = false;
+                break;
+            }
+            seen[i] = true;
+        }
+        seen.fill(false);
+        ok
+    }
+
+    /// Builds the starting active set (equalities, then `warm`) and its dual-feasible
+    /// minimiser into `ws.z`, `ws.u`.
+    pub(crate) fn start(
+        &mut self,
+        b: &[f64],
+        warm: Option<&[usize]>,
+        max_iterations: usize,
+        iterations: &mut usize,
+    ) -> Phase {
+        self.factorise_start(warm);
+        self.eqp(b, false)?;
+        for &i in &self.ws.skipped_eq {
+            if (self.rows.dot(i, &self.ws.z) - b[i]).abs() > self.ws.thr[i] {
+                return Err(QpStatus::Infeasible);
+            }
+        }
+        while let Some(k) = self.most_negative_multiplier(&self.ws.u) {
+            if *iterations >= max_iterations {
+                return Err(QpStatus::IterationLimit);
+            }
+            *iterations += 1;
+            self.drop_active(k);
+            self.eqp(b, false)?;
+        }
+        self.clamp_multipliers(false);
+        Ok(())
+    }
+
+    /// Factorises the start's rows: the equalities (skipping redundant ones), then the
+    /// warm rows in their order (skipping equalities and rows dependent on earlier
+    /// ones).
+    ///
+    /// Work is saved without changing a bit of the outcome: when the current
+    /// factorisation (if it has only ever grown since `J0`) or one of the saved ones is
+    /// exactly the result of processing a prefix of these rows, only the rest is
+    /// processed. Warm-start factorisations are saved (before any drop) in a few
+    /// slots, least recently used out: in a depth-first branch and bound the pending
+    /// siblings of the current path start from their parents' active sets, which are
+    /// the ones saved.
+    fn factorise_start(&mut self, warm: Option<&[usize]>) {
+        let n_eq = self.n_eq;
+        let ws = &mut self.ws;
+        ws.cands.clear();
+        ws.cands
+            .extend((0..n_eq).filter(|&i| self.rows.norm(i) > 0.0));
+        if let Some(w) = warm {
+            ws.cands.extend(
+                w.iter()
+                    .copied()
+                    .filter(|&i| i >= n_eq && self.rows.norm(i) > 0.0),
+            );
+        }
+        let current = if ws.fresh && ws.cands.starts_with(&ws.cur_cands) {
+            Some(ws.cur_cands.len())
+        } else {
+            None
+        };
+        let saved = ws
+            .cache
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| ws.cands.starts_with(&c.cands))
+            .max_by_key(|(k, c)| (c.cands.len(), usize::MAX - k))
+            .map(|(k, c)| (k, c.cands.len()));
+        ws.clock += 1;
+        let from = match (current, saved) {
+            (Some(len), None) => len,
+            (Some(len), Some((_, slen))) if len >= slen => len,
+            (_, Some((k, slen))) => {
+                let snap = &mut ws.cache[k];
+                snap.stamp = ws.clock;
+                self.fac.copy_from(&snap.fac);
+                ws.is_active.fill(false);
+                ws.active.clear();
+                ws.active.extend_from_slice(&snap.active);
+                for &i in &ws.active {
+                    ws.is_active[i] = true;
+                }
+                slen
+            }
+            (None, None) => {
+                self.fac.reset(&self.j0);
+                ws.is_active.fill(false);
+                ws.active.clear();
+                ws.skipped_eq.clear();
+                0
+            }
+        };
+        for idx in from..ws.cands.len() {
+            let i = self.ws.cands[idx];
+            if !self.try_add(i) && i < n_eq {
+                self.ws.skipped_eq.push(i);
+            }
+        }
+        let ws = &mut self.ws;
+        std::mem::swap(&mut ws.cur_cands, &mut ws.cands);
+        ws.fresh = true;
+        if warm.is_none() {
+            return;
+        }
+        if let Some(snap) = ws.cache.iter_mut().find(|c| c.cands == ws.cur_cands) {
+            snap.stamp = ws.clock;
+            return;
+        }
+        let slot = if ws.cache.len() < SNAPSHOTS {
+            ws.cache.push(Snapshot {
+                cands: Vec::new(),
+                fac: self.fac.clone(),
+                active: Vec::new(),
+                stamp: 0,
+            });
+            ws.cache.len() - 1
+        } else {
+            (0..ws.cache.len())
+                .min_by_key(|&k| ws.cache[k].stamp)
+                .unwrap_or(0)
+        };
+        let snap = &mut ws.cache[slot];
+        snap.cands.clear();
+        snap.cands.extend_from_slice(&ws.cur_cands);
+        snap.fac.copy_from(&self.fac);
+        snap.active.clear();
+        snap.active.extend_from_slice(&ws.active);
+        snap.stamp = ws.clock;
+    }
+
+    /// Adds row `i` to the factorisation unless it depends on the active rows.
+    fn try_add(&mut self, i: usize) -> bool {
+        let ws = &mut self.ws;
+        self.rows.project(i, self.fac.j(), self.fac.nz(), &mut ws.d);
+        let (dsq, d2sq) = self.fac.split_norms(&ws.d);
+        if !(d2sq > TOL_DEPENDENT * TOL_DEPENDENT * dsq) || !dsq.is_finite() {
+            return false;
+        }
+        if !self.fac.add(&mut ws.d) {
+            return false;
+        }
+        ws.active.push(i);
+        ws.is_active[i] = true;
+        true
+    }
+
+    /// The minimiser on the active set (all rows tight) and its multipliers, into
+    /// `(z, u)` or, with `refined`, into `(z_ref, u_ref)`.
+    fn eqp(&mut self, b: &[f64], refined: bool) -> Phase {
+        let q = self.fac.q();
+        let ws = &mut self.ws;
+        for k in 0..q {
+            let i = ws.active[k];
+            ws.rhs[k] = b[i] - self.az0[i];
+        }
+        self.fac.solve_rt(&ws.rhs, &mut ws.w);
+        let (z, u) = if refined {
+            (&mut ws.z_ref, &mut ws.u_ref)
+        } else {
+            (&mut ws.z, &mut ws.u)
+        };
+        z.copy_from_slice(&self.z0);
+        self.fac.add_j1_times(&ws.w, z);
+        self.fac.solve_r(&ws.w, u);
+        if z.iter().chain(&u[..q]).any(|v| !v.is_finite()) {
+            return Err(QpStatus::Numerical);
+        }
+        Ok(())
+    }
+
+    /// Position of the active inequality with the most negative scaled multiplier, if
+    /// one is negative beyond the tolerance.
+    fn most_negative_multiplier(&self, u: &[f64]) -> Option<usize> {
+        let q = self.fac.q();
+        let active = &self.ws.active;
+        let scale = (0..q)
+            .map(|k| u[k].abs() * self.rows.norm(active[k]))
+            .fold(1.0_f64, f64::max);
+        let mut best = -TOL_NEGATIVE * scale;
+        let mut pick = None;
+        for k in 0..q {
+            if active[k] < self.n_eq {
+                continue;
+            }
+            let v = u[k] * self.rows.norm(active[k]);
+            if v < best {
+                best = v;
+                pick = Some(k);
+            }
+        }
+        pick
+    }
+
+    /// Clamps the inequality multipliers of `u` (or `u_ref`) at zero.
+    fn clamp_multipliers(&mut self, refined: bool) {
+        let q = self.fac.q();
+        let ws = &mut self.ws;
+        let u = if refined { &mut ws.u_ref } else { &mut ws.u };
+        for k in 0..q {
+            if ws.active[k] >= self.n_eq && u[k] < 0.0 {
+                u[k] = 0.0;
+            }
+        }
+    }
+
+    /// At optimality: recomputes `z` and `u` from the final factorisation and keeps them
+    /// if they are still primal feasible (within the tolerance) and dual feasible.
+    pub(crate) fn refine(&mut self, b: &[f64]) {
+        if self.eqp(b, true).is_err() {
+            return;
+        }
+        if self.most_negative_multiplier(&self.ws.u_ref).is_some() {
+            return;
+        }
+        let ws = &mut self.ws;
+        self.rows
+            .residuals(&ws.z_ref, b, &mut ws.res, &mut ws.scratch);
+        for i in self.n_eq..self.m {
+            if !ws.is_active[i] && ws.res[i] < -ws.thr[i] {
+                return;
+            }
+        }
+        self.clamp_multipliers(true);
+        let q = self.fac.q();
+        let ws = &mut self.ws;
+        ws.z.copy_from_slice(&ws.z_ref);
+        ws.u[..q].copy_from_slice(&ws.u_ref[..q]);
+    }
+}
