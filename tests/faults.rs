@@ -35,6 +35,9 @@ fn vehicle_pids(run_id: &str) -> Vec<(u32, usize)> {
         .collect()
 }
 
+/// The fixture that shortens the hang timeout to 1 s.
+const HANG_TIMEOUT_1S: &str = include_str!("fixtures/hang-timeout-1s.toml");
+
 /// A copy of a paper case with extra TOML appended (e.g. a short hang timeout).
 fn variant(dir: &Path, name: &str, extra: &str) -> String {
     let text = std::fs::read_to_string(config(name)).unwrap();
