@@ -126,11 +126,7 @@ fn killed_vehicles_are_restarted_and_every_tick_is_logged() {
 fn a_hung_vehicle_is_killed_and_restarted() {
     let _one = one_platoon_at_a_time();
     let dir = tempfile::tempdir().unwrap();
-    let cfg = variant(
-        dir.path(),
-        "case3-dh-dhsmpc",
-        "[runtime]\nhang_timeout = 1.0",
-    );
+    let cfg = variant(dir.path(), "case3-dh-dhsmpc", HANG_TIMEOUT_1S);
     let log = dir.path().join("hang.log");
     let launched = launch(
         &cfg,
@@ -159,11 +155,7 @@ fn a_hung_vehicle_is_killed_and_restarted() {
 fn a_hang_in_lockstep_is_reported_as_not_deterministic() {
     let _one = one_platoon_at_a_time();
     let dir = tempfile::tempdir().unwrap();
-    let cfg = variant(
-        dir.path(),
-        "case3-dh-dhsmpc",
-        "[runtime]\nhang_timeout = 1.0",
-    );
+    let cfg = variant(dir.path(), "case3-dh-dhsmpc", HANG_TIMEOUT_1S);
     let launched = launch(
         &cfg,
         &dir.path().join("l.log"),
