@@ -4,7 +4,10 @@
 use std::process::Command;
 
 fn platoon(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_platoon")).args(args).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_platoon"))
+        .args(args)
+        .output()
+        .unwrap();
     (
         out.status.code().expect("exited, not killed"),
         String::from_utf8_lossy(&out.stdout).into_owned(),
@@ -32,7 +35,11 @@ fn bad_configs_exit_2_with_one_line_naming_file_and_field() {
     let cases = [
         ("garbage", "vehicles = = 10", ""),
         ("unknown", "vehicles = 10\nspeed = 3\n", "speed"),
-        ("unknown-nested", "[vehicle]\nwheels = 4\n", "vehicle.wheels"),
+        (
+            "unknown-nested",
+            "[vehicle]\nwheels = 4\n",
+            "vehicle.wheels",
+        ),
         ("negative-tau", "tau = -0.7\n", "tau"),
         ("loss-one", "loss = 1.0\n", "loss"),
         ("loss-negative", "loss = -0.1\n", "loss"),
@@ -40,7 +47,11 @@ fn bad_configs_exit_2_with_one_line_naming_file_and_field() {
         ("zero-horizon", "horizon = 0\n", "horizon"),
         ("wrong-type", "tau = \"fast\"\n", "tau"),
         ("nan", "tau = nan\n", "tau"),
-        ("levels", "[gp.levels]\nz = [-1.0, 1.0]\np = [0.3, 0.3]\n", "gp.levels.p"),
+        (
+            "levels",
+            "[gp.levels]\nz = [-1.0, 1.0]\np = [0.3, 0.3]\n",
+            "gp.levels.p",
+        ),
     ];
     for (name, text, field) in cases {
         let path = dir.path().join(format!("{name}.toml"));
@@ -58,8 +69,18 @@ fn bad_configs_exit_2_with_one_line_naming_file_and_field() {
 fn report_reads_a_log_warns_on_a_cut_one_and_rejects_garbage() {
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("run.log");
-    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/paper/case3-dhmpc.toml");
-    let (code, _, stderr) = platoon(&["sim", config, "--duration", "3", "--out", log.to_str().unwrap()]);
+    let config = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/configs/paper/case3-dhmpc.toml"
+    );
+    let (code, _, stderr) = platoon(&[
+        "sim",
+        config,
+        "--duration",
+        "3",
+        "--out",
+        log.to_str().unwrap(),
+    ]);
     assert_eq!(code, 0, "{stderr}");
     let svg = dir.path().join("fig.svg");
     let csv = dir.path().join("table.csv");
@@ -73,10 +94,14 @@ fn report_reads_a_log_warns_on_a_cut_one_and_rejects_garbage() {
         csv.to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{stderr}");
-    let metrics: serde_json::Value = serde_json::from_str(stdout.trim().lines().last().unwrap()).unwrap();
+    let metrics: serde_json::Value =
+        serde_json::from_str(stdout.trim().lines().last().unwrap()).unwrap();
     assert_eq!(metrics["ticks"], 30);
     assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
-    assert_eq!(std::fs::read_to_string(&csv).unwrap().lines().count(), 30 * 10 + 1);
+    assert_eq!(
+        std::fs::read_to_string(&csv).unwrap().lines().count(),
+        30 * 10 + 1
+    );
 
     // Cut the log in the middle of a record: a warning with "truncated", the rest reported.
     let bytes = std::fs::read(&log).unwrap();
@@ -85,13 +110,20 @@ fn report_reads_a_log_warns_on_a_cut_one_and_rejects_garbage() {
     let (code, stdout, stderr) = platoon(&["report", cut.to_str().unwrap(), "--json"]);
     assert_eq!(code, 0, "{stderr}");
     assert!(stderr.contains("truncated"), "{stderr}");
-    let metrics: serde_json::Value = serde_json::from_str(stdout.trim().lines().last().unwrap()).unwrap();
+    let metrics: serde_json::Value =
+        serde_json::from_str(stdout.trim().lines().last().unwrap()).unwrap();
     let ticks = metrics["ticks"].as_u64().unwrap();
     assert!(ticks > 0 && ticks < 30, "{ticks}");
 
     // Random bytes and a flipped byte: exit 2, one line.
     let junk = dir.path().join("junk.log");
-    std::fs::write(&junk, (0..4096u32).map(|i| (i.wrapping_mul(2654435761) >> 13) as u8).collect::<Vec<_>>()).unwrap();
+    std::fs::write(
+        &junk,
+        (0..4096u32)
+            .map(|i| (i.wrapping_mul(2654435761) >> 13) as u8)
+            .collect::<Vec<_>>(),
+    )
+    .unwrap();
     let mut flipped = bytes.clone();
     let middle = flipped.len() / 2;
     flipped[middle] ^= 0x40;

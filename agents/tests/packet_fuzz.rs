@@ -24,7 +24,11 @@ fn good_packet(sender: u32, tick_sent: u64) -> MbcPacket {
         tick_sent,
         horizon: vec![-1.0, -0.5, 0.0, 0.5, 1.0, 1.0, 0.8],
         gp: GpModel {
-            hyper: GpHyper { lengthscale: 1.5, signal_var: 200.0, noise_var: 1e-3 },
+            hyper: GpHyper {
+                lengthscale: 1.5,
+                signal_var: 200.0,
+                noise_var: 1e-3,
+            },
             times: vec![-0.4, -0.3, -0.2, -0.1, 0.0],
             speeds: vec![27.0, 26.9, 26.8, 26.6, 26.4],
         },
@@ -35,13 +39,28 @@ fn good_packet(sender: u32, tick_sent: u64) -> MbcPacket {
 fn a_real_packet_is_accepted_and_each_defect_is_rejected() {
     let bounds = GpBounds::default();
     let wire = WirePacket::from_packet(&good_packet(2, 10)).unwrap();
-    assert_eq!(accept_packet(&wire, 3, 11, 7, &bounds).unwrap(), good_packet(2, 10));
+    assert_eq!(
+        accept_packet(&wire, 3, 11, 7, &bounds).unwrap(),
+        good_packet(2, 10)
+    );
     let mut bad = wire.clone();
     bad.format_version = FORMAT_VERSION + 1;
-    assert!(accept_packet(&bad, 3, 11, 7, &bounds).is_err(), "wrong version");
-    assert!(accept_packet(&wire, 4, 11, 7, &bounds).is_err(), "wrong sender");
-    assert!(accept_packet(&wire, 3, 10, 7, &bounds).is_err(), "sent at the arrival tick");
-    assert!(accept_packet(&wire, 3, 11, 5, &bounds).is_err(), "wrong horizon length");
+    assert!(
+        accept_packet(&bad, 3, 11, 7, &bounds).is_err(),
+        "wrong version"
+    );
+    assert!(
+        accept_packet(&wire, 4, 11, 7, &bounds).is_err(),
+        "wrong sender"
+    );
+    assert!(
+        accept_packet(&wire, 3, 10, 7, &bounds).is_err(),
+        "sent at the arrival tick"
+    );
+    assert!(
+        accept_packet(&wire, 3, 11, 5, &bounds).is_err(),
+        "wrong horizon length"
+    );
     let mut nan = good_packet(2, 10);
     nan.horizon[3] = f64::NAN;
     assert!(accept_packet(&WirePacket::from_packet(&nan).unwrap(), 3, 11, 7, &bounds).is_err());

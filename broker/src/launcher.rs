@@ -38,6 +38,9 @@ pub struct LaunchOptions {
     pub rate: f64,
     /// (tests only) A misbehaviour for one vehicle's first process: (vehicle, fault).
     pub fault: Option<(usize, String)>,
+    /// (benchmarks only) Vehicles answer at once without solving; the clock reports the
+    /// barrier time per tick.
+    pub trivial: bool,
 }
 
 /// How a launched run ended.
@@ -124,7 +127,7 @@ pub fn own_executable() -> Result<PathBuf, String> {
 /// The command line of vehicle `i`'s process of `incarnation` (the first one carries
 /// the test fault of `options`, if any).
 fn vehicle_args(options: &LaunchOptions, config: &str, i: usize, incarnation: u64) -> Vec<String> {
-    let mut args = vec![
+    let mut args: Vec<String> = vec![
         "vehicle".to_string(),
         "--run-id".into(),
         options.run_id.clone(),
@@ -135,6 +138,9 @@ fn vehicle_args(options: &LaunchOptions, config: &str, i: usize, incarnation: u6
         "--incarnation".into(),
         incarnation.to_string(),
     ];
+    if options.trivial {
+        args.push("--trivial".into());
+    }
     if let Some((vehicle, fault)) = &options.fault {
         if *vehicle == i && incarnation == 0 {
             args.extend(["--fault".to_string(), fault.clone()]);
@@ -174,6 +180,9 @@ pub fn launch(options: &LaunchOptions, terminate: Arc<AtomicBool>) -> LaunchOutc
     ];
     if options.realtime {
         clock_args.push("--realtime".into());
+    }
+    if options.trivial {
+        clock_args.push("--barrier-stats".into());
     }
     let mut clock = match Agent::spawn("clock agent".into(), &exe, &clock_args) {
         Ok(a) => a,

@@ -29,23 +29,29 @@ pub struct Percentiles {
 }
 
 impl Percentiles {
-    /// Nearest-rank percentiles of `values` (all zero when empty).
-    pub fn of(values: &[f64]) -> Self {
+    /// Nearest-rank percentiles (the ceil(q n)-th smallest) of the finite `values`,
+    /// `None` when there are none.
+    pub fn nearest_rank(values: &[f64]) -> Option<Self> {
         let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
         if v.is_empty() {
-            return Self {
-                p50: 0.0,
-                p99: 0.0,
-                max: 0.0,
-            };
+            return None;
         }
         v.sort_by(f64::total_cmp);
         let at = |q: f64| v[((v.len() as f64 * q).ceil() as usize).clamp(1, v.len()) - 1];
-        Self {
+        Some(Self {
             p50: at(0.5),
             p99: at(0.99),
             max: v[v.len() - 1],
-        }
+        })
+    }
+
+    /// [`Percentiles::nearest_rank`], all zero when there are no values.
+    pub fn of(values: &[f64]) -> Self {
+        Self::nearest_rank(values).unwrap_or(Self {
+            p50: 0.0,
+            p99: 0.0,
+            max: 0.0,
+        })
     }
 }
 

@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, ChildStdout, Command, Stdio};
 use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
@@ -95,72 +95,8 @@ pub fn sim(config: &str, out: &Path, extra: &[&str]) -> Value {
     serde_json::from_str(stdout.lines().last().unwrap()).unwrap()
 }
 
-/// (pid, parent pid, command line) of every process whose command line mentions `needle`.
-pub fn processes_with(needle: &str) -> Vec<(u32, u32, String)> {
-    let mut found = Vec::new();
-    let Ok(entries) = std::fs::read_dir("/proc") else {
-        return found;
-    };
-    for entry in entries.flatten() {
-        let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else {
-            continue;
-        };
-        let Ok(raw) = std::fs::read(entry.path().join("cmdline")) else {
-            continue;
-        };
-        let cmdline = String::from_utf8_lossy(&raw).replace('\0', " ");
-        if !cmdline.contains(needle) {
-            continue;
-        }
-        let ppid = std::fs::read_to_string(entry.path().join("stat"))
-            .ok()
-            .and_then(|s| {
-                s.rsplit_once(')').map(|(_, r)| {
-                    r.split_whitespace()
-                        .nth(1)
-                        .unwrap_or("0")
-                        .parse()
-                        .unwrap_or(0)
-                })
-            })
-            .unwrap_or(0);
-        // Zombies have an empty cmdline and never match.
-        found.push((pid, ppid, cmdline));
-    }
-    found
-}
-
-/// Files under /dev/shm and iceoryx2's root folder whose name or content carries `needle`.
-pub fn files_with(needle: &str) -> Vec<PathBuf> {
-    fn walk(dir: &Path, needle: &str, out: &mut Vec<PathBuf>) {
-        let Ok(entries) = std::fs::read_dir(dir) else {
-            return;
-        };
-        for entry in entries.flatten() {
-            let path = entry.path();
-            let Ok(kind) = entry.file_type() else {
-                continue;
-            };
-            if path.to_string_lossy().contains(needle) {
-                out.push(path.clone());
-                continue;
-            }
-            if kind.is_dir() {
-                walk(&path, needle, out);
-            } else if kind.is_file() {
-                if let Ok(bytes) = std::fs::read(&path) {
-                    if bytes.windows(needle.len()).any(|w| w == needle.as_bytes()) {
-                        out.push(path);
-                    }
-                }
-            }
-        }
-    }
-    let mut out = Vec::new();
-    walk(Path::new("/dev/shm"), needle, &mut out);
-    walk(Path::new(platoon_wire::names::IOX_ROOT), needle, &mut out);
-    out
-}
+#[allow(unused_imports)]
+pub use platoon_broker::leftovers::{files_with, processes_with};
 
 /// Polls `condition` every 20 ms until it holds or `timeout` passes.
 pub fn eventually(timeout: Duration, mut condition: impl FnMut() -> bool) -> bool {

@@ -37,6 +37,10 @@ pub struct VehicleArgs {
     /// answering at tick N, stay alive), `garbage-packets` (send malformed packets).
     #[arg(long, hide = true)]
     pub fault: Option<Fault>,
+    /// (benchmarks only) Answer every tick at once with u = 0, solving nothing: what is
+    /// left of a tick is the runtime's own overhead.
+    #[arg(long, hide = true)]
+    pub trivial: bool,
 }
 
 /// A deliberate misbehaviour, for the fault tests (tests/fixtures).
@@ -67,10 +71,6 @@ impl std::str::FromStr for Fault {
 const LIVENESS_PERIOD: Duration = Duration::from_millis(100);
 /// How long a restarted agent waits for its hand-over.
 const HANDOVER_TIMEOUT: Duration = Duration::from_secs(10);
-
-fn err(what: &str) -> impl Fn(String) -> String + '_ {
-    move |e| format!("{what}: {e}")
-}
 
 /// Runs the vehicle agent; returns the process exit code.
 pub fn run(args: &VehicleArgs) -> i32 {
@@ -104,58 +104,46 @@ fn run_inner(args: &VehicleArgs) -> Result<(), String> {
         .tick
         .subscriber_builder()
         .create()
-        .map_err(|e| format!("{e:?}"))
-        .map_err(err("tick subscriber"))?;
+        .map_err(iox::failed("tick subscriber"))?;
     let tick_listener = services
         .tick_event
         .listener_builder()
         .create()
-        .map_err(|e| format!("{e:?}"))
-        .map_err(err("tick listener"))?;
+        .map_err(iox::failed("tick listener"))?;
     let handovers = services
         .handover
         .subscriber_builder()
         .create()
-        .map_err(|e| format!("{e:?}"))
-        .map_err(err("hand-over subscriber"))?;
+        .map_err(iox::failed("hand-over subscriber"))?;
     let commands = services
         .command
         .publisher_builder()
         .create()
-        .map_err(|e| format!("{e:?}"))
-        .map_err(err("command publisher"))?;
+        .map_err(iox::failed("command publisher"))?;
     let wake_clock = services
         .command_event
         .notifier_builder()
         .create()
-        .map_err(|e| format!("{e:?}"))
-        .map_err(err("clock notifier"))?;
+        .map_err(iox::failed("clock notifier"))?;
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
-        .map_err(|e| format!("{e:?}"))
-        .map_err(err("waitset"))?;
+        .map_err(iox::failed("waitset"))?;
     let guard = waitset
         .attach_notification(&tick_listener)
-        .map_err(|e| format!("{e:?}"))
-        .map_err(err("attach"))?;
+        .map_err(iox::failed("attach"))?;
     let iox_config = iox::config();
     let clock_name = names::clock_node(&args.run_id);
 
     let send = |msg: CommandMsg| -> Result<(), String> {
-        let sample = commands
-            .loan_uninit()
-            .map_err(|e| format!("{e:?}"))
-            .map_err(err("loan"))?;
+        let sample = commands.loan_uninit().map_err(iox::failed("loan"))?;
         sample
             .write_payload(msg)
             .send()
-            .map_err(|e| format!("{e:?}"))
-            .map_err(err("send"))?;
+            .map_err(iox::failed("send"))?;
         wake_clock
             .notify_with_custom_event_id(EventId::new(id as usize))
-            .map_err(|e| format!("{e:?}"))
-            .map_err(err("notify"))?;
+            .map_err(iox::failed("notify"))?;
         Ok(())
     };
     let mut controller = VehicleController::new(setup.clone());
@@ -254,6 +242,18 @@ fn run_inner(args: &VehicleArgs) -> Result<(), String> {
             } else {
                 None
             };
+            if args.trivial {
+                let tick = msg.tick;
+                drop(msg);
+                send(command(
+                    id,
+                    args.incarnation,
+                    kind::COMMAND,
+                    tick,
+                    &controller,
+                )?)?;
+                continue;
+            }
             let reading = entry.reading(msg.tick);
             let started = Instant::now();
             let out = controller.step(&reading, delivered);

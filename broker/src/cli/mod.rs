@@ -65,6 +65,10 @@ pub enum Command {
         /// Maximum number of relaxations the branch and bound may solve.
         #[arg(long, default_value_t = platoon_shared::miqp::DEFAULT_NODE_BUDGET)]
         node_budget: u64,
+        /// Solve every node with clarabel (the reference path) instead of the
+        /// warm-started active-set solver.
+        #[arg(long)]
+        reference: bool,
     },
     /// Fit the GP speed model to a window and predict at query times, as JSON.
     Gp {
@@ -115,7 +119,11 @@ pub enum Command {
 /// Runs one broker subcommand and returns the process exit code.
 pub fn run(command: Command) -> i32 {
     let result = match command {
-        Command::Solve { file, node_budget } => solve::run(&file, node_budget).map(|()| 0),
+        Command::Solve {
+            file,
+            node_budget,
+            reference,
+        } => solve::run(&file, node_budget, reference).map(|()| 0),
         Command::Gp { file } => gp::run(&file).map(|()| 0),
         Command::Check { config } => check::run(&config).map(|()| 0),
         Command::Report {

@@ -23,6 +23,10 @@ pub struct RealtimeArgs {
     /// (crash-after:N, hang-after:N, garbage-packets).
     #[arg(long, hide = true)]
     pub fault: Option<String>,
+    /// (benchmarks only) Vehicles answer at once without solving; the clock agent prints
+    /// the barrier time per tick on stderr.
+    #[arg(long, hide = true)]
+    pub trivial_controllers: bool,
 }
 
 /// Arguments of the internal `platoon clock` subcommand.
@@ -49,6 +53,9 @@ pub struct ClockArgs {
     /// Speed-up of real time.
     #[arg(long, default_value_t = 1.0)]
     pub rate: f64,
+    /// Print barrier-time percentiles (publish to last command) on stderr at the end.
+    #[arg(long, hide = true)]
+    pub barrier_stats: bool,
 }
 
 /// Fields the wire cannot carry beyond its capacities.
@@ -103,6 +110,7 @@ pub fn run(args: &RunArgs, realtime: &RealtimeArgs) -> Result<i32, CliError> {
         out: out.clone(),
         realtime: realtime.realtime,
         rate: realtime.rate,
+        trivial: realtime.trivial_controllers,
         fault: match &realtime.fault {
             None => None,
             Some(spec) => Some(parse_fault(&args.config, spec)?),
@@ -161,6 +169,7 @@ pub fn clock(args: &ClockArgs) -> Result<i32, CliError> {
         out: args.out.clone(),
         realtime: args.realtime,
         rate: args.rate,
+        barrier_stats: args.barrier_stats,
     };
     match clock::run(&options, terminate) {
         Ok(_) => Ok(0),

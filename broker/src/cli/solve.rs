@@ -4,7 +4,9 @@ use std::path::Path;
 use std::time::Instant;
 
 use platoon_shared::fallback::fallback;
-use platoon_shared::miqp::{solve_step, SearchOptions, SearchStatus, SolveOptions};
+use platoon_shared::miqp::{
+    solve_step, solve_step_reference, SearchOptions, SearchStatus, SolveOptions,
+};
 use platoon_shared::step::StepInstance;
 use serde_json::{json, Value};
 
@@ -12,7 +14,7 @@ use super::CliError;
 use crate::input::{read_json, InputError};
 
 /// Reads, validates and solves the instance at `file`; prints the result on stdout.
-pub fn run(file: &Path, node_budget: u64) -> Result<(), CliError> {
+pub fn run(file: &Path, node_budget: u64, reference: bool) -> Result<(), CliError> {
     let inst: StepInstance = read_json(file)?;
     inst.validate()
         .map_err(|e| InputError::new(file, e.field, e.message))?;
@@ -25,7 +27,11 @@ pub fn run(file: &Path, node_budget: u64) -> Result<(), CliError> {
     };
     // solve_time_us: from the parsed instance to the solution (interfaces.md).
     let start = Instant::now();
-    let out = solve_step(&inst, &options);
+    let out = if reference {
+        solve_step_reference(&inst, &options)
+    } else {
+        solve_step(&inst, &options)
+    };
     let solve_time_us = start.elapsed().as_secs_f64() * 1e6;
     let status = match out.status {
         SearchStatus::Optimal => "optimal",

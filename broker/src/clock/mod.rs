@@ -49,6 +49,8 @@ pub struct ClockOptions {
     pub realtime: bool,
     /// Speed-up of real time (2 = twice as fast).
     pub rate: f64,
+    /// Print barrier-time percentiles on stderr at the end.
+    pub barrier_stats: bool,
 }
 
 /// How the clock agent's run ended.
@@ -100,6 +102,7 @@ pub fn run(options: &ClockOptions, terminate: Arc<AtomicBool>) -> Result<ClockRe
     let started = Instant::now();
     let mut executed = 0;
     let mut interrupted = false;
+    let mut barrier_us: Vec<f64> = Vec::new();
     for tick in 0..options.ticks {
         if terminate.load(Ordering::Relaxed) {
             interrupted = true;
@@ -116,6 +119,7 @@ pub fn run(options: &ClockOptions, terminate: Arc<AtomicBool>) -> Result<ClockRe
         };
         let (deliveries, inbox) = deliver(&channel, tick, &mut outbox);
         let readings: Vec<_> = (0..n).map(|i| world.reading(i, tick)).collect();
+        let published = Instant::now();
         ports.publish_tick(tick, &readings, &inbox)?;
         let deadline = if options.realtime {
             tick_start + period
@@ -123,7 +127,7 @@ pub fn run(options: &ClockOptions, terminate: Arc<AtomicBool>) -> Result<ClockRe
             Instant::now() + hang_timeout
         };
         let mut events = Vec::new();
-        let received = barrier::collect(
+        let received_all = barrier::collect(
             &ports,
             &options.run_id,
             &mut slots,
@@ -132,6 +136,8 @@ pub fn run(options: &ClockOptions, terminate: Arc<AtomicBool>) -> Result<ClockRe
             &terminate,
             &mut events,
         )?;
+        barrier_us.push(published.elapsed().as_secs_f64() * 1e6);
+        let received = received_all;
         let mut inputs = Vec::with_capacity(n);
         let mut rows = Vec::with_capacity(n);
         for (i, got) in received.into_iter().enumerate() {
@@ -239,6 +245,16 @@ pub fn run(options: &ClockOptions, terminate: Arc<AtomicBool>) -> Result<ClockRe
             .map_err(|e| format!("run log: {e}"))?;
         ports.publish_telemetry(&record, false)?;
         executed += 1;
+    }
+    if options.barrier_stats {
+        let p = crate::summary::Percentiles::of(&barrier_us);
+        eprintln!(
+            "barrier_us p50 {:.1} p99 {:.1} max {:.1} ticks {}",
+            p.p50,
+            p.p99,
+            p.max,
+            barrier_us.len()
+        );
     }
     ports.publish_shutdown()?;
     log.finish().map_err(|e| format!("run log: {e}"))?;

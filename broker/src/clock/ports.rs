@@ -17,9 +17,7 @@ use platoon_wire::names;
 use platoon_wire::telemetry::{TelemetryEntry, TelemetryMsg};
 use platoon_wire::{WirePacket, FORMAT_VERSION};
 
-fn e<E: std::fmt::Debug>(what: &'static str) -> impl Fn(E) -> String {
-    move |err| format!("{what}: {err:?}")
-}
+use platoon_wire::iox::failed as e;
 
 /// Every port the clock agent holds.
 pub struct ClockPorts {

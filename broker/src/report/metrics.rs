@@ -47,16 +47,7 @@ pub fn mbc_packet_bytes(horizon: usize, window: usize) -> u64 {
     4 + 8 + 8 * n + 3 * 8 + 16 * w + 4
 }
 
-/// One collision episode.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Collision {
-    /// Tick of the first record of the episode (gap < 0 after its update).
-    pub tick: u64,
-    /// The vehicle behind (1-based follower index = vehicle index).
-    pub follower: u32,
-    /// Follower speed minus predecessor speed at that tick (m/s).
-    pub rel_speed: f64,
-}
+pub use crate::summary::Collision;
 
 /// What one follower did.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -134,19 +125,14 @@ pub struct SolveTimes {
 }
 
 impl SolveTimes {
-    /// Nearest-rank percentiles of the finite `values`.
+    /// Nearest-rank percentiles of the finite `values` (the run summary's definition).
     pub fn of(values: &[f64]) -> Self {
-        let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
-        v.sort_by(f64::total_cmp);
-        let at = |q: f64| {
-            let rank = (v.len() as f64 * q).ceil() as usize;
-            v.get(rank.clamp(1, v.len().max(1)) - 1).copied()
-        };
+        let p = crate::summary::Percentiles::nearest_rank(values);
         Self {
-            samples: v.len() as u64,
-            p50: at(0.5),
-            p99: at(0.99),
-            max: v.last().copied(),
+            samples: values.iter().filter(|x| x.is_finite()).count() as u64,
+            p50: p.as_ref().map(|p| p.p50),
+            p99: p.as_ref().map(|p| p.p99),
+            max: p.as_ref().map(|p| p.max),
         }
     }
 }

@@ -18,23 +18,11 @@ pub struct LeaderConfig {
 }
 
 impl Default for LeaderConfig {
-    /// The paper's profile: 27 m/s from 0 s, 0 from 15 s, 25 m/s from 30 s.
+    /// The paper's profile (the predictor's default): 27 m/s from 0 s, 0 from 15 s,
+    /// 25 m/s from 30 s.
     fn default() -> Self {
         LeaderConfig {
-            profile: vec![
-                SpeedSegment {
-                    from: 0.0,
-                    speed: 27.0,
-                },
-                SpeedSegment {
-                    from: 15.0,
-                    speed: 0.0,
-                },
-                SpeedSegment {
-                    from: 30.0,
-                    speed: 25.0,
-                },
-            ],
+            profile: crate::predictor::SpeedProfile::default().segments,
         }
     }
 }

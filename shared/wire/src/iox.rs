@@ -42,6 +42,12 @@ fn fail(what: impl Into<String>) -> impl FnOnce(String) -> IoxError {
     move |detail| IoxError { what, detail }
 }
 
+/// Turns an iceoryx2 error into a one-line description of what failed
+/// (`map_err(failed("tick publisher"))`).
+pub fn failed<E: std::fmt::Debug>(what: &'static str) -> impl Fn(E) -> String {
+    move |err| format!("{what}: {err:?}")
+}
+
 /// The project's iceoryx2 config: fixed prefix, fixed root folder, defaults otherwise.
 pub fn config() -> Config {
     let mut config = Config::default();
