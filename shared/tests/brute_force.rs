@@ -10,7 +10,7 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
-use platoon_shared::miqp::{solve_step, SearchStatus, SolveOptions};
+use platoon_shared::miqp::{solve_step, solve_step_reference, SearchStatus, SolveOptions};
 use platoon_shared::step::check::{verify, FEASIBILITY_TOLERANCE};
 use platoon_shared::step::reach::BigM;
 use platoon_shared::step::StepInstance;
@@ -180,36 +180,44 @@ fn compare(instances: &[StepInstance]) {
     for (i, inst) in instances.iter().enumerate() {
         inst.validate().unwrap();
         let reference = brute_force(inst);
-        let out = solve_step(inst, &SolveOptions::default());
-        match reference {
-            None => {
-                assert_eq!(
-                    out.status,
-                    SearchStatus::Infeasible,
-                    "instance {i}: {inst:?}"
-                );
-                infeasible += 1;
-            }
-            Some(best) => {
-                assert_eq!(out.status, SearchStatus::Optimal, "instance {i}: {inst:?}");
-                let sol = out.solution.unwrap();
-                let obj = verify(inst, &sol, FEASIBILITY_TOLERANCE).unwrap();
-                let rel = (obj - best).abs() / best.abs().max(1.0);
-                assert!(
-                    rel <= 1e-7,
-                    "instance {i}: B&B {obj} vs brute force {best}; {inst:?}"
-                );
-                feasible += 1;
+        // Both node engines: the fast active-set path and clarabel on every node.
+        let fast = solve_step(inst, &SolveOptions::default());
+        let slow = solve_step_reference(inst, &SolveOptions::default());
+        for (engine, out) in [("fast", fast), ("reference", slow)] {
+            match reference {
+                None => {
+                    assert_eq!(
+                        out.status,
+                        SearchStatus::Infeasible,
+                        "{engine} instance {i}: {inst:?}"
+                    );
+                    infeasible += 1;
+                }
+                Some(best) => {
+                    assert_eq!(
+                        out.status,
+                        SearchStatus::Optimal,
+                        "{engine} instance {i}: {inst:?}"
+                    );
+                    let sol = out.solution.unwrap();
+                    let obj = verify(inst, &sol, FEASIBILITY_TOLERANCE).unwrap();
+                    let rel = (obj - best).abs() / best.abs().max(1.0);
+                    assert!(
+                        rel <= 1e-7,
+                        "{engine} instance {i}: B&B {obj} vs brute force {best}; {inst:?}"
+                    );
+                    feasible += 1;
+                }
             }
         }
     }
-    eprintln!("{feasible} feasible, {infeasible} infeasible");
+    eprintln!("{feasible} feasible, {infeasible} infeasible (counted once per engine)");
     assert!(
-        feasible >= instances.len() / 2,
+        feasible >= instances.len(),
         "the corpus should be mostly feasible"
     );
     assert!(
-        infeasible >= 1,
+        infeasible >= 2,
         "the corpus should contain infeasible instances"
     );
 }

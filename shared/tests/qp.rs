@@ -1527,3 +1527,564 @@ fn timing_cold_vs_warm_n40_m200() {
         1e6 * tally.own_time / (reps * instances.len()) as f64
     );
 }
+
+// ---------------------------------------------------------------------------------
+// Branch-and-bound nodes of a hybrid MPC: every binary fixed
+// ---------------------------------------------------------------------------------
+
+/// Reads a problem stored as `{"n", "m", "n_eq", "h", "g", "a", "b", ...}` (row-major
+/// `h` and `a`); returns it with its right-hand side and the stored `extra` number.
+fn load_problem(json: &str, extra: &str) -> (QpProblem, Vec<f64>, f64) {
+    let v: serde_json::Value = serde_json::from_str(json).expect("valid json");
+    let vec = |k: &str| -> Vec<f64> {
+        v[k].as_array()
+            .unwrap_or_else(|| panic!("{k}"))
+            .iter()
+            .map(|x| x.as_f64().expect("number"))
+            .collect()
+    };
+    let int = |k: &str| v[k].as_u64().unwrap_or_else(|| panic!("{k}")) as usize;
+    let p = QpProblem {
+        n: int("n"),
+        h: vec("h"),
+        g: vec("g"),
+        a: vec("a"),
+        m: int("m"),
+        n_eq: int("n_eq"),
+    };
+    (p, vec("b"), v[extra].as_f64().expect("extra"))
+}
+
+/// A node where every binary is fixed by two opposite bound rows, one-hot equalities
+/// over the fixed binaries are each a combination of bound rows, and the conjunction
+/// rows of the fixed binaries are duplicates and opposites: all of them are tight at
+/// the optimum. The binaries' tiny regularisation puts the unconstrained minimiser
+/// near |z| = 1e5, so the iterate carries rounding of order 1e-10 when it gets to the
+/// optimum. It used to be declared infeasible: a dependent row that looked violated by
+/// that rounding, with no active inequality to drop, was taken for a Farkas
+/// certificate although its combination of the active rows' right-hand sides meets it
+/// exactly.
+#[test]
+fn fixed_binaries_node_is_not_falsely_infeasible() {
+    let (p, b, reference) = load_problem(
+        include_str!("data/gi_false_infeasible.json"),
+        "clarabel_objective",
+    );
+    let n = p.n;
+    let close = |sol: &QpSolution, what: &str| {
+        assert_eq!(sol.status, QpStatus::Optimal, "{what}");
+        check_kkt(&p, &b, sol, what);
+        let rel = (sol.objective - reference).abs() / reference.abs().max(1.0);
+        assert!(rel <= 1e-8, "{what}: {} vs {reference}", sol.objective);
+    };
+    let mut s = solver(&p);
+    let cold = s.solve(&b, None, &QpOptions::default());
+    close(&cold, "cold");
+    let cold_own = s.solve(&b, None, &options(&p));
+    close(&cold_own, "cold, own options");
+    // Plausible warm sets: the optimum's; the active set the false certificate was
+    // issued on; every row tight at the optimum (mostly dependent), in two orders;
+    // the bound rows of the binaries (a parent that fixed them); a parent's optimum
+    // with one of the fixed binaries' bound rows left out.
+    let tight: Vec<usize> = (p.n_eq..p.m)
+        .filter(|&i| {
+            let row = &p.a[i * n..(i + 1) * n];
+            norm(row) > 0.0 && (dotv(row, &cold.z) - b[i]).abs() <= 1e-7 * norm(row).max(1.0)
+        })
+        .collect();
+    let bound_rows: Vec<usize> = (p.n_eq..p.m)
+        .filter(|&i| {
+            let row = &p.a[i * n..(i + 1) * n];
+            row.iter().filter(|&&v| v != 0.0).count() == 1
+                && (dotv(row, &cold.z) - b[i]).abs() <= 1e-9
+                && tight.contains(&i)
+        })
+        .collect();
+    let at_certificate = vec![
+        0, 1, 2, 3, 4, 130, 124, 121, 133, 102, 105, 108, 131, 134, 74, 117, 118, 119, 46, 50, 54,
+        110,
+    ];
+    let mut reversed = tight.clone();
+    reversed.reverse();
+    let mut partial = cold.active.clone();
+    partial.retain(|&i| i != 127 && i != 108);
+    let warm_sets: [(&str, Vec<usize>); 6] = [
+        ("own optimum", cold.active.clone()),
+        ("false certificate's set", at_certificate),
+        ("all tight rows", tight.clone()),
+        ("all tight rows reversed", reversed),
+        ("binary bound rows", bound_rows),
+        ("optimum without 127, 108", partial),
+    ];
+    for (what, warm) in &warm_sets {
+        // On this solver (with its saved factorisations) and on a new one.
+        let sol = s.solve(&b, Some(warm), &QpOptions::default());
+        assert!(sol.warm_start_used, "{what}");
+        close(&sol, what);
+        let fresh = solver(&p).solve(&b, Some(warm), &QpOptions::default());
+        assert_eq!(bits_of(&sol), bits_of(&fresh), "{what}");
+    }
+    let again = s.solve(&b, Some(&cold.active), &QpOptions::default());
+    assert!(again.iterations <= 1, "{} iterations", again.iterations);
+    assert_close_z(&again.z, &cold.z, 1e-10, "own optimum");
+    match clarabel_solve(&p, &b) {
+        Reference::Solved { z, objective } => {
+            assert!((objective - reference).abs() <= 1e-8 * reference.abs().max(1.0));
+            assert_close_z(&cold.z, &z, 1e-6, "clarabel");
+        }
+        _ => panic!("clarabel does not solve the stored node"),
+    }
+}
+
+/// How a [`hybrid_node`] is made infeasible, if at all.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum NodeKind {
+    /// Feasible at its generating point.
+    Feasible,
+    /// A one-hot group fixed with two ones or none: the equality contradicts the bound
+    /// rows it depends on (certainly infeasible).
+    OneHotBroken,
+    /// A big-M row that, with its binary fixed, asks a variable to leave its box
+    /// (certainly infeasible).
+    BigMConflict,
+    /// General rows pushed past the generating point (maybe infeasible).
+    Pushed,
+}
+
+/// A hybrid-MPC node, with the data needed to make its siblings.
+struct Node {
+    inst: Instance,
+    /// The binaries' columns, grouped by one-hot equality.
+    groups: Vec<Vec<usize>>,
+    /// `(column, lower row, upper row)` of every fixed binary: `z >= v`, `-z >= -v`.
+    fixed: Vec<(usize, usize, usize)>,
+    kind: NodeKind,
+}
+
+impl Node {
+    /// The same node with the binaries fixed to `value[column]` instead.
+    fn refixed(&self, value: &dyn Fn(usize) -> f64) -> Vec<f64> {
+        let mut b = self.inst.b.clone();
+        for &(c, lo, hi) in &self.fixed {
+            b[lo] = value(c);
+            b[hi] = -value(c);
+        }
+        b
+    }
+}
+
+/// A branch-and-bound node of a hybrid MPC with every binary fixed:
+///
+/// - continuous states/inputs `x` with boxes (some tight), dynamics-like equalities;
+/// - binaries in one-hot groups (`sum = 1` equalities), each fixed by the bound rows
+///   `z_b >= v`, `-z_b >= -v` (opposite rows that meet), sometimes also their
+///   relaxation bounds `0 <= z_b <= 1` (duplicates of one of the two);
+/// - conjunction variables `xi = e AND v` of pairs of binaries, with
+///   `xi >= e + v - 1`, `xi <= e`, `xi <= v`, `xi >= 0`, which become duplicates or
+///   opposites of each other once `e`, `v` are fixed;
+/// - big-M rows coupling `x` and the binaries, general rows, scaled duplicates and
+///   opposite copies of tight rows, zero rows;
+/// - a Hessian with a tiny regularisation (1e-5..1e-3) on the binaries and the
+///   conjunctions and large linear costs on the modes, so that the unconstrained
+///   minimiser is far (|z| up to ~1e6) from the optimum, like a real MPC node.
+///
+/// Rows are generated tight at the generating point with probability ~0.3, so many
+/// linearly dependent rows are active together at the optimum.
+fn hybrid_node(rng: &mut Rng, kind: NodeKind, label: &str) -> Node {
+    let nx = 2 + rng.below(10);
+    let n_groups = 1 + rng.below(4);
+    let sizes: Vec<usize> = (0..n_groups).map(|_| 2 + rng.below(3)).collect();
+    let nb: usize = sizes.iter().sum();
+    let n_xi = rng.below(2 * n_groups + 1);
+    let n = nx + nb + n_xi;
+    let bin0 = nx;
+    let xi0 = nx + nb;
+    let mut groups = Vec::new();
+    let mut c = bin0;
+    for &k in &sizes {
+        groups.push((c..c + k).collect::<Vec<_>>());
+        c += k;
+    }
+    // The fixed values: one hot per group (a broken group for OneHotBroken).
+    let mut v = vec![0.0; n];
+    let broken = rng.below(n_groups);
+    for (gi, grp) in groups.iter().enumerate() {
+        if kind == NodeKind::OneHotBroken && gi == broken {
+            if rng.chance(0.5) {
+                v[grp[0]] = 1.0;
+                v[grp[1]] = 1.0;
+            }
+        } else {
+            v[grp[rng.below(grp.len())]] = 1.0;
+        }
+    }
+    let pairs: Vec<(usize, usize)> = (0..n_xi)
+        .map(|_| {
+            let e = bin0 + rng.below(nb);
+            let mut w = bin0 + rng.below(nb);
+            if w == e {
+                w = bin0 + (e - bin0 + 1) % nb;
+            }
+            (e, w)
+        })
+        .collect();
+    // The generating point.
+    let mut zf = vec![0.0; n];
+    for x in zf.iter_mut().take(nx) {
+        *x = rng.range(-2.0, 2.0);
+    }
+    for j in bin0..xi0 {
+        zf[j] = v[j];
+    }
+    for (k, &(e, w)) in pairs.iter().enumerate() {
+        zf[xi0 + k] = v[e] * v[w];
+    }
+    // H = B'B + D: D large on x, tiny on the binaries and conjunctions; B couples x
+    // with differences of binaries (as a mode-dependent model does).
+    let mut h = vec![0.0; n * n];
+    for j in 0..n {
+        h[j * n + j] = if j < nx {
+            rng.range(0.5, 3.0)
+        } else {
+            10f64.powf(rng.range(-5.0, -3.0))
+        };
+    }
+    for _ in 0..1 + rng.below(nx) {
+        let mut brow = vec![0.0; n];
+        for x in brow.iter_mut().take(nx) {
+            *x = 0.7 * rng.normal();
+        }
+        for grp in &groups {
+            if rng.chance(0.6) {
+                let (i, j) = (grp[0], grp[grp.len() - 1]);
+                let c = 0.3 * rng.normal();
+                brow[i] += c;
+                brow[j] -= c;
+            }
+        }
+        for i in 0..n {
+            for j in 0..n {
+                h[i * n + j] += brow[i] * brow[j];
+            }
+        }
+    }
+    let g: Vec<f64> = (0..n)
+        .map(|j| {
+            if j < nx {
+                2.0 * rng.normal()
+            } else if j < xi0 {
+                rng.range(0.5, 20.0) * if rng.chance(0.8) { 1.0 } else { -1.0 }
+            } else {
+                -1e-4 * rng.unif()
+            }
+        })
+        .collect();
+    let mut eq: Vec<(Vec<f64>, f64)> = Vec::new();
+    let mut ineq: Vec<(Vec<f64>, f64)> = Vec::new();
+    for grp in &groups {
+        let mut a = vec![0.0; n];
+        for &j in grp {
+            a[j] = 1.0;
+        }
+        eq.push((a, 1.0));
+    }
+    for _ in 0..rng.below(nx / 2 + 1) {
+        let mut a = vec![0.0; n];
+        for x in a.iter_mut().take(nx) {
+            if rng.chance(0.5) {
+                *x = rng.normal();
+            }
+        }
+        a[rng.below(nx)] = 1.0;
+        if rng.chance(0.5) {
+            a[bin0 + rng.below(nb)] = rng.normal();
+        }
+        let rhs = dotv(&a, &zf);
+        eq.push((a, rhs));
+    }
+    let mut fixed_cols = Vec::new();
+    for j in bin0..xi0 {
+        fixed_cols.push(j);
+        ineq.push((unit(n, j, 1.0), v[j]));
+        ineq.push((unit(n, j, -1.0), -v[j]));
+        if rng.chance(0.5) {
+            ineq.push((unit(n, j, 1.0), 0.0));
+            ineq.push((unit(n, j, -1.0), -1.0));
+        }
+    }
+    for (k, &(e, w)) in pairs.iter().enumerate() {
+        let x = xi0 + k;
+        let mut r1 = unit(n, x, 1.0);
+        r1[e] = -1.0;
+        r1[w] = -1.0;
+        ineq.push((r1, -1.0));
+        let mut r2 = unit(n, x, -1.0);
+        r2[e] = 1.0;
+        ineq.push((r2, 0.0));
+        let mut r3 = unit(n, x, -1.0);
+        r3[w] = 1.0;
+        ineq.push((r3, 0.0));
+        ineq.push((unit(n, x, 1.0), 0.0));
+        if rng.chance(0.3) {
+            ineq.push((unit(n, x, -1.0), -1.0));
+        }
+    }
+    let mut boxes = Vec::new();
+    for j in 0..nx {
+        if rng.chance(0.8) {
+            let lo = zf[j]
+                - if rng.chance(0.3) {
+                    0.0
+                } else {
+                    rng.range(0.0, 1.5)
+                };
+            let hi = zf[j]
+                + if rng.chance(0.3) {
+                    0.0
+                } else {
+                    rng.range(0.0, 1.5)
+                };
+            ineq.push((unit(n, j, 1.0), lo));
+            ineq.push((unit(n, j, -1.0), -hi));
+            boxes.push((j, hi));
+        }
+    }
+    let slack = |rng: &mut Rng, a: &[f64]| {
+        if rng.chance(0.3) {
+            0.0
+        } else {
+            rng.range(0.0, 1.0) * norm(a)
+        }
+    };
+    // Big-M rows: a'x + M z_b >= c (a'x >= c - M when z_b = 1, ... ).
+    for _ in 0..rng.below(8) {
+        let mut a = vec![0.0; n];
+        for x in a.iter_mut().take(nx) {
+            if rng.chance(0.4) {
+                *x = rng.normal();
+            }
+        }
+        a[rng.below(nx)] = 1.0;
+        let bj = bin0 + rng.below(nb);
+        a[bj] = rng.range(5.0, 50.0) * if rng.chance(0.5) { 1.0 } else { -1.0 };
+        let rhs = dotv(&a, &zf) - slack(rng, &a[..nx]);
+        ineq.push((a, rhs));
+    }
+    // General rows over everything.
+    let n_general = rng.below(25);
+    let first_general = ineq.len();
+    for _ in 0..n_general {
+        let a: Vec<f64> = random_row(rng, n)
+            .into_iter()
+            .enumerate()
+            .map(|(j, x)| if j >= nx && rng.chance(0.6) { 0.0 } else { x })
+            .collect();
+        let mut rhs = dotv(&a, &zf) - slack(rng, &a);
+        if kind == NodeKind::Pushed {
+            rhs += rng.range(0.0, 0.6) * norm(&a);
+        }
+        ineq.push((a, rhs));
+    }
+    let _ = first_general;
+    // Scaled duplicates, opposite copies of tight rows, scaled looser copies.
+    for _ in 0..rng.below(10) {
+        if ineq.is_empty() {
+            break;
+        }
+        let (a, rhs) = ineq[rng.below(ineq.len())].clone();
+        let c = 10f64.powf(rng.range(-1.0, 1.0));
+        let tight = (dotv(&a, &zf) - rhs).abs() <= 1e-12 * (1.0 + rhs.abs());
+        match rng.below(3) {
+            0 => ineq.push((a.iter().map(|x| c * x).collect(), c * rhs)),
+            1 if tight => ineq.push((a.iter().map(|x| -c * x).collect(), -c * rhs)),
+            _ => {
+                let looser = rhs - rng.range(0.0, 0.5) * norm(&a);
+                ineq.push((a.iter().map(|x| c * x).collect(), c * looser));
+            }
+        }
+    }
+    for _ in 0..rng.below(3) {
+        let rhs = if rng.chance(0.5) {
+            0.0
+        } else {
+            -rng.range(0.0, 20.0)
+        };
+        ineq.push((vec![0.0; n], rhs));
+    }
+    if kind == NodeKind::BigMConflict {
+        // x_j + M z_b >= hi + gap + M v_b: with z_b fixed at v_b, x_j >= hi + gap.
+        let &(j, hi) = boxes.first().unwrap_or(&(0, f64::NAN));
+        let (j, hi) = if hi.is_nan() {
+            ineq.push((unit(n, 0, -1.0), -zf[0]));
+            (0, zf[0])
+        } else {
+            (j, hi)
+        };
+        let bj = bin0 + rng.below(nb);
+        let big_m = rng.range(5.0, 50.0);
+        let mut a = unit(n, j, 1.0);
+        a[bj] = big_m;
+        ineq.push((a, hi + rng.range(0.01, 1.0) + big_m * v[bj]));
+    }
+    // Shuffle the inequalities (the fixed-binary rows keep their indices recorded).
+    let mut order: Vec<usize> = (0..ineq.len()).collect();
+    for k in (1..order.len()).rev() {
+        let j = rng.below(k + 1);
+        order.swap(k, j);
+    }
+    let n_eq = eq.len();
+    let mut rows: Vec<(Vec<f64>, f64)> = eq;
+    rows.extend(order.iter().map(|&k| ineq[k].clone()));
+    // Recover the fixed-binary row pairs: `z_j >= v_j` and `-z_j >= -v_j` (the first
+    // such pair of each binary; the relaxation bounds may duplicate one of them).
+    let mut fixed = Vec::new();
+    for &j in &fixed_cols {
+        let find = |s: f64, rhs: f64| {
+            (n_eq..rows.len()).find(|&i| rows[i].0 == unit(n, j, s) && rows[i].1 == rhs)
+        };
+        let lo = find(1.0, v[j]).expect("lower bound row");
+        let hi = find(-1.0, -v[j]).expect("upper bound row");
+        fixed.push((j, lo, hi));
+    }
+    let m = rows.len();
+    let inst = Instance {
+        problem: QpProblem {
+            n,
+            h,
+            g,
+            a: rows.iter().flat_map(|r| r.0.clone()).collect(),
+            m,
+            n_eq,
+        },
+        b: rows.iter().map(|r| r.1).collect(),
+        bounds: Vec::new(),
+        label: label.to_string(),
+    };
+    Node {
+        inst,
+        groups,
+        fixed,
+        kind,
+    }
+}
+
+fn hybrid_corpus(seed: u64, count: usize) -> Vec<Node> {
+    let mut rng = Rng::new(seed);
+    (0..count)
+        .map(|k| {
+            let kind = match k % 10 {
+                0 | 1 => NodeKind::OneHotBroken,
+                2 => NodeKind::BigMConflict,
+                3 | 4 => NodeKind::Pushed,
+                _ => NodeKind::Feasible,
+            };
+            hybrid_node(&mut rng, kind, &format!("hybrid-{kind:?}#{k}"))
+        })
+        .collect()
+}
+
+/// Compares one solve of a hybrid node with clarabel; returns which reference it had.
+fn check_node(p: &QpProblem, b: &[f64], sol: &QpSolution, what: &str) -> Reference {
+    let reference = clarabel_solve(p, b);
+    match &reference {
+        Reference::Solved { z, objective } => {
+            assert_eq!(
+                sol.status,
+                QpStatus::Optimal,
+                "{what} (n {} m {})",
+                p.n,
+                p.m
+            );
+            check_kkt(p, b, sol, what);
+            let rel = (sol.objective - objective).abs() / objective.abs().max(1.0);
+            assert!(
+                rel <= 1e-8,
+                "{what}: objective {} vs {objective}",
+                sol.objective
+            );
+            assert_close_z(&sol.z, z, 1e-6, what);
+        }
+        Reference::Infeasible => assert_eq!(sol.status, QpStatus::Infeasible, "{what}"),
+        Reference::Unclear(st) => eprintln!("{what}: clarabel {st:?}, ours {:?}", sol.status),
+    }
+    reference
+}
+
+/// Hybrid-MPC nodes with every binary fixed (see [`hybrid_node`]): status, objective
+/// and minimiser against clarabel, cold; warm from the node's own optimum (at most one
+/// step, same point); and the siblings (another one-hot choice in one group, the
+/// broken group repaired, every binary at zero) warm-started from the node's active
+/// set, against clarabel and against their cold solves.
+#[test]
+fn hybrid_nodes_with_fixed_binaries_match_clarabel() {
+    let nodes = hybrid_corpus(0x4859_4252, 400);
+    let (mut optimal, mut infeasible, mut unclear, mut siblings) = (0, 0, 0, 0);
+    let (mut cold_it, mut warm_it) = (0usize, 0usize);
+    for node in &nodes {
+        let inst = &node.inst;
+        let p = &inst.problem;
+        let o = options(p);
+        let mut s = solver(p);
+        let cold = s.solve(&inst.b, None, &o);
+        if matches!(node.kind, NodeKind::OneHotBroken | NodeKind::BigMConflict) {
+            assert_eq!(cold.status, QpStatus::Infeasible, "{}", inst.label);
+        }
+        match check_node(p, &inst.b, &cold, &inst.label) {
+            Reference::Solved { .. } => optimal += 1,
+            Reference::Infeasible => infeasible += 1,
+            Reference::Unclear(_) => unclear += 1,
+        }
+        if cold.status == QpStatus::Optimal {
+            let warm = s.solve(&inst.b, Some(&cold.active), &o);
+            assert!(warm.iterations <= 1, "{}: {}", inst.label, warm.iterations);
+            assert_close_z(&warm.z, &cold.z, 1e-10, &inst.label);
+        }
+        // Siblings, warm-started from this node's final active set (the parent's).
+        let g0 = &node.groups[0];
+        let hot = g0
+            .iter()
+            .position(|&c| inst.b[node.fixed.iter().find(|f| f.0 == c).unwrap().1] == 1.0)
+            .unwrap_or(0);
+        let other = g0[(hot + 1) % g0.len()];
+        let in_g0 = |c: usize| g0.contains(&c);
+        let value_of = |c: usize| {
+            let &(_, lo, _) = node.fixed.iter().find(|f| f.0 == c).unwrap();
+            inst.b[lo]
+        };
+        let moved = node.refixed(&|c| {
+            if in_g0(c) {
+                (c == other) as u8 as f64
+            } else {
+                value_of(c)
+            }
+        });
+        let zeros = node.refixed(&|_| 0.0);
+        for (k, b) in [moved, zeros].iter().enumerate() {
+            let what = format!("{} sibling {k}", inst.label);
+            let w = s.solve(b, Some(&cold.active), &o);
+            let c = solver(p).solve(b, None, &o);
+            assert_eq!(w.status, c.status, "{what}");
+            check_node(p, b, &w, &what);
+            if w.status == QpStatus::Optimal {
+                let rel = (w.objective - c.objective).abs() / c.objective.abs().max(1.0);
+                assert!(
+                    rel <= 1e-10,
+                    "{what}: warm {} cold {}",
+                    w.objective,
+                    c.objective
+                );
+                assert_close_z(&w.z, &c.z, 1e-8, &what);
+                cold_it += c.iterations;
+                warm_it += w.iterations;
+            }
+            siblings += 1;
+        }
+    }
+    eprintln!(
+        "hybrid nodes: {optimal} optimal, {infeasible} infeasible, {unclear} unclear; \
+         {siblings} siblings, iterations cold {cold_it}, warm {warm_it}"
+    );
+    assert!(optimal >= 150, "{optimal}");
+    assert!(infeasible >= 120, "{infeasible}");
+    assert!(unclear * 50 <= nodes.len(), "{unclear} unclear references");
+}

@@ -68,7 +68,8 @@ impl NodeQp for ActiveSetNode {
         warm: Option<&Vec<usize>>,
         cutoff: f64,
     ) -> (NodeOutcome, Option<Vec<usize>>) {
-        let (Some(condensed), Some(solver)) = (self.condensed.as_mut(), self.solver.as_mut()) else {
+        let (Some(condensed), Some(solver)) = (self.condensed.as_mut(), self.solver.as_mut())
+        else {
             return (self.reference(lower, upper), None);
         };
         condensed.set_bounds(lower, upper);

@@ -1,5 +1,6 @@
 //! The step problem solved end to end: build, presolve, search, check.
 
+use super::active_set_node::ActiveSetNode;
 use super::bnb::{branch_and_bound, Candidates, SearchOptions, SearchStatus};
 use super::clarabel_node::ClarabelNode;
 use super::node::NodeQp;
@@ -134,8 +135,14 @@ impl Candidates for StepCandidates<'_> {
     }
 }
 
-/// Solves `inst` with the reference engine (clarabel). The instance must be valid.
+/// Solves `inst` with the fast engine: the warm-started dual active-set QP on the
+/// condensed problem, with clarabel as its fallback. The instance must be valid.
 pub fn solve_step(inst: &StepInstance, options: &SolveOptions) -> StepOutcome {
+    solve_step_with(inst, options, ActiveSetNode::new)
+}
+
+/// Solves `inst` with the reference engine (clarabel on every node).
+pub fn solve_step_reference(inst: &StepInstance, options: &SolveOptions) -> StepOutcome {
     solve_step_with(inst, options, ClarabelNode::new)
 }
 

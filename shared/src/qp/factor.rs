@@ -275,6 +275,13 @@ impl Factor {
         }
     }
 
+    /// `out = J' x` (all `n` columns).
+    pub(crate) fn jt_times(&self, x: &[f64], out: &mut [f64]) {
+        for (c, oc) in out[..self.n].iter_mut().enumerate() {
+            *oc = super::simd::dot(self.j_col_nz(c), x);
+        }
+    }
+
     /// Squared norms of a projection `d = J' a`: returns `(|d|^2, |d2|^2)`.
     pub(crate) fn split_norms(&self, d: &[f64]) -> (f64, f64) {
         let d1: f64 = d[..self.q].iter().map(|v| v * v).sum();

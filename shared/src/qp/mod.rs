@@ -31,10 +31,14 @@
 //! tight (then `p` joins the active set), and the partial step `t1 = min u_k / r_k` over
 //! active inequalities with `r_k > 0`, at which an active inequality's multiplier reaches
 //! zero (then it leaves the active set and the same `p` is tried again). If `d2`
-//! vanishes, `a` is a combination of the active normals: only the dual step `t1` is
-//! taken, and if no active inequality can be dropped the problem is infeasible: the
-//! combination `a = N r` with `r_k <= 0` on every active inequality is a Farkas
-//! certificate (every feasible `z` would have `a'z <= a'z_current < b_p`).
+//! vanishes, `a = N r` is a combination of the active normals, and on every point
+//! where the active rows are tight `a'z = r'b_W`: the row is decided by the gap
+//! `b_p - r'b_W`, from the right-hand sides, never by its residual at the iterate
+//! (see below). Within the row's tolerance the row is *implied* and set aside (not a
+//! step). Beyond it, only the dual step `t1` is taken, and if no active inequality can
+//! be dropped the problem is infeasible: `a = N r` with `r_k <= 0` on every active
+//! inequality and `b_p > r'b_W` is a Farkas certificate (every feasible `z` has
+//! `a'z <= r'b_W < b_p`).
 //!
 //! # Invariants
 //!
@@ -56,17 +60,34 @@
 //!   lowest index. Active rows are never added again.
 //! - A row is linearly dependent on the active ones when `|d2| <= 1e-10 |d|` (both in the
 //!   `H^{-1}` metric, so the test is invariant to the row's scale).
+//! - A violated dependent row `a_p = N r` is implied when `b_p - r'b_W` is at most its
+//!   violation threshold (plus the rounding of the sum). The iterate is tight on the
+//!   active rows only up to the rounding its steps accumulated, which reaches
+//!   `eps |z0|` and more when the unconstrained minimiser is far away (a tiny
+//!   curvature under a large linear cost, like the fixed binaries of a
+//!   branch-and-bound node): its residual on a dependent row is that drift, which
+//!   neither shows a violation nor certifies infeasibility. Fixed binaries make such
+//!   rows common (the two opposite bound rows of a fixed variable, one-hot equalities
+//!   over fixed binaries, the conjunction rows of fixed binaries, all tight at the
+//!   optimum). An implied row is left out of the violation search until the next drop
+//!   (adding rows keeps it implied); setting it aside is not counted as a step. Taking
+//!   it in exchange for an active row instead (a dual step of arbitrary length,
+//!   between rows that hold together) is pointless and ruins the accuracy of such
+//!   nodes.
 //! - A dual ratio `u_k / r_k` is considered only when `r_k |a_k| > 1e-12 |a_p|`; the
 //!   multipliers of active inequalities are clamped at zero after every dual update.
-//! - A redundant equality (dependent on earlier equalities) is skipped when consistent
-//!   within the feasibility tolerance and makes the problem [`QpStatus::Infeasible`]
-//!   otherwise. A zero row is checked against its right-hand side once.
+//! - A redundant equality `a_i = N r` (dependent on earlier equalities) is skipped when
+//!   consistent, `|b_i - r'b_W|` within its threshold (decided from the right-hand
+//!   sides as above), and makes the problem [`QpStatus::Infeasible`] otherwise. A zero
+//!   row is checked against its right-hand side once.
 //! - Zero-length steps (degenerate vertices) are allowed; cycling, which Goldfarb–Idnani
 //!   does not rule out, is caught by [`QpOptions::max_iterations`].
 //! - At optimality `z` and the multipliers are recomputed from the final factorisation
 //!   (`z = z0 + J1 R^{-T}(b_W - N'z0)`, `u = R^{-1} R^{-T}(b_W - N'z0)`), which removes
-//!   the drift accumulated by the steps; the refined point is kept only if it is still
-//!   primal and dual feasible.
+//!   the drift accumulated by the steps, then, when `|z0|_inf > 100 |z|_inf`, improved
+//!   by one step of iterative refinement on the KKT residuals (the formula cancels
+//!   `|z0|` down to `|z|`, so alone it is only accurate to `eps |z0|`); the refined point is kept only if it is
+//!   still primal and dual feasible (implied rows count as satisfied).
 //!
 //! # Warm start
 //!
@@ -168,7 +189,7 @@ pub struct QpOptions {
     /// Negative or non-finite values mean the default `1e-10`.
     pub feasibility_tolerance: f64,
     /// Maximum number of steps (adds, drops and warm-start drops together) before
-    /// [`QpStatus::IterationLimit`].
+    /// [`QpStatus::IterationLimit`]. Setting an implied row aside is not a step.
     pub max_iterations: usize,
     /// Stop with [`QpStatus::Cutoff`] as soon as the (dual-feasible) iterate's objective
     /// reaches this value; `+inf` (the default) or NaN never cuts off.
@@ -200,8 +221,8 @@ pub enum QpStatus {
     /// `z` is optimal (primal feasible within the tolerance, dual feasible).
     Optimal,
     /// No feasible point: a violated row is a non-positive combination of the active
-    /// rows (or an equality is inconsistent, or a zero row has a positive right-hand
-    /// side).
+    /// rows whose right-hand sides it exceeds beyond its tolerance (or an equality is
+    /// inconsistent, or a zero row has a positive right-hand side).
     Infeasible,
     /// The dual-feasible iterate's objective reached [`QpOptions::cutoff`] before
     /// optimality; `objective` is a lower bound on the optimum (or the QP is infeasible).

@@ -200,6 +200,14 @@ impl Rows {
         }
     }
 
+    /// `out += alpha a_i`.
+    pub(crate) fn add_scaled(&self, i: usize, alpha: f64, out: &mut [f64]) {
+        let (s, e) = (self.start[i], self.start[i + 1]);
+        for (&k, &v) in self.idx[s..e].iter().zip(&self.val[s..e]) {
+            out[k] += alpha * v;
+        }
+    }
+
     multiversion! {
         /// `d = J' a_i` for the column-major `n×n` matrix `j` whose column `c` is zero
         /// below row `nz[c]`.

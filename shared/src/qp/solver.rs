@@ -35,6 +35,10 @@ pub(crate) struct Work {
     pub(crate) active: Vec<usize>,
     /// `is_active[i]` iff `i` is in `active`.
     pub(crate) is_active: Vec<bool>,
+    /// The implied rows with their thresholds: inactive inequalities that are
+    /// combinations of the active rows and hold (within their tolerance) wherever those
+    /// are tight. Until the next drop they are no violation: their `thr` is `+inf`.
+    pub(crate) implied_rows: Vec<(usize, f64)>,
     /// Residuals `a_i'z - b_i`.
     pub(crate) res: Vec<f64>,
     /// Scratch for the residuals of the dense rows.
@@ -59,6 +63,22 @@ pub(crate) struct Work {
     pub(crate) cache: Vec<Snapshot>,
     /// Counts the starts (orders the saved factorisations by last use).
     pub(crate) clock: u64,
+}
+
+impl Work {
+    /// Sets row `i` aside as implied (see `implied_rows`).
+    fn imply(&mut self, i: usize) {
+        self.implied_rows.push((i, self.thr[i]));
+        self.thr[i] = f64::INFINITY;
+    }
+
+    /// Forgets the implied rows (restores their thresholds).
+    pub(crate) fn clear_implied(&mut self) {
+        for &(i, thr) in &self.implied_rows {
+            self.thr[i] = thr;
+        }
+        self.implied_rows.clear();
+    }
 }
 
 /// A saved factorisation: the exact result of processing `cands` from `J0`.
@@ -88,6 +108,8 @@ pub struct ActiveSetSolver {
     pub(crate) z0: Vec<f64>,
     /// `a_i' z0` for every row.
     pub(crate) az0: Vec<f64>,
+    /// `|z0|_inf`.
+    pub(crate) z0_max: f64,
     pub(crate) fac: Factor,
     pub(crate) ws: Work,
 }
@@ -138,6 +160,7 @@ impl ActiveSetSolver {
         }
         let rows = Rows::new(a, m, n);
         let az0: Vec<f64> = (0..m).map(|i| rows.dot(i, &z0)).collect();
+        let z0_max = z0.iter().fold(0.0_f64, |s, v| s.max(v.abs()));
         let fac = Factor::new(&j0, n);
         let ws = Work {
             z: z0.clone(),
@@ -151,6 +174,7 @@ impl ActiveSetSolver {
             u_ref: vec![0.0; n],
             active: Vec::with_capacity(n),
             is_active: vec![false; m],
+            implied_rows: Vec::new(),
             thr: vec![0.0; m],
             res: vec![0.0; m],
             scratch: vec![0.0; m],
@@ -173,6 +197,7 @@ impl ActiveSetSolver {
             j0,
             z0,
             az0,
+            z0_max,
             fac,
             ws,
         })
@@ -277,6 +302,7 @@ impl ActiveSetSolver {
     ) -> Phase {
         self.ws.z.copy_from_slice(&self.z0);
         self.ws.listed = false;
+        self.ws.clear_implied();
         if b.len() != self.m || b.iter().any(|v| !v.is_finite()) {
             return Err(QpStatus::Numerical);
         }
@@ -360,10 +386,6 @@ impl ActiveSetSolver {
         let norm_p = self.rows.norm(p);
         let mut u_plus = 0.0;
         loop {
-            if *iterations >= max_iterations {
-                return Err(QpStatus::IterationLimit);
-            }
-            *iterations += 1;
             let q = self.fac.q();
             let ws = &mut self.ws;
             self.rows.project(p, self.fac.j(), self.fac.nz(), &mut ws.d);
@@ -372,6 +394,34 @@ impl ActiveSetSolver {
                 return Err(QpStatus::Numerical);
             }
             self.fac.solve_r(&ws.d, &mut ws.rdir);
+            let dependent = d2sq <= TOL_DEPENDENT * TOL_DEPENDENT * dsq;
+            // A dependent row `a_p = N r` is violated only if the combination says so:
+            // on every point where the active rows are tight, `a_p'z = r'b_W`. Its
+            // residual at the iterate also holds the iterate's drift off the active
+            // rows (rounding accumulated by the steps), which is no evidence of
+            // anything, so the decision is made from the right-hand sides alone.
+            let mut certified_gap = 0.0;
+            if dependent {
+                let (gap, slack) = Self::combination_gap(ws, q, p, b);
+                if !gap.is_finite() {
+                    return Err(QpStatus::Numerical);
+                }
+                if gap <= slack {
+                    // Consistent: `p` holds (within its tolerance) wherever the active
+                    // rows are tight. Not a step: `z` does not move; a multiplier
+                    // already given to `p` is handed back to the rows it combines.
+                    if u_plus != 0.0 {
+                        Self::dual_update(ws, q, n_eq, -u_plus);
+                    }
+                    ws.imply(p);
+                    return Ok(());
+                }
+                certified_gap = gap;
+            }
+            if *iterations >= max_iterations {
+                return Err(QpStatus::IterationLimit);
+            }
+            *iterations += 1;
             // Partial step: the first active inequality whose multiplier reaches zero.
             let mut t1 = f64::INFINITY;
             let mut drop_at = None;
@@ -389,9 +439,11 @@ impl ActiveSetSolver {
                     }
                 }
             }
-            let dependent = d2sq <= TOL_DEPENDENT * TOL_DEPENDENT * dsq;
             if dependent {
                 let Some(k) = drop_at else {
+                    // `a_p = N r` with `r_k <= 0` on the active inequalities and
+                    // `b_p > r'b_W`: every feasible z has `a_p'z <= r'b_W < b_p`.
+                    debug_assert!(certified_gap > 0.0);
                     return Err(QpStatus::Infeasible);
                 };
                 // Dual step only: z does not move.
@@ -442,6 +494,21 @@ impl ActiveSetSolver {
         }
     }
 
+    /// For a row `a_p = N r` (`r` in `ws.rdir`): the gap `b_p - r'b_W` by which the
+    /// combination of the active rows misses `b_p`, and the slack up to which that
+    /// counts as consistent: the row's own threshold plus the rounding of the sum.
+    pub(crate) fn combination_gap(ws: &Work, q: usize, p: usize, b: &[f64]) -> (f64, f64) {
+        let mut comb = 0.0;
+        let mut mag = b[p].abs();
+        for k in 0..q {
+            let v = ws.rdir[k] * b[ws.active[k]];
+            comb += v;
+            mag += v.abs();
+        }
+        let rounding = 4.0 * (q as f64 + 1.0) * f64::EPSILON * mag;
+        (b[p] - comb, ws.thr[p] + rounding)
+    }
+
     /// `u -= t r` on the first `q` multipliers, inequality multipliers clamped at zero.
     fn dual_update(ws: &mut Work, q: usize, n_eq: usize, t: f64) {
         if t == 0.0 {
@@ -462,6 +529,8 @@ impl ActiveSetSolver {
         self.fac.drop(k);
         let ws = &mut self.ws;
         ws.fresh = false;
+        // With fewer active rows, an implied row may be violated again.
+        ws.clear_implied();
         let row = ws.active.remove(k);
         ws.is_active[row] = false;
         ws.u.copy_within(k + 1..q, k);

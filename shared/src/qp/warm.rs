@@ -14,11 +14,16 @@
 //! non-negative. Each drop costs one iteration. The result is dual feasible, which is
 //! all the Goldfarb–Idnani iteration needs from its start.
 
+use super::rows::dot;
 use super::solver::{ActiveSetSolver, Phase, Snapshot, TOL_DEPENDENT};
 use super::QpStatus;
 
 /// Number of saved warm-start factorisations.
 const SNAPSHOTS: usize = 8;
+
+/// The final point is refined iteratively when `|z0|_inf > CANCELLATION |z|_inf`: below
+/// that, `z = z0 + J1 w` is already accurate to a few hundred `eps |z|`.
+const CANCELLATION: f64 = 100.0;
 
 /// A multiplier is negative when `u_k |a_k| < -TOL_NEGATIVE * max(1, max_j |u_j| |a_j|)`.
 const TOL_NEGATIVE: f64 = 1e-12;
@@ -54,8 +59,19 @@ impl ActiveSetSolver {
     ) -> Phase {
         self.factorise_start(warm);
         self.eqp(b, false)?;
-        for &i in &self.ws.skipped_eq {
-            if (self.rows.dot(i, &self.ws.z) - b[i]).abs() > self.ws.thr[i] {
+        // A redundant equality `a_i = N r` is consistent when `r'b_W = b_i` within its
+        // tolerance (decided from the right-hand sides, not from the rounding of z).
+        let q = self.fac.q();
+        for idx in 0..self.ws.skipped_eq.len() {
+            let i = self.ws.skipped_eq[idx];
+            let ws = &mut self.ws;
+            self.rows.project(i, self.fac.j(), self.fac.nz(), &mut ws.d);
+            self.fac.solve_r(&ws.d, &mut ws.rdir);
+            let (gap, slack) = ActiveSetSolver::combination_gap(ws, q, i, b);
+            if !gap.is_finite() {
+                return Err(QpStatus::Numerical);
+            }
+            if gap.abs() > slack {
                 return Err(QpStatus::Infeasible);
             }
         }
@@ -209,6 +225,56 @@ impl ActiveSetSolver {
         Ok(())
     }
 
+    /// One step of iterative refinement of `(z_ref, u_ref)` on the active set.
+    ///
+    /// `z = z0 + J1 w` cancels when the unconstrained minimiser is far from the
+    /// optimum (a tiny curvature under a large linear cost, as on the fixed binaries of
+    /// a branch-and-bound node): the result carries an absolute error of order
+    /// `eps |z0|`. The residuals of the KKT system at the computed point,
+    /// `r_d = H z + g - N u` and `r_p = b_W - N' z`, are small numbers computed from
+    /// `O(|z|)` quantities, and the correction solves the same system with the same
+    /// factorisation (`N = H J1 R`, `J' H J = I`):
+    ///
+    /// ```text
+    /// a = R^{-T} r_p,   dz = J1 a - J2 J2' r_d,   du = R^{-1} (a + J1' r_d).
+    /// ```
+    fn correct_eqp(&mut self, b: &[f64]) -> Phase {
+        let (n, q) = (self.n, self.fac.q());
+        let ws = &mut self.ws;
+        // r_d into zstep, r_p into rhs.
+        for i in 0..n {
+            ws.zstep[i] = dot(&self.h[i * n..(i + 1) * n], &ws.z_ref) + self.g[i];
+        }
+        for k in 0..q {
+            let row = ws.active[k];
+            self.rows.add_scaled(row, -ws.u_ref[k], &mut ws.zstep);
+            ws.rhs[k] = b[row] - self.rows.dot(row, &ws.z_ref);
+        }
+        self.fac.jt_times(&ws.zstep, &mut ws.d);
+        self.fac.solve_rt(&ws.rhs, &mut ws.w);
+        for k in 0..q {
+            ws.rhs[k] = ws.w[k] + ws.d[k];
+        }
+        self.fac.solve_r(&ws.rhs, &mut ws.rdir);
+        self.fac.primal_direction(&ws.d, &mut ws.zstep);
+        for (zi, si) in ws.z_ref.iter_mut().zip(&ws.zstep) {
+            *zi -= si;
+        }
+        self.fac.add_j1_times(&ws.w, &mut ws.z_ref);
+        for k in 0..q {
+            ws.u_ref[k] += ws.rdir[k];
+        }
+        if ws
+            .z_ref
+            .iter()
+            .chain(&ws.u_ref[..q])
+            .any(|v| !v.is_finite())
+        {
+            return Err(QpStatus::Numerical);
+        }
+        Ok(())
+    }
+
     /// Position of the active inequality with the most negative scaled multiplier, if
     /// one is negative beyond the tolerance.
     fn most_negative_multiplier(&self, u: &[f64]) -> Option<usize> {
@@ -244,10 +310,15 @@ impl ActiveSetSolver {
         }
     }
 
-    /// At optimality: recomputes `z` and `u` from the final factorisation and keeps them
-    /// if they are still primal feasible (within the tolerance) and dual feasible.
+    /// At optimality: recomputes `z` and `u` from the final factorisation, improves them
+    /// by one step of iterative refinement, and keeps them if they are still primal
+    /// feasible (within the tolerance) and dual feasible.
     pub(crate) fn refine(&mut self, b: &[f64]) {
         if self.eqp(b, true).is_err() {
+            return;
+        }
+        let z_max = self.ws.z_ref.iter().fold(0.0_f64, |s, v| s.max(v.abs()));
+        if self.z0_max > CANCELLATION * z_max && self.correct_eqp(b).is_err() {
             return;
         }
         if self.most_negative_multiplier(&self.ws.u_ref).is_some() {
@@ -257,6 +328,7 @@ impl ActiveSetSolver {
         self.rows
             .residuals(&ws.z_ref, b, &mut ws.res, &mut ws.scratch);
         for i in self.n_eq..self.m {
+            // (An implied row's threshold is infinite: it counts as satisfied.)
             if !ws.is_active[i] && ws.res[i] < -ws.thr[i] {
                 return;
             }

@@ -1,0 +1,77 @@
+//! Fresh-process step-solver benchmark: one `platoon solve FILE` per instance, as an
+//! outside checker runs it, reading each run's own `solve_time_us` (interfaces.md: from
+//! the parsed instance to the solution, process start and JSON excluded).
+//!
+//! `cargo bench --bench solve_fresh`. Corpora: the seeded N = 7 corpora of the control
+//! core and the instances dumped from case 3; both node engines.
+
+use std::process::Command;
+
+use platoon_shared::corpus::corpus;
+use platoon_shared::step::StepInstance;
+
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    sorted[((sorted.len() as f64 - 1.0) * q).round() as usize]
+}
+
+fn case3() -> Vec<StepInstance> {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/shared/tests/data/case3");
+    let mut paths: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    paths.sort();
+    paths
+        .iter()
+        .map(|p| serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap())
+        .collect()
+}
+
+fn main() {
+    let dir = tempfile::tempdir().unwrap();
+    println!(
+        "corpus                   engine     count   p50 ms   p99 ms   max ms   nodes p50/p99/max"
+    );
+    for (name, instances) in [
+        ("N=7, 3 levels (seed 1)", corpus(1, 300, 7, 3)),
+        ("N=7, 2 levels (seed 2)", corpus(2, 150, 7, 2)),
+        ("case 3 dumps", case3()),
+    ] {
+        let files: Vec<_> = instances
+            .iter()
+            .enumerate()
+            .map(|(i, inst)| {
+                let path = dir.path().join(format!("{i}.json"));
+                std::fs::write(&path, serde_json::to_string(inst).unwrap()).unwrap();
+                path
+            })
+            .collect();
+        for (engine, extra) in [("reference", vec!["--reference"]), ("fast", vec![])] {
+            let mut times = Vec::new();
+            let mut nodes = Vec::new();
+            for file in &files {
+                let out = Command::new(env!("CARGO_BIN_EXE_platoon"))
+                    .arg("solve")
+                    .arg(file)
+                    .args(&extra)
+                    .output()
+                    .unwrap();
+                let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+                times.push(v["solve_time_us"].as_f64().unwrap() / 1e3);
+                nodes.push(v["nodes"].as_f64().unwrap());
+            }
+            times.sort_by(f64::total_cmp);
+            nodes.sort_by(f64::total_cmp);
+            println!(
+                "{name:<24} {engine:<10} {:>5} {:>8.3} {:>8.3} {:>8.3}   {:>5}/{:>5}/{:>6}",
+                files.len(),
+                percentile(&times, 0.5),
+                percentile(&times, 0.99),
+                times[times.len() - 1],
+                percentile(&nodes, 0.5),
+                percentile(&nodes, 0.99),
+                nodes[nodes.len() - 1],
+            );
+        }
+    }
+}
