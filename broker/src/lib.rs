@@ -8,6 +8,7 @@ pub mod cli;
 pub mod clock;
 pub mod input;
 pub mod launcher;
+pub mod memory;
 pub mod leftovers;
 pub mod report;
 pub mod signals;

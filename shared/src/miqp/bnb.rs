@@ -80,6 +80,11 @@ pub trait Candidates {
     fn round(&mut self, x: &[f64]) -> Option<Vec<f64>>;
     /// Binary values of a plan known in advance (the shifted previous plan), or `None`.
     fn initial(&mut self) -> Option<Vec<f64>>;
+    /// The value (0 or 1) of binary `i` to explore first at the relaxed point `x`;
+    /// by default the side the relaxation leans to.
+    fn prefer(&mut self, x: &[f64], binary: usize, problem: &MiqpProblem) -> f64 {
+        x[problem.binaries[binary]]
+    }
 }
 
 struct Search<'a, Q: NodeQp, C: Candidates> {
@@ -226,7 +231,7 @@ impl<Q: NodeQp, C: Candidates> Search<'_, Q, C> {
                     }
                 }
             }
-            let v = x[self.problem.binaries[pick.0]];
+            let v = self.candidates.prefer(&x, pick.0, self.problem);
             self.push_children(&mut stack, &node, pick.0, v, bound, warm);
         }
         match self.best {

@@ -119,6 +119,20 @@ impl Candidates for StepCandidates<'_> {
         Some(self.binaries_for(sol.u, sol.level))
     }
 
+    /// Explore first the side the relaxed trajectory itself is on: the mode its states
+    /// are in, the most probable level. (A relaxation leans to 1/2 on binaries that carry
+    /// no cost, so its own value is a poor guide.)
+    fn prefer(&mut self, x: &[f64], binary: usize, _problem: &MiqpProblem) -> f64 {
+        let l = &self.problem.layout;
+        let p = &self.inst.params;
+        let on = match self.roles[binary] {
+            Role::GapFlag(k) => l.dd[k].value(x) + p.d_min <= 0.0,
+            Role::SpeedFlag(k) => l.v[k].value(x) - p.v_low >= p.eps,
+            Role::Level(k, j) => argmax(self.inst.probs[k].iter().copied()) == j,
+        };
+        f64::from(u8::from(on))
+    }
+
     fn initial(&mut self) -> Option<Vec<f64>> {
         let u = self.warm_start.take()?;
         if u.len() != self.inst.horizon() || u.iter().any(|x| !x.is_finite()) {
