@@ -14,28 +14,16 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use platoon_shared::config::LoadedConfig;
 use platoon_shared::runlog;
 
+use crate::plan::RunPlan;
 use crate::summary::{RunIdentity, Summary, SummaryBuilder};
 
 /// How to launch a run.
 #[derive(Clone, Debug)]
 pub struct LaunchOptions {
-    /// The run id.
-    pub run_id: String,
-    /// The scenario.
-    pub loaded: LoadedConfig,
-    /// Seed of the channel.
-    pub seed: u64,
-    /// Ticks to run.
-    pub ticks: u64,
-    /// Run log path.
-    pub out: PathBuf,
-    /// Pace in wall time.
-    pub realtime: bool,
-    /// Speed-up of real time.
-    pub rate: f64,
+    /// The run.
+    pub plan: RunPlan,
     /// (tests only) A misbehaviour for one vehicle's first process: (vehicle, fault).
     pub fault: Option<(usize, String)>,
     /// (benchmarks only) Vehicles answer at once without solving; the clock reports the
@@ -130,7 +118,7 @@ fn vehicle_args(options: &LaunchOptions, config: &str, i: usize, incarnation: u6
     let mut args: Vec<String> = vec![
         "vehicle".to_string(),
         "--run-id".into(),
-        options.run_id.clone(),
+        options.plan.run_id.clone(),
         "--vehicle-id".into(),
         i.to_string(),
         "--config".into(),
@@ -162,23 +150,23 @@ pub fn launch(options: &LaunchOptions, terminate: Arc<AtomicBool>) -> LaunchOutc
             }
         }
     };
-    let config = options.loaded.path.display().to_string();
+    let config = options.plan.loaded.path.display().to_string();
     let mut clock_args = vec![
         "clock".to_string(),
         "--run-id".into(),
-        options.run_id.clone(),
+        options.plan.run_id.clone(),
         "--config".into(),
         config.clone(),
         "--seed".into(),
-        options.seed.to_string(),
+        options.plan.seed.to_string(),
         "--ticks".into(),
-        options.ticks.to_string(),
+        options.plan.ticks.to_string(),
         "--out".into(),
-        options.out.display().to_string(),
+        options.plan.out.display().to_string(),
         "--rate".into(),
-        options.rate.to_string(),
+        options.plan.rate.to_string(),
     ];
-    if options.realtime {
+    if options.plan.realtime {
         clock_args.push("--realtime".into());
     }
     if options.trivial {
@@ -196,7 +184,7 @@ pub fn launch(options: &LaunchOptions, terminate: Arc<AtomicBool>) -> LaunchOutc
     };
     let mut vehicles = Vec::new();
     let mut failure = None;
-    for i in 0..options.loaded.config.vehicles {
+    for i in 0..options.plan.loaded.config.vehicles {
         let args = vehicle_args(options, &config, i, 0);
         match Agent::spawn(format!("vehicle {i}"), &exe, &args) {
             Ok(a) => vehicles.push(a),
@@ -213,7 +201,7 @@ pub fn launch(options: &LaunchOptions, terminate: Arc<AtomicBool>) -> LaunchOutc
     // Supervise until the clock agent is done: a vehicle process that dies is restarted
     // (on failure, at most max_restarts times per vehicle, after a backoff); its new
     // incarnation takes its state over from the clock agent.
-    let runtime = &options.loaded.config.runtime;
+    let runtime = &options.plan.loaded.config.runtime;
     let backoff = Duration::from_secs_f64(runtime.restart_backoff);
     let mut restarts = vec![0u32; vehicles.len()];
     let mut pending: Vec<(usize, Instant)> = Vec::new();
@@ -269,7 +257,7 @@ pub fn launch(options: &LaunchOptions, terminate: Arc<AtomicBool>) -> LaunchOutc
             clock_status.map_or("no status".into(), |s| s.to_string())
         ));
     }
-    cleanup_stale_resources(&options.run_id);
+    cleanup_stale_resources(&options.plan.run_id);
     let summary = summarise(options, started.elapsed().as_secs_f64());
     LaunchOutcome {
         summary,
@@ -287,13 +275,13 @@ fn cleanup_stale_resources(run_id: &str) {
 
 /// The summary of what the log holds (everything before a cut, if the run was cut).
 pub fn summarise(options: &LaunchOptions, wall_time_s: f64) -> Option<Summary> {
-    let log = runlog::read(&options.out).ok()?;
-    let mut builder = SummaryBuilder::new(options.loaded.config.vehicles);
+    let log = runlog::read(&options.plan.out).ok()?;
+    let mut builder = SummaryBuilder::new(options.plan.loaded.config.vehicles);
     let mut deterministic = true;
     for tick in &log.ticks {
         builder.add(tick);
         // Only a watchdog tick in lockstep makes a lockstep run timing-dependent.
-        if !options.realtime
+        if !options.plan.realtime
             && tick
                 .vehicles
                 .iter()
@@ -303,19 +291,19 @@ pub fn summarise(options: &LaunchOptions, wall_time_s: f64) -> Option<Summary> {
         }
     }
     Some(builder.finish(RunIdentity {
-        run_id: options.run_id.clone(),
-        vehicles: options.loaded.config.vehicles as u32,
-        ts: options.loaded.config.ts,
+        run_id: options.plan.run_id.clone(),
+        vehicles: options.plan.loaded.config.vehicles as u32,
+        ts: options.plan.loaded.config.ts,
         digest: log.footer.map(|f| f.digest).unwrap_or_else(|| {
             let mut d = runlog::TrajectoryDigest::new();
             log.ticks.iter().for_each(|t| d.update(t));
             d.hex()
         }),
-        seed: options.seed,
-        controller: options.loaded.config.controller.name().to_string(),
-        log: options.out.display().to_string(),
+        seed: options.plan.seed,
+        controller: options.plan.loaded.config.controller.name().to_string(),
+        log: options.plan.out.display().to_string(),
         wall_time_s,
-        deterministic: deterministic && !options.realtime,
+        deterministic: deterministic && !options.plan.realtime,
     }))
 }
 

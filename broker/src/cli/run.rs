@@ -9,6 +9,7 @@ use super::CliError;
 use crate::clock::{self, ClockOptions};
 use crate::input::InputError;
 use crate::launcher::{self, LaunchOptions};
+use crate::plan::RunPlan;
 
 /// Options of `platoon run` beyond those it shares with `sim`.
 #[derive(clap::Args, Debug, Clone)]
@@ -103,13 +104,15 @@ pub fn run(args: &RunArgs, realtime: &RealtimeArgs) -> Result<i32, CliError> {
         None => loaded.config.ticks(),
     };
     let options = LaunchOptions {
-        run_id: run_id.clone(),
-        seed: args.seed.unwrap_or(loaded.config.seed),
-        loaded,
-        ticks,
-        out: out.clone(),
-        realtime: realtime.realtime,
-        rate: realtime.rate,
+        plan: RunPlan {
+            run_id: run_id.clone(),
+            seed: args.seed.unwrap_or(loaded.config.seed),
+            loaded,
+            ticks,
+            out: out.clone(),
+            realtime: realtime.realtime,
+            rate: realtime.rate,
+        },
         trivial: realtime.trivial_controllers,
         fault: match &realtime.fault {
             None => None,
@@ -162,13 +165,15 @@ pub fn clock(args: &ClockArgs) -> Result<i32, CliError> {
     let loaded = load_config(&args.config)?;
     let terminate = crate::signals::termination_flag();
     let options = ClockOptions {
-        run_id: args.run_id.clone(),
-        loaded,
-        seed: args.seed,
-        ticks: args.ticks,
-        out: args.out.clone(),
-        realtime: args.realtime,
-        rate: args.rate,
+        plan: RunPlan {
+            run_id: args.run_id.clone(),
+            loaded,
+            seed: args.seed,
+            ticks: args.ticks,
+            out: args.out.clone(),
+            realtime: args.realtime,
+            rate: args.rate,
+        },
         barrier_stats: args.barrier_stats,
     };
     match clock::run(&options, terminate) {

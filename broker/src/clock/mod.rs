@@ -14,16 +14,15 @@ mod barrier;
 mod ports;
 mod supervise;
 
-use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use platoon_shared::config::LoadedConfig;
 use platoon_shared::predictor::MbcPacket;
 use platoon_shared::runlog::{self, Event, RunHeader, SolveStatus, TickRecord, VehicleTick};
 use platoon_wire::agent_to_broker::status;
 
+use crate::plan::RunPlan;
 use crate::sim::{channel, deliver, link_event, world_setup};
 use crate::watchdog::{watchdog, WatchdogInput};
 use crate::world::World;
@@ -35,20 +34,8 @@ use supervise::Slot;
 /// How to run the clock agent.
 #[derive(Clone, Debug)]
 pub struct ClockOptions {
-    /// The run id.
-    pub run_id: String,
-    /// The scenario.
-    pub loaded: LoadedConfig,
-    /// Seed of the channel.
-    pub seed: u64,
-    /// Ticks to run.
-    pub ticks: u64,
-    /// Run log path.
-    pub out: PathBuf,
-    /// Pace ticks in wall time.
-    pub realtime: bool,
-    /// Speed-up of real time (2 = twice as fast).
-    pub rate: f64,
+    /// The run.
+    pub plan: RunPlan,
     /// Print barrier-time percentiles on stderr at the end.
     pub barrier_stats: bool,
 }
@@ -64,51 +51,51 @@ pub struct ClockReport {
 
 /// Runs the clock agent until the last tick or a termination signal.
 pub fn run(options: &ClockOptions, terminate: Arc<AtomicBool>) -> Result<ClockReport, String> {
-    let c = &options.loaded.config;
+    let c = &options.plan.loaded.config;
     let n = c.vehicles;
-    let ports = ClockPorts::open(&options.run_id)?;
+    let ports = ClockPorts::open(&options.plan.run_id)?;
     let header = RunHeader {
         program_version: env!("CARGO_PKG_VERSION").to_string(),
-        run_id: options.run_id.clone(),
-        source: if options.realtime {
+        run_id: options.plan.run_id.clone(),
+        source: if options.plan.realtime {
             "run --realtime"
         } else {
             "run"
         }
         .into(),
-        config_path: options.loaded.path.display().to_string(),
-        config_text: options.loaded.text.clone(),
-        seed: options.seed,
+        config_path: options.plan.loaded.path.display().to_string(),
+        config_text: options.plan.loaded.text.clone(),
+        seed: options.plan.seed,
         vehicles: n as u32,
         ts: c.ts,
-        ticks_planned: options.ticks,
+        ticks_planned: options.plan.ticks,
     };
-    let mut log = runlog::create(&options.out, &header)
-        .map_err(|e| format!("run log {}: {e}", options.out.display()))?;
+    let mut log = runlog::create(&options.plan.out, &header)
+        .map_err(|e| format!("run log {}: {e}", options.plan.out.display()))?;
     let start_timeout = Duration::from_secs_f64(c.runtime.start_timeout);
     let mut slots: Vec<Slot> = (0..n)
         .map(|i| Slot::new(VehicleSetup::from_config(c, i as u32)))
         .collect();
     barrier::wait_ready(&ports, &mut slots, start_timeout, &terminate)?;
 
-    let mut world = World::new(world_setup(&options.loaded));
-    let channel = channel(&options.loaded, options.seed);
+    let mut world = World::new(world_setup(&options.plan.loaded));
+    let channel = channel(&options.plan.loaded, options.plan.seed);
     let follower = c.follower_params();
     let leader = c.leader_params();
     let mut outbox: Vec<Option<MbcPacket>> = vec![None; n];
     let mut applied: Vec<(f64, u8)> = vec![(0.0, 0); n];
-    let period = Duration::from_secs_f64(c.ts / options.rate.max(1e-9));
+    let period = Duration::from_secs_f64(c.ts / options.plan.rate.max(1e-9));
     let hang_timeout = supervise::hang_timeout(c.runtime.hang_timeout);
     let started = Instant::now();
     let mut executed = 0;
     let mut interrupted = false;
     let mut barrier_us: Vec<f64> = Vec::new();
-    for tick in 0..options.ticks {
+    for tick in 0..options.plan.ticks {
         if terminate.load(Ordering::Relaxed) {
             interrupted = true;
             break;
         }
-        let tick_start = if options.realtime {
+        let tick_start = if options.plan.realtime {
             let due = started + period.mul_f64(tick as f64);
             if let Some(wait) = due.checked_duration_since(Instant::now()) {
                 std::thread::sleep(wait);
@@ -121,7 +108,7 @@ pub fn run(options: &ClockOptions, terminate: Arc<AtomicBool>) -> Result<ClockRe
         let readings: Vec<_> = (0..n).map(|i| world.reading(i, tick)).collect();
         let published = Instant::now();
         ports.publish_tick(tick, &readings, &inbox)?;
-        let deadline = if options.realtime {
+        let deadline = if options.plan.realtime {
             tick_start + period
         } else {
             Instant::now() + hang_timeout
@@ -129,7 +116,7 @@ pub fn run(options: &ClockOptions, terminate: Arc<AtomicBool>) -> Result<ClockRe
         let mut events = Vec::new();
         let received_all = barrier::collect(
             &ports,
-            &options.run_id,
+            &options.plan.run_id,
             &mut slots,
             tick,
             deadline,
