@@ -69,8 +69,9 @@ impl std::str::FromStr for Fault {
 
 /// How often the agent checks that its run still exists while it waits.
 const LIVENESS_PERIOD: Duration = Duration::from_millis(100);
-/// How long a restarted agent waits for its hand-over.
-const HANDOVER_TIMEOUT: Duration = Duration::from_secs(10);
+/// The clock hands the state over at the start of its next tick, which a barrier waiting
+/// for a hung vehicle can delay by up to the hang timeout; this much more is allowed.
+const HANDOVER_SLACK: Duration = Duration::from_secs(10);
 
 /// Runs the vehicle agent; returns the process exit code.
 pub fn run(args: &VehicleArgs) -> i32 {
@@ -151,7 +152,9 @@ fn run_inner(args: &VehicleArgs) -> Result<(), String> {
     send(ready)?;
 
     if args.incarnation > 0 {
-        let deadline = Instant::now() + HANDOVER_TIMEOUT;
+        let deadline = Instant::now()
+            + Duration::from_secs_f64(loaded.config.runtime.hang_timeout.max(0.0))
+            + HANDOVER_SLACK;
         let mut asked = Instant::now();
         'wait: loop {
             while let Some(sample) = handovers.receive().map_err(|e| format!("{e:?}"))? {

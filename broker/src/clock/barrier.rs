@@ -117,11 +117,13 @@ pub fn collect(
                 continue;
             }
             let slot = &mut slots[i];
-            if sample.kind == kind::READY && sample.incarnation > slot.incarnation {
-                handover(ports, i, sample.incarnation, &slot.shadow)?;
-                slot.incarnation = sample.incarnation;
-                slot.up = true;
-                slot.silent_since = None;
+            if sample.kind == kind::READY
+                && sample.incarnation > slot.incarnation
+                && slot.pending != Some(sample.incarnation)
+            {
+                // It joins at the next tick, handed the state as of the end of this one
+                // (this tick's tick message went out before it could subscribe).
+                slot.pending = Some(sample.incarnation);
                 events.push(Event::AgentRestart { vehicle: i as u32 });
             } else if sample.kind == kind::COMMAND
                 && sample.tick == tick
@@ -167,6 +169,19 @@ pub fn collect(
             .command_listener
             .timed_wait(|_| {}, (deadline - now).min(SLICE));
     }
+}
+
+/// Hands a restarted vehicle its state and counts it in from the next tick on.
+pub fn admit(ports: &ClockPorts, vehicle: usize, slot: &mut Slot) -> Result<(), String> {
+    let Some(incarnation) = slot.pending.take() else {
+        return Ok(());
+    };
+    handover(ports, vehicle, incarnation, &slot.shadow)?;
+    slot.incarnation = incarnation;
+    slot.up = true;
+    slot.silent_since = None;
+    slot.misses = 0;
+    Ok(())
 }
 
 fn handover(

@@ -106,6 +106,9 @@ pub fn run(options: &ClockOptions, terminate: Arc<AtomicBool>) -> Result<ClockRe
         };
         let (deliveries, inbox) = deliver(&channel, tick, &mut outbox);
         let readings: Vec<_> = (0..n).map(|i| world.reading(i, tick)).collect();
+        for (i, slot) in slots.iter_mut().enumerate() {
+            barrier::admit(&ports, i, slot)?;
+        }
         let published = Instant::now();
         ports.publish_tick(tick, &readings, &inbox)?;
         let deadline = if options.plan.realtime {

@@ -28,6 +28,8 @@ pub struct Slot {
     pub silent_since: Option<Instant>,
     /// Its process id, as its node reports it.
     pub pid: Option<u32>,
+    /// A restarted process that said READY and waits for its hand-over (incarnation).
+    pub pending: Option<u64>,
 }
 
 impl Slot {
@@ -40,6 +42,7 @@ impl Slot {
             misses: 0,
             silent_since: None,
             pid: None,
+            pending: None,
         }
     }
 }
