@@ -81,7 +81,8 @@ impl NodeQp for ActiveSetNode {
         match sol.status {
             QpStatus::Optimal => {
                 let x = condensed.expand(&sol.z);
-                let bound = sol.objective + condensed.constant;
+                let value = sol.objective + condensed.constant;
+                let bound = condensed.lower_bound(&sol.z, value, lower, upper);
                 (NodeOutcome::Solved { x, bound }, Some(sol.active))
             }
             QpStatus::Infeasible => (NodeOutcome::Infeasible, None),

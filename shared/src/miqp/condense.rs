@@ -42,6 +42,44 @@ pub struct Condensed {
     pub bound_start: usize,
     /// Every original variable as `coefficients . z + constant` (row-major, nz + 1).
     pub expand: Vec<f64>,
+    /// Regularised columns whose cost is zero apart from the regularisation.
+    pub separable: Vec<Separable>,
+}
+
+/// A regularised column that carries no cost of its own (a flag, xi_E, a zero-noise
+/// level).
+///
+/// For such a column the bound of a relaxation need not pay the whole regularisation.
+/// With z* and lambda* the regularised optimum and its multipliers, the Lagrangian of
+/// the *unregularised* relaxation is minimised by z* in every other coordinate and is
+/// linear in this one, with slope s = -delta (2 b* - 1); keeping b in its node box
+/// [lo, hi], weak duality gives the valid lower bound
+/// `f(z*) + sum min(s (lo - b*), s (hi - b*))`, where f(z*) is the regularised value
+/// plus delta b* (1 - b*) for each such column: exact at b* = 1/2, 0 and 1, and never
+/// weaker than the regularised value itself.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Separable {
+    /// Its condensed column.
+    pub column: usize,
+    /// Its index among the branched binaries (`None` for xi_E, whose box is [0, 1]).
+    pub binary: Option<usize>,
+}
+
+impl Condensed {
+    /// The lower bound of a relaxation whose regularised optimum is `z` with value
+    /// `value` (constant included), in the node box `lower`/`upper` (see [`Separable`]).
+    pub fn lower_bound(&self, z: &[f64], value: f64, lower: &[f64], upper: &[f64]) -> f64 {
+        let delta = BINARY_REGULARISATION;
+        let mut bound = value;
+        for s in &self.separable {
+            let b = z[s.column];
+            let (lo, hi) = s.binary.map_or((0.0, 1.0), |i| (lower[i], upper[i]));
+            let slope = -delta * (2.0 * b - 1.0);
+            bound += delta * b * (1.0 - b) + (slope * (lo - b)).min(slope * (hi - b));
+        }
+        // The correction is exact only up to rounding of the multipliers.
+        bound - 1e-12 * (1.0 + bound.abs())
+    }
 }
 
 impl Condensed {
@@ -176,8 +214,17 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
         Var::Free(j) if !problem.binaries.contains(j) => Some(*j),
         _ => None,
     }));
+    // Regularised columns that the objective does not touch at all (flags, xi_E, a
+    // zero-noise level): for them the bound can be tightened exactly (see `Separable`).
+    let mut separable = Vec::new();
     for j in regularised {
         let c = column[j]?;
+        if (0..nz).all(|r| h[r * nz + c] == 0.0) {
+            separable.push(Separable {
+                column: c,
+                binary: problem.binaries.iter().position(|&b| b == j),
+            });
+        }
         h[c * nz + c] += 2.0 * BINARY_REGULARISATION;
         g[c] -= BINARY_REGULARISATION;
     }
@@ -231,5 +278,6 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
         n_eq,
         bound_start,
         expand,
+        separable,
     })
 }
