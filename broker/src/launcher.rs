@@ -204,6 +204,7 @@ pub fn launch(options: &LaunchOptions, terminate: Arc<AtomicBool>) -> LaunchOutc
     let runtime = &options.plan.loaded.config.runtime;
     let backoff = Duration::from_secs_f64(runtime.restart_backoff);
     let mut restarts = vec![0u32; vehicles.len()];
+    let mut recent: Vec<Vec<Instant>> = vec![Vec::new(); vehicles.len()];
     let mut pending: Vec<(usize, Instant)> = Vec::new();
     loop {
         if clock.poll().is_some() {
@@ -225,11 +226,20 @@ pub fn launch(options: &LaunchOptions, terminate: Arc<AtomicBool>) -> LaunchOutc
             if status.success() {
                 continue;
             }
-            if restarts[i] < runtime.max_restarts {
+            // max_restarts within a sliding window: a crash loop ends, a vehicle that
+            // fails now and then is restarted every time.
+            let window = Duration::from_secs_f64(runtime.restart_window);
+            let now = Instant::now();
+            recent[i].retain(|at: &Instant| now.duration_since(*at) < window);
+            if (recent[i].len() as u32) < runtime.max_restarts {
+                recent[i].push(now);
                 eprintln!("platoon run: {} exited with {status}; restarting", v.name);
                 pending.push((i, Instant::now() + backoff));
             } else if failure.is_none() {
-                failure = Some(format!("{} exited with {status}, no restarts left", v.name));
+                failure = Some(format!(
+                    "{} exited with {status}: {} restarts within {} s, no more",
+                    v.name, runtime.max_restarts, runtime.restart_window
+                ));
             }
         }
         let now = Instant::now();

@@ -157,6 +157,15 @@ pub fn soak(options: &SoakOptions) -> Result<(Value, i32), String> {
         }
         let elapsed = started.elapsed().as_secs_f64();
         let procs = processes_with(&run_id);
+        // Once the clock agent is gone the run is over; what the launcher does then
+        // (reading the whole log for the summary) is not the run's memory.
+        if !procs.iter().any(|(_, _, c)| kind_of(c) == "clock") && attached {
+            if child.try_wait().ok().flatten().is_some() {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+            continue;
+        }
         let mut now_by_kind: std::collections::BTreeMap<&str, u64> = Default::default();
         for (pid, _, cmdline) in &procs {
             let kind = if *pid == launcher {

@@ -269,6 +269,7 @@ impl ScenarioConfig {
             ("runtime.hang_timeout", r.hang_timeout),
             ("runtime.start_timeout", r.start_timeout),
             ("runtime.restart_backoff", r.restart_backoff),
+            ("runtime.restart_window", r.restart_window),
         ] {
             number(name, x, x > 0.0, "must be > 0")?;
         }
