@@ -140,7 +140,11 @@ fn ctrl_c_stops_everything_prints_what_ran_and_exits_130() {
         &run_id
     )
     .is_empty()));
-    assert!(files_with(&run_id).is_empty());
+    assert!(
+        eventually(Duration::from_secs(5), || files_with(&run_id).is_empty()),
+        "files left: {:?}",
+        files_with(&run_id)
+    );
 }
 
 #[test]
@@ -193,5 +197,9 @@ fn a_monitor_attached_mid_run_sees_every_vehicle_and_changes_nothing() {
         &run_id
     )
     .is_empty()));
-    assert!(files_with(&run_id).is_empty());
+    assert!(
+        eventually(Duration::from_secs(5), || files_with(&run_id).is_empty()),
+        "files left: {:?}",
+        files_with(&run_id)
+    );
 }
