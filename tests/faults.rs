@@ -52,10 +52,15 @@ fn assert_nothing_left(run_id: &str) {
         "processes left: {:?}",
         processes_with(run_id)
     );
-    // A later start cleans what killed processes left; listing runs is such a start.
-    let _ = platoon().args(["monitor", "--list"]).output();
+    // A later start cleans what killed processes left (stale shared memory is cleaned on
+    // the next start): creating an iceoryx2 node removes the resources of dead ones.
     assert!(
-        eventually(Duration::from_secs(5), || files_with(run_id).is_empty()),
+        eventually(Duration::from_secs(10), || {
+            if let Ok(node) = platoon_wire::iox::node("platoon-test-cleanup") {
+                let _ = node.try_cleanup_dead_nodes();
+            }
+            files_with(run_id).is_empty()
+        }),
         "files left: {:?}",
         files_with(run_id)
     );

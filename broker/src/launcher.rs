@@ -278,8 +278,18 @@ pub fn launch(options: &LaunchOptions, terminate: Arc<AtomicBool>) -> LaunchOutc
 
 /// Creating a node makes iceoryx2 remove the resources of dead nodes (a killed agent's).
 fn cleanup_stale_resources(run_id: &str) {
-    if let Ok(node) = platoon_wire::iox::node(&format!("platoon-launcher-{run_id}")) {
-        let _ = node.try_cleanup_dead_nodes();
+    // A few rounds: a process reaped a moment ago may not be registered dead yet.
+    for _ in 0..3 {
+        match platoon_wire::iox::node(&format!("platoon-launcher-{run_id}")) {
+            Ok(node) => {
+                let state = node.try_cleanup_dead_nodes();
+                if state.cleanups == 0 && state.failed_cleanups == 0 {
+                    return;
+                }
+            }
+            Err(_) => return,
+        }
+        std::thread::sleep(Duration::from_millis(20));
     }
 }
 

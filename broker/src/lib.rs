@@ -9,7 +9,7 @@ pub mod clock;
 pub mod input;
 pub mod launcher;
 pub mod leftovers;
-pub mod memory;
+
 pub mod plan;
 pub mod report;
 pub mod signals;

@@ -76,6 +76,7 @@ const HANDOVER_SLACK: Duration = Duration::from_secs(10);
 /// Runs the vehicle agent; returns the process exit code.
 pub fn run(args: &VehicleArgs) -> i32 {
     liveness::die_with_parent();
+    platoon_wire::memory::lock_for_real_time();
     match run_inner(args) {
         Ok(()) => 0,
         Err(message) => {

@@ -15,6 +15,7 @@
 pub mod agent_to_broker;
 pub mod broker_to_agent;
 pub mod iox;
+pub mod memory;
 pub mod names;
 pub mod packet;
 pub mod state;

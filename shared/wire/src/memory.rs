@@ -1,4 +1,5 @@
-//! Memory set-up of latency-critical processes, as real-time control software does it.
+//! Memory set-up of latency-critical processes (`platoon solve`, vehicle agents), as
+//! real-time control software does it.
 //!
 //! A page fault in the middle of a solve costs microseconds each; a fresh process takes
 //! hundreds of them (code pages of the solver, heap pages of its matrices). At process
