@@ -16,6 +16,8 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 use serde_json::Value;
 
+use platoon_shared::corpus::Rng;
+
 use crate::leftovers::{files_with, processes_with, rss_kib};
 
 /// How to soak.
@@ -60,21 +62,6 @@ pub struct SoakReport {
     pub shm_files_after: usize,
     /// Memory stayed bounded: final <= 1.2 x warm + 5 MiB for every kind.
     pub rss_bounded: bool,
-}
-
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 * 2f64.powi(-53)
-    }
 }
 
 fn kind_of(cmdline: &str) -> &'static str {
@@ -141,8 +128,8 @@ pub fn soak(options: &SoakOptions) -> Result<(Value, i32), String> {
     });
     let launcher = child.id();
 
-    let mut rng = SplitMix(options.seed ^ 0x5A5A_5A5A);
-    let jittered = |rng: &mut SplitMix| options.kill_every * (0.5 + rng.unit());
+    let mut rng = Rng(options.seed ^ 0x5A5A_5A5A);
+    let jittered = |rng: &mut Rng| options.kill_every * (0.5 + rng.uniform(0.0, 1.0));
     let started = Instant::now();
     let mut next_kill = jittered(&mut rng);
     let mut kills = 0u64;
@@ -201,7 +188,7 @@ pub fn soak(options: &SoakOptions) -> Result<(Value, i32), String> {
                 .map(|(pid, _, _)| *pid)
                 .collect();
             if !vehicles.is_empty() {
-                let victim = vehicles[(rng.next() % vehicles.len() as u64) as usize];
+                let victim = vehicles[(rng.next_u64() % vehicles.len() as u64) as usize];
                 // SAFETY: kill(2) on a vehicle process of the run under test.
                 unsafe {
                     libc::kill(victim as i32, libc::SIGKILL);
