@@ -3,7 +3,8 @@
 //! the parsed instance to the solution, process start and JSON excluded).
 //!
 //! `cargo bench --bench solve_fresh`. Corpora: the seeded N = 7 corpora of the control
-//! core and the instances dumped from case 3; both node engines.
+//! core and the instances dumped from case 3; both node engines (`SOLVE_FRESH_ENGINES=fast`
+//! or `=reference` for one).
 
 use std::process::Command;
 
@@ -46,7 +47,12 @@ fn main() {
                 path
             })
             .collect();
+        // SOLVE_FRESH_ENGINES=fast (or reference) measures one engine only.
+        let only = std::env::var("SOLVE_FRESH_ENGINES").ok();
         for (engine, extra) in [("reference", vec!["--reference"]), ("fast", vec![])] {
+            if only.as_deref().is_some_and(|o| o != engine) {
+                continue;
+            }
             let mut times = Vec::new();
             let mut nodes = Vec::new();
             for file in &files {

@@ -67,3 +67,69 @@ fn the_degenerate_node_that_fooled_the_active_set_solver_is_solved_exactly() {
     assert_eq!(out.status, SearchStatus::Optimal);
     assert!((out.solution.unwrap().objective - 25.352198606).abs() < 1e-8);
 }
+
+/// The bound a fast node reports is a valid lower bound on the relaxation's optimum
+/// (clarabel's value of the same relaxation) and, when the node is close to the cutoff,
+/// tight: the regularisation's slack (up to delta / 4 per binary, about 1e-5 here) is
+/// taken back by the re-centred solve, so the bound is within rounding of the optimum.
+#[test]
+fn node_bounds_are_valid_and_tight_near_the_cutoff() {
+    use platoon_shared::miqp::{ActiveSetNode, ClarabelNode, NodeOutcome, NodeQp};
+    use platoon_shared::step::mld::build;
+    use platoon_shared::step::reach::BigM;
+    let mut checked = 0;
+    let mut loose_before = 0;
+    for (i, inst) in corpus(1, 60, 7, 3).iter().enumerate() {
+        let problem = build(inst, BigM::Tight);
+        if problem.infeasible_by_presolve {
+            continue;
+        }
+        let nb = problem.binaries.len();
+        let mut fast = ActiveSetNode::new(&problem);
+        let mut reference = ClarabelNode::new(&problem);
+        // The root, and nodes with the first binaries fixed to 0 (a dive).
+        for fixed in 0..nb.min(4) {
+            let lower = vec![0.0; nb];
+            let mut upper = vec![1.0; nb];
+            upper[..fixed].fill(0.0);
+            let NodeOutcome::Solved { bound: exact, .. } =
+                reference.solve(&lower, &upper, None, f64::INFINITY).0
+            else {
+                continue;
+            };
+            // Without a cutoff the node reports the corrected regularised bound.
+            let NodeOutcome::Solved { bound: plain, .. } =
+                fast.solve(&lower, &upper, None, f64::INFINITY).0
+            else {
+                panic!("#{i}: fast node not solved where clarabel solved it");
+            };
+            // With the cutoff at the optimum the node must try to decide it.
+            let (outcome, _) = fast.solve(&lower, &upper, None, exact);
+            let scale = 1.0 + exact.abs();
+            assert!(
+                plain <= exact + 1e-8 * scale,
+                "#{i}: bound {plain} above {exact}"
+            );
+            loose_before += usize::from(exact - plain > 1e-8 * scale);
+            match outcome {
+                NodeOutcome::Solved { bound, .. } => {
+                    assert!(
+                        bound <= exact + 1e-8 * scale,
+                        "#{i}: bound {bound} above {exact}"
+                    );
+                    assert!(
+                        exact - bound <= 1e-8 * scale,
+                        "#{i}, {fixed} fixed: bound {bound} short of {exact} (plain {plain})"
+                    );
+                }
+                NodeOutcome::CutOff => {}
+                other => panic!("#{i}: {other:?}"),
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked >= 100, "{checked} nodes");
+    // The test means something only if the plain bound is often loose.
+    assert!(loose_before >= 20, "{loose_before} loose plain bounds");
+    eprintln!("{checked} nodes, {loose_before} with a loose plain bound");
+}

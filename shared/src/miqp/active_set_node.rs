@@ -15,25 +15,33 @@ use super::MiqpProblem;
 use crate::qp::{ActiveSetSolver, QpOptions, QpProblem, QpStatus};
 
 /// Active-set [`NodeQp`] with clarabel as its fallback.
-pub struct ActiveSetNode {
+///
+/// It borrows its problem (the reference engine is built from it only if a node ever
+/// needs it), so making one costs the condensation and the Hessian's factorisation only.
+pub struct ActiveSetNode<'p> {
     condensed: Option<Condensed>,
     solver: Option<ActiveSetSolver>,
-    problem: MiqpProblem,
+    problem: &'p MiqpProblem,
     reference: Option<ClarabelNode>,
     fallbacks: u64,
+    /// Whether the solver's linear term is the re-centred one of a bound tightening.
+    recentred: bool,
 }
 
-impl ActiveSetNode {
+impl<'p> ActiveSetNode<'p> {
     /// Condenses `problem` and factorises its Hessian. If either fails, every node goes
     /// to the reference engine.
-    pub fn new(problem: &MiqpProblem) -> Self {
-        let condensed = condense(problem);
-        let solver = condensed.as_ref().and_then(|c| {
+    pub fn new(problem: &'p MiqpProblem) -> Self {
+        let mut condensed = condense(problem);
+        // The solver keeps its own copies of H and the rows; the condensed form needs
+        // them no more, so they are moved, not copied (g is kept: a bound tightening
+        // changes the solver's linear term and restores it).
+        let solver = condensed.as_mut().and_then(|c| {
             ActiveSetSolver::new(QpProblem {
                 n: c.nz,
-                h: c.h.clone(),
+                h: std::mem::take(&mut c.h),
                 g: c.g.clone(),
-                a: c.rows.clone(),
+                a: std::mem::take(&mut c.rows),
                 m: c.m(),
                 n_eq: c.n_eq,
             })
@@ -42,22 +50,23 @@ impl ActiveSetNode {
         Self {
             condensed,
             solver,
-            problem: problem.clone(),
+            problem,
             reference: None,
             fallbacks: 0,
+            recentred: false,
         }
     }
 
     fn reference(&mut self, lower: &[f64], upper: &[f64]) -> NodeOutcome {
         self.fallbacks += 1;
-        let problem = &self.problem;
+        let problem = self.problem;
         self.reference
             .get_or_insert_with(|| ClarabelNode::new(problem))
             .relax(lower, upper)
     }
 }
 
-impl NodeQp for ActiveSetNode {
+impl NodeQp for ActiveSetNode<'_> {
     /// The active set of the node's optimum (rows of the condensed problem).
     type Warm = Vec<usize>;
 
@@ -77,12 +86,45 @@ impl NodeQp for ActiveSetNode {
             cutoff: cutoff - condensed.constant,
             ..QpOptions::default()
         };
+        if self.recentred {
+            // The last solve was a re-centred one: back to the regularisation around 1/2.
+            if solver.set_linear(&condensed.g).is_err() {
+                return (self.reference(lower, upper), None);
+            }
+            self.recentred = false;
+        }
         let sol = solver.solve(&condensed.rhs, warm.map(Vec::as_slice), &options);
         match sol.status {
             QpStatus::Optimal => {
                 let x = condensed.expand(&sol.z);
                 let value = sol.objective + condensed.constant;
-                let bound = condensed.lower_bound(&sol.z, value, lower, upper);
+                let mut bound = condensed.lower_bound(&sol.z, value, lower, upper, None);
+                // The regularisation's slack decides this node only if the relaxation's
+                // own value may reach the cutoff: z is feasible for it, so its
+                // unregularised value is an upper bound on that value.
+                if bound < cutoff && condensed.unregularised_value(&sol.z, value, None) >= cutoff {
+                    let centres = condensed.centres_at(&sol.z, lower, upper);
+                    self.recentred = true;
+                    if solver
+                        .set_linear(&condensed.linear_term(Some(&centres)))
+                        .is_ok()
+                    {
+                        // No cutoff: the re-centred QP's value is no lower bound itself.
+                        let options = QpOptions::default();
+                        let again = solver.solve(&condensed.rhs, Some(&sol.active), &options);
+                        if again.status == QpStatus::Optimal {
+                            let value = again.objective + condensed.constant;
+                            let tighter = condensed.lower_bound(
+                                &again.z,
+                                value,
+                                lower,
+                                upper,
+                                Some(&centres),
+                            );
+                            bound = bound.max(tighter);
+                        }
+                    }
+                }
                 (NodeOutcome::Solved { x, bound }, Some(sol.active))
             }
             QpStatus::Infeasible => (NodeOutcome::Infeasible, None),

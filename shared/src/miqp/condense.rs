@@ -27,8 +27,10 @@ pub struct Condensed {
     pub nz: usize,
     /// Hessian (row-major nz x nz) of 0.5 z'Hz + g'z.
     pub h: Vec<f64>,
-    /// Linear cost.
+    /// Linear cost, the regularisation `delta (b^2 - b)` included.
     pub g: Vec<f64>,
+    /// Linear cost without the regularisation.
+    pub g_cost: Vec<f64>,
     /// Constant of the objective.
     pub constant: f64,
     /// Rows (row-major, `m x nz`): equalities first, then `>=` inequalities.
@@ -42,43 +44,103 @@ pub struct Condensed {
     pub bound_start: usize,
     /// Every original variable as `coefficients . z + constant` (row-major, nz + 1).
     pub expand: Vec<f64>,
-    /// Regularised columns whose cost is zero apart from the regularisation.
-    pub separable: Vec<Separable>,
+    /// The regularised columns (see [`RegularisedColumn`]).
+    pub regularised_columns: Vec<RegularisedColumn>,
 }
 
-/// A regularised column that carries no cost of its own (a flag, xi_E, a zero-noise
-/// level).
+/// A regularised column (a binary, or a continuous xi_E), for the exact bound correction.
 ///
-/// For such a column the bound of a relaxation need not pay the whole regularisation.
-/// With z* and lambda* the regularised optimum and its multipliers, the Lagrangian of
-/// the *unregularised* relaxation is minimised by z* in every other coordinate and is
-/// linear in this one, with slope s = -delta (2 b* - 1); keeping b in its node box
-/// [lo, hi], weak duality gives the valid lower bound
-/// `f(z*) + sum min(s (lo - b*), s (hi - b*))`, where f(z*) is the regularised value
-/// plus delta b* (1 - b*) for each such column: exact at b* = 1/2, 0 and 1, and never
-/// weaker than the regularised value itself.
+/// A relaxation's regularised value is a valid lower bound, but weaker than the
+/// relaxation's own optimum by up to `delta / 4` per column. Weak duality recovers most
+/// of it. With z* and lambda* the regularised optimum and its multipliers, the
+/// Lagrangian `L0(z) = f(z) - lambda*'(A z - b)` of the *unregularised* relaxation is
+/// convex (f's Hessian is the regularised one minus the regularisation, positive
+/// semidefinite), so it lies above its tangent at z*. That tangent has slope zero in
+/// every coordinate but the regularised ones, where it is `s = -delta (2 b* - 1)`.
+/// Keeping each such b in its node box [lo, hi], every feasible point has
+/// `f >= L0 >= f(z*) + sum min(s (lo - b*), s (hi - b*))`, where f(z*) is the
+/// regularised value plus `delta b* (1 - b*)` for each column. The bound is exact at
+/// b* = 1/2, 0 and 1, never weaker than the regularised value, and holds for columns
+/// coupled to others through the cost as well (only convexity is used).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Separable {
+pub struct RegularisedColumn {
     /// Its condensed column.
     pub column: usize,
     /// Its index among the branched binaries (`None` for xi_E, whose box is [0, 1]).
     pub binary: Option<usize>,
+    /// Its regularisation weight delta.
+    pub delta: f64,
 }
 
 impl Condensed {
-    /// The lower bound of a relaxation whose regularised optimum is `z` with value
-    /// `value` (constant included), in the node box `lower`/`upper` (see [`Separable`]).
-    pub fn lower_bound(&self, z: &[f64], value: f64, lower: &[f64], upper: &[f64]) -> f64 {
-        let delta = BINARY_REGULARISATION;
-        let mut bound = value;
-        for s in &self.separable {
-            let b = z[s.column];
-            let (lo, hi) = s.binary.map_or((0.0, 1.0), |i| (lower[i], upper[i]));
-            let slope = -delta * (2.0 * b - 1.0);
-            bound += delta * b * (1.0 - b) + (slope * (lo - b)).min(slope * (hi - b));
+    /// The box of a regularised column at a node: its binary's bounds, [0, 1] for xi_E.
+    fn column_box(column: &RegularisedColumn, lower: &[f64], upper: &[f64]) -> (f64, f64) {
+        column.binary.map_or((0.0, 1.0), |i| (lower[i], upper[i]))
+    }
+
+    /// The centre of each regularised column, one per [`Condensed::regularised_columns`]:
+    /// `None` means 1/2 for every column (the regularisation `delta (b^2 - b)`).
+    fn centre(centres: Option<&[f64]>, k: usize) -> f64 {
+        centres.map_or(0.5, |c| c[k])
+    }
+
+    /// The unregularised objective at `z`, whose regularised value (constant included)
+    /// is `value`, for the regularisation `delta (b^2 - 2 c b)` around `centres`.
+    pub fn unregularised_value(&self, z: &[f64], value: f64, centres: Option<&[f64]>) -> f64 {
+        let mut f = value;
+        for (k, s) in self.regularised_columns.iter().enumerate() {
+            let (b, c) = (z[s.column], Self::centre(centres, k));
+            f -= s.delta * (b * b - 2.0 * c * b);
+        }
+        f
+    }
+
+    /// The lower bound of a relaxation whose optimum, regularised by
+    /// `delta (b^2 - 2 c b)` around `centres` (see [`Condensed::linear_term`]), is `z`
+    /// with value `value` (constant included), in the node box `lower`/`upper` (see
+    /// [`RegularisedColumn`]).
+    pub fn lower_bound(
+        &self,
+        z: &[f64],
+        value: f64,
+        lower: &[f64],
+        upper: &[f64],
+        centres: Option<&[f64]>,
+    ) -> f64 {
+        let mut bound = self.unregularised_value(z, value, centres);
+        for (k, s) in self.regularised_columns.iter().enumerate() {
+            let (b, c) = (z[s.column], Self::centre(centres, k));
+            let (lo, hi) = Self::column_box(s, lower, upper);
+            let slope = -2.0 * s.delta * (b - c);
+            bound += (slope * (lo - b)).min(slope * (hi - b));
         }
         // The correction is exact only up to rounding of the multipliers.
         bound - 1e-12 * (1.0 + bound.abs())
+    }
+
+    /// The linear term of the QP regularised by `delta (b^2 - 2 c b)` around `centres`
+    /// (`None`: 1/2, which is [`Condensed::g`]). Regularised around a relaxation's own
+    /// optimum, the slopes of the bound correction vanish there: a second solve from
+    /// the first one's active set gives a bound within rounding of the unregularised
+    /// relaxation's value (a proximal-point step).
+    pub fn linear_term(&self, centres: Option<&[f64]>) -> Vec<f64> {
+        let mut g = self.g_cost.clone();
+        for (k, s) in self.regularised_columns.iter().enumerate() {
+            g[s.column] -= 2.0 * s.delta * Self::centre(centres, k);
+        }
+        g
+    }
+
+    /// Centres for [`Condensed::linear_term`] at the point `z`: each regularised column's
+    /// value, clamped to its node box.
+    pub fn centres_at(&self, z: &[f64], lower: &[f64], upper: &[f64]) -> Vec<f64> {
+        self.regularised_columns
+            .iter()
+            .map(|s| {
+                let (lo, hi) = Self::column_box(s, lower, upper);
+                z[s.column].clamp(lo, hi)
+            })
+            .collect()
     }
 }
 
@@ -130,6 +192,9 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
             nz += 1;
         }
     }
+    if nz == 0 {
+        return None;
+    }
     let width = nz + 1;
     let mut expand = vec![0.0; nv * width];
     let mut known = vec![false; nv];
@@ -164,21 +229,30 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
         if known[target] || coef == 0.0 {
             return None;
         }
-        // coef x_target + sum others = rhs  =>  x_target = (rhs - sum others) / coef
-        let mut e = vec![0.0; width];
+        // coef x_target + sum others = rhs  =>  x_target = (rhs - sum others) / coef.
+        // The target's own row of `expand` is still all zero (it is not known yet), so
+        // it is accumulated in place.
+        if row.terms.iter().any(|&(j, _)| j != target && !known[j]) {
+            return None;
+        }
+        let (before, rest) = expand.split_at_mut(target * width);
+        let (e, after) = rest.split_at_mut(width);
         e[nz] = row.rhs / coef;
         for &(j, c) in &row.terms {
             if j == target {
                 continue;
             }
-            if !known[j] {
-                return None;
-            }
-            for (slot, x) in e.iter_mut().zip(&expand[j * width..(j + 1) * width]) {
-                *slot -= c / coef * x;
+            let source = if j < target {
+                &before[j * width..(j + 1) * width]
+            } else {
+                let o = (j - target - 1) * width;
+                &after[o..o + width]
+            };
+            let factor = c / coef;
+            for (slot, x) in e.iter_mut().zip(source) {
+                *slot -= factor * x;
             }
         }
-        expand[target * width..(target + 1) * width].copy_from_slice(&e);
         known[target] = true;
     }
     if known.iter().any(|k| !k) {
@@ -190,6 +264,9 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
     let mut h = vec![0.0; nz * nz];
     let mut g = vec![0.0; nz];
     let mut constant = problem.constant;
+    // Only the non-zero coefficients of each expression take part (they are few for
+    // most variables); the sums run in the same order as a dense loop would.
+    let mut support: Vec<usize> = Vec::with_capacity(nz);
     for j in 0..nv {
         let (q, lin) = (problem.quad[j], problem.lin[j]);
         if q == 0.0 && lin == 0.0 {
@@ -197,13 +274,15 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
         }
         let e = expr(j);
         let c = e[nz];
-        for a in 0..nz {
-            if e[a] == 0.0 {
-                continue;
-            }
+        support.clear();
+        support.extend((0..nz).filter(|&a| e[a] != 0.0));
+        for &a in &support {
             g[a] += 2.0 * q * c * e[a] + lin * e[a];
-            for b in 0..nz {
-                h[a * nz + b] += 2.0 * q * e[a] * e[b];
+            if q != 0.0 {
+                let row = &mut h[a * nz..(a + 1) * nz];
+                for &b in &support {
+                    row[b] += 2.0 * q * e[a] * e[b];
+                }
             }
         }
         constant += q * c * c + lin * c;
@@ -214,56 +293,56 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
         Var::Free(j) if !problem.binaries.contains(j) => Some(*j),
         _ => None,
     }));
-    // Regularised columns that the objective does not touch at all (flags, xi_E, a
-    // zero-noise level): for them the bound can be tightened exactly (see `Separable`).
-    let mut separable = Vec::new();
+    // Every regularised column takes part in the bound correction (see `RegularisedColumn`).
+    let g_cost = g.clone();
+    let mut regularised_columns = Vec::new();
     for j in regularised {
         let c = column[j]?;
-        if (0..nz).all(|r| h[r * nz + c] == 0.0) {
-            separable.push(Separable {
-                column: c,
-                binary: problem.binaries.iter().position(|&b| b == j),
-            });
-        }
-        h[c * nz + c] += 2.0 * BINARY_REGULARISATION;
-        g[c] -= BINARY_REGULARISATION;
+        let binary = problem.binaries.iter().position(|&b| b == j);
+        let delta = BINARY_REGULARISATION;
+        regularised_columns.push(RegularisedColumn {
+            column: c,
+            binary,
+            delta,
+        });
+        h[c * nz + c] += 2.0 * delta;
+        g[c] -= delta;
     }
 
-    // Rows, `>=` form.
-    let mut rows = Vec::new();
-    let mut rhs = Vec::new();
-    let push =
-        |terms: &[(usize, f64)], b: f64, sign: f64, rows: &mut Vec<f64>, rhs: &mut Vec<f64>| {
-            let mut dense = vec![0.0; width];
-            for &(j, c) in terms {
-                for (slot, x) in dense.iter_mut().zip(expr(j)) {
-                    *slot += sign * c * x;
-                }
+    // Rows, `>=` form, written straight into the row matrix.
+    let nb = problem.binaries.len();
+    let m = other_eq.len() + problem.ineq.len() + 2 * nb;
+    let mut rows = vec![0.0; m * nz];
+    let mut rhs = Vec::with_capacity(m);
+    let mut offset = 0.0;
+    let mut push = |terms: &[(usize, f64)], b: f64, sign: f64, out: &mut [f64]| {
+        offset = 0.0;
+        for &(j, c) in terms {
+            let e = expr(j);
+            let factor = sign * c;
+            for (slot, x) in out.iter_mut().zip(&e[..nz]) {
+                *slot += factor * x;
             }
-            rows.extend_from_slice(&dense[..nz]);
-            rhs.push(sign * b - dense[nz]);
-        };
+            offset += factor * e[nz];
+        }
+        sign * b - offset
+    };
+    let mut chunks = rows.chunks_exact_mut(nz);
     for &r in &other_eq {
-        push(
-            &problem.eq[r].terms,
-            problem.eq[r].rhs,
-            1.0,
-            &mut rows,
-            &mut rhs,
-        );
+        let out = chunks.next().expect("one chunk per row");
+        rhs.push(push(&problem.eq[r].terms, problem.eq[r].rhs, 1.0, out));
     }
     let n_eq = other_eq.len();
     // terms . x <= rhs  <=>  -terms . x >= -rhs
     for row in &problem.ineq {
-        push(&row.terms, row.rhs, -1.0, &mut rows, &mut rhs);
+        let out = chunks.next().expect("one chunk per row");
+        rhs.push(push(&row.terms, row.rhs, -1.0, out));
     }
     let bound_start = rhs.len();
-    let nb = problem.binaries.len();
     for sign in [1.0, -1.0] {
         for &j in &problem.binaries {
-            let mut dense = vec![0.0; nz];
-            dense[column[j]?] = sign;
-            rows.extend_from_slice(&dense);
+            let out = chunks.next().expect("one chunk per row");
+            out[column[j]?] = sign;
             rhs.push(0.0);
         }
     }
@@ -272,12 +351,13 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
         nz,
         h,
         g,
+        g_cost,
         constant,
         rows,
         rhs,
         n_eq,
         bound_start,
         expand,
-        separable,
+        regularised_columns,
     })
 }

@@ -152,7 +152,9 @@ impl Candidates for StepCandidates<'_> {
 /// Solves `inst` with the fast engine: the warm-started dual active-set QP on the
 /// condensed problem, with clarabel as its fallback. The instance must be valid.
 pub fn solve_step(inst: &StepInstance, options: &SolveOptions) -> StepOutcome {
-    solve_step_with(inst, options, ActiveSetNode::new)
+    let problem = build(inst, options.big_m);
+    let mut qp = ActiveSetNode::new(&problem);
+    search_built(inst, &problem, &mut qp, options)
 }
 
 /// Solves `inst` with the reference engine (clarabel on every node).
@@ -167,6 +169,17 @@ pub fn solve_step_with<Q: NodeQp>(
     engine: impl FnOnce(&MiqpProblem) -> Q,
 ) -> StepOutcome {
     let problem = build(inst, options.big_m);
+    let mut qp = engine(&problem);
+    search_built(inst, &problem, &mut qp, options)
+}
+
+/// The search over `problem` (built from `inst`) with the engine `qp` made for it.
+fn search_built<Q: NodeQp>(
+    inst: &StepInstance,
+    problem: &MiqpProblem,
+    qp: &mut Q,
+    options: &SolveOptions,
+) -> StepOutcome {
     let l = &problem.layout;
     let roles = problem
         .binaries
@@ -189,12 +202,11 @@ pub fn solve_step_with<Q: NodeQp>(
         .collect();
     let mut candidates = StepCandidates {
         inst,
-        problem: &problem,
+        problem,
         roles,
         warm_start: options.warm_start.clone(),
     };
-    let mut qp = engine(&problem);
-    let outcome = branch_and_bound(&problem, &mut qp, &mut candidates, options.search);
+    let outcome = branch_and_bound(problem, qp, &mut candidates, options.search);
     let solution = outcome.best.as_ref().map(|(x, _)| candidates.solution(x));
     StepOutcome {
         status: outcome.status,

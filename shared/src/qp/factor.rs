@@ -41,10 +41,18 @@ pub(crate) fn cholesky_inverse(h: &[f64], n: usize) -> Result<Vec<f64>, Cholesky
         return Err(CholeskyError::NotPositiveDefinite);
     }
     let pivot_floor = (n as f64) * f64::EPSILON * max_diag;
+    // The envelope: row i of L is zero left of row i's first non-zero in H (Cholesky
+    // fills in only to the right of it). Condensed step problems have many columns
+    // whose only Hessian entry is the diagonal (the binaries' regularisation), so the
+    // products below skip most of the triangle. Skipping exact zeros does not change
+    // any non-zero result.
+    let first: Vec<usize> = (0..n)
+        .map(|i| (0..i).find(|&k| h[i * n + k] != 0.0).unwrap_or(i))
+        .collect();
     for i in 0..n {
-        for j in 0..=i {
+        for j in first[i]..=i {
             let mut s = h[i * n + j];
-            for k in 0..j {
+            for k in first[i].max(first[j])..j {
                 s -= l[i * n + k] * l[j * n + k];
             }
             if i == j {
@@ -60,12 +68,17 @@ pub(crate) fn cholesky_inverse(h: &[f64], n: usize) -> Result<Vec<f64>, Cholesky
             }
         }
     }
-    // Invert the lower triangle column by column: L X = I.
+    // Invert the lower triangle column by column: L X = I. Row i of L is zero left of
+    // `first[i]`, so the sum runs from there.
     let mut inv = vec![0.0; n * n];
     for c in 0..n {
         for i in c..n {
+            let from = c.max(first[i]);
+            if i > c && from == i {
+                continue; // an empty sum: the entry stays zero
+            }
             let mut s = if i == c { 1.0 } else { 0.0 };
-            for k in c..i {
+            for k in from..i {
                 s -= l[i * n + k] * inv[k * n + c];
             }
             inv[i * n + c] = s / l[i * n + i];

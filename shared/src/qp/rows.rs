@@ -36,33 +36,37 @@ impl Rows {
     /// Wraps `a` (row-major `m×n`, finite).
     pub(crate) fn new(a: Vec<f64>, m: usize, n: usize) -> Self {
         let mut start = Vec::with_capacity(m + 1);
-        let (mut idx, mut val) = (Vec::new(), Vec::new());
+        // The non-zeros are gathered without a branch per entry (the pattern of zeros
+        // is irregular, so a branch would be mispredicted often): every entry is
+        // written at the cursor, which advances only past non-zeros.
+        let (mut idx, mut val) = (vec![0; m * n + 1], vec![0.0; m * n + 1]);
+        let mut cursor = 0;
         let mut sparse = Vec::with_capacity(m);
         let mut norm = Vec::with_capacity(m);
         start.push(0);
         for i in 0..m {
             let row = &a[i * n..(i + 1) * n];
-            let mut sq = 0.0;
             for (k, &v) in row.iter().enumerate() {
-                if v != 0.0 {
-                    idx.push(k);
-                    val.push(v);
-                    sq += v * v;
-                }
+                idx[cursor] = k;
+                val[cursor] = v;
+                cursor += usize::from(v != 0.0);
             }
-            let nnz = idx.len() - start[i];
-            start.push(idx.len());
+            let sq = val[start[i]..cursor].iter().fold(0.0, |s, v| s + v * v);
+            let nnz = cursor - start[i];
+            start.push(cursor);
             sparse.push(4 * nnz <= n);
             // A row whose squares overflow still has a finite norm.
-            let scale = row.iter().fold(0.0_f64, |s, v| s.max(v.abs()));
             let nrm = if sq.is_finite() {
                 sq.sqrt()
             } else {
+                let scale = row.iter().fold(0.0_f64, |s, v| s.max(v.abs()));
                 let s2: f64 = row.iter().map(|v| (v / scale) * (v / scale)).sum();
                 scale * s2.sqrt()
             };
             norm.push(nrm);
         }
+        idx.truncate(cursor);
+        val.truncate(cursor);
         let inv_norm = norm
             .iter()
             .map(|&v| if v > 0.0 { 1.0 / v } else { 0.0 })

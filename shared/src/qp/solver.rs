@@ -114,6 +114,33 @@ pub struct ActiveSetSolver {
     pub(crate) ws: Work,
 }
 
+/// Writes the unconstrained minimiser `z0 = -H^{-1} g = -J0 (J0' g)` and `a_i' z0` for
+/// every row; returns `|z0|_inf`.
+fn unconstrained_minimiser(
+    j0: &[f64],
+    n: usize,
+    g: &[f64],
+    rows: &Rows,
+    z0: &mut [f64],
+    az0: &mut [f64],
+) -> Result<f64, QpSetupError> {
+    z0.fill(0.0);
+    for c in 0..n {
+        let col = &j0[c * n..(c + 1) * n];
+        let y = dot(col, g);
+        for (zi, ji) in z0.iter_mut().zip(col) {
+            *zi -= y * ji;
+        }
+    }
+    if z0.iter().any(|v| !v.is_finite()) {
+        return Err(QpSetupError::NonFinite);
+    }
+    for (i, slot) in az0.iter_mut().enumerate() {
+        *slot = rows.dot(i, z0);
+    }
+    Ok(z0.iter().fold(0.0_f64, |s, v| s.max(v.abs())))
+}
+
 /// What a phase of the solve ended with, when it ended the solve.
 pub(crate) type Phase = Result<(), QpStatus>;
 
@@ -133,7 +160,9 @@ impl ActiveSetSolver {
         if n == 0 || h.len() != nn || g.len() != n || a.len() != mn || n_eq > m {
             return Err(QpSetupError::Dimensions);
         }
-        if h.iter().chain(&g).chain(&a).any(|v| !v.is_finite()) {
+        // No early exit: the whole scan vectorises and is cheaper than a branch per entry.
+        let non_finite = |v: &[f64]| v.iter().fold(false, |bad, x| bad | !x.is_finite());
+        if non_finite(&h) | non_finite(&g) | non_finite(&a) {
             return Err(QpSetupError::NonFinite);
         }
         let mut hs = vec![0.0; nn];
@@ -146,21 +175,10 @@ impl ActiveSetSolver {
             CholeskyError::NotPositiveDefinite => QpSetupError::NotPositiveDefinite,
             CholeskyError::NonFinite => QpSetupError::NonFinite,
         })?;
-        // z0 = -L^{-T} L^{-1} g = -J0 (J0' g).
-        let mut z0 = vec![0.0; n];
-        for c in 0..n {
-            let col = &j0[c * n..(c + 1) * n];
-            let y = dot(col, &g);
-            for (zi, ji) in z0.iter_mut().zip(col) {
-                *zi -= y * ji;
-            }
-        }
-        if z0.iter().any(|v| !v.is_finite()) {
-            return Err(QpSetupError::NonFinite);
-        }
         let rows = Rows::new(a, m, n);
-        let az0: Vec<f64> = (0..m).map(|i| rows.dot(i, &z0)).collect();
-        let z0_max = z0.iter().fold(0.0_f64, |s, v| s.max(v.abs()));
+        let mut z0 = vec![0.0; n];
+        let mut az0 = vec![0.0; m];
+        let z0_max = unconstrained_minimiser(&j0, n, &g, &rows, &mut z0, &mut az0)?;
         let fac = Factor::new(&j0, n);
         let ws = Work {
             z: z0.clone(),
@@ -201,6 +219,25 @@ impl ActiveSetSolver {
             fac,
             ws,
         })
+    }
+
+    /// Replaces the linear term `g` (length `n`, finite) and keeps everything else: the
+    /// factorisations of `H` and of earlier active sets stay valid, so changing the cost
+    /// costs one `O(n^2 + nnz(A))` update. A `g` of the wrong length or with non-finite
+    /// entries is refused and the solver is left as it was.
+    pub fn set_linear(&mut self, g: &[f64]) -> Result<(), QpSetupError> {
+        if g.len() != self.n {
+            return Err(QpSetupError::Dimensions);
+        }
+        if g.iter().any(|v| !v.is_finite()) {
+            return Err(QpSetupError::NonFinite);
+        }
+        let (mut z0, mut az0) = (vec![0.0; self.n], vec![0.0; self.m]);
+        self.z0_max = unconstrained_minimiser(&self.j0, self.n, g, &self.rows, &mut z0, &mut az0)?;
+        self.z0 = z0;
+        self.az0 = az0;
+        self.g.copy_from_slice(g);
+        Ok(())
     }
 
     /// Number of variables.
