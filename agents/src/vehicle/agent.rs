@@ -77,6 +77,7 @@ const HANDOVER_SLACK: Duration = Duration::from_secs(10);
 pub fn run(args: &VehicleArgs) -> i32 {
     liveness::die_with_parent();
     platoon_wire::memory::lock_for_real_time();
+    platoon_shared::qp::detect_cpu_features();
     match run_inner(args) {
         Ok(()) => 0,
         Err(message) => {

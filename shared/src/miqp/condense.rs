@@ -347,6 +347,8 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
         }
     }
     debug_assert_eq!(rhs.len(), bound_start + 2 * nb);
+    let (rows, rhs, bound_start) =
+        drop_redundant_rows(rows, rhs, nz, n_eq, bound_start, &regularised_columns);
     Some(Condensed {
         nz,
         h,
@@ -360,4 +362,113 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
         expand,
         regularised_columns,
     })
+}
+
+/// Removes the inequality rows that hold on the whole box of the variables.
+///
+/// About half of the condensed rows with several non-zeros cannot be violated by any
+/// point whose inputs lie within their bounds and whose binaries and xi_E lie in
+/// [0, 1] (a speed limit far out of reach within the horizon, a big-M row whose M
+/// covers everything): `min over the box of a'z >= rhs`. Every node's feasible set lies
+/// in that box (the input bounds are rows of their own, the binaries' bounds are the
+/// node's, xi_E <= xi_e <= 1), so dropping such a row changes no node's relaxation. It
+/// halves the dense rows, whose residuals the active-set solver evaluates at every
+/// iteration. The box is read off the rows with one non-zero (before the binaries'
+/// bound rows); equality rows and the binaries' bound rows are kept as they are.
+fn drop_redundant_rows(
+    rows: Vec<f64>,
+    rhs: Vec<f64>,
+    nz: usize,
+    n_eq: usize,
+    bound_start: usize,
+    regularised: &[RegularisedColumn],
+) -> (Vec<f64>, Vec<f64>, usize) {
+    let (mut lo, mut hi) = (vec![f64::NEG_INFINITY; nz], vec![f64::INFINITY; nz]);
+    for c in regularised {
+        lo[c.column] = 0.0;
+        hi[c.column] = 1.0;
+    }
+    let single = |row: &[f64]| {
+        let mut nonzeros = row.iter().enumerate().filter(|(_, v)| **v != 0.0);
+        match (nonzeros.next(), nonzeros.next()) {
+            (Some((k, &a)), None) => Some((k, a)),
+            _ => None,
+        }
+    };
+    for (row, &r) in rows.chunks_exact(nz).zip(&rhs).take(bound_start).skip(n_eq) {
+        if let Some((k, a)) = single(row) {
+            // a z_k >= r
+            if a > 0.0 {
+                lo[k] = lo[k].max(r / a);
+            } else {
+                hi[k] = hi[k].min(r / a);
+            }
+        }
+    }
+    let holds_on_box = |row: &[f64], r: f64| {
+        let mut least = 0.0;
+        for ((&a, &l), &h) in row.iter().zip(&lo).zip(&hi) {
+            if a > 0.0 {
+                least += a * l;
+            } else if a < 0.0 {
+                least += a * h;
+            }
+        }
+        // An infinite bound makes `least` -inf (or NaN): the row is kept.
+        least >= r && single(row).is_none()
+    };
+    let mut kept_rows = Vec::with_capacity(rows.len());
+    let mut kept_rhs = Vec::with_capacity(rhs.len());
+    let mut new_bound_start = bound_start;
+    for (i, (row, &r)) in rows.chunks_exact(nz).zip(&rhs).enumerate() {
+        if i >= n_eq && i < bound_start && holds_on_box(row, r) {
+            new_bound_start -= 1;
+            continue;
+        }
+        kept_rows.extend_from_slice(row);
+        kept_rhs.push(r);
+    }
+    (kept_rows, kept_rhs, new_bound_start)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two columns: x in [0, 2] (rows of one non-zero), b a regularised column in [0, 1].
+    /// `x + b >= -1` holds on the whole box and goes; `x + b >= 1` does not and stays;
+    /// so do the equality, the unit rows and the bound rows, whatever they say.
+    #[test]
+    fn only_rows_that_hold_on_the_box_are_dropped() {
+        let rows = vec![
+            1.0, 1.0, // equality 0
+            1.0, 0.0, // x >= 0
+            -1.0, 0.0, // -x >= -2
+            1.0, 1.0, // x + b >= -1: redundant
+            1.0, 1.0, // x + b >= 1: kept
+            -1.0, -1.0, // -x - b >= -3: redundant (x + b <= 3)
+            0.0, 1.0, // bound row b >= 0
+            0.0, -1.0, // bound row -b >= -1
+        ];
+        let rhs = vec![5.0, 0.0, -2.0, -1.0, 1.0, -3.0, 0.0, -1.0];
+        let regularised = [RegularisedColumn {
+            column: 1,
+            binary: Some(0),
+            delta: BINARY_REGULARISATION,
+        }];
+        let (kept, kept_rhs, bound_start) = drop_redundant_rows(rows, rhs, 2, 1, 6, &regularised);
+        assert_eq!(kept_rhs, vec![5.0, 0.0, -2.0, 1.0, 0.0, -1.0]);
+        assert_eq!(bound_start, 4);
+        assert_eq!(&kept[6..8], &[1.0, 1.0]);
+    }
+
+    /// A row over a column without bounds is never dropped.
+    #[test]
+    fn an_unbounded_column_keeps_its_rows() {
+        let rows = vec![1.0, 1.0, 1.0, 0.0];
+        let rhs = vec![-1e300, 0.0];
+        // Column 0 bounded below only, column 1 unbounded: nothing is known.
+        let (_, kept_rhs, _) = drop_redundant_rows(rows, rhs, 2, 0, 2, &[]);
+        assert_eq!(kept_rhs.len(), 2);
+    }
 }

@@ -145,6 +145,7 @@ mod simd;
 mod solver;
 mod warm;
 
+pub use simd::detect_cpu_features;
 pub use solver::ActiveSetSolver;
 
 /// A strictly convex QP: minimise `0.5 z'Hz + g'z` subject to `a_i'z = b_i` for

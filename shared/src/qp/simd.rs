@@ -8,6 +8,16 @@
 //! multiply–add is ever fused (Rust does not contract floating-point expressions), so
 //! the results are bit-identical whichever version runs. The unit tests check that.
 
+/// Runs the CPU feature detection that picks the vector code, if it has not run yet.
+///
+/// The detection is done once per process and cached by std, but that once is
+/// expensive where `cpuid` traps to a hypervisor (about 30 us on the project's virtual
+/// machine, as much as a whole warm step solve). Latency-critical processes call this at
+/// start, so that their first solve does not pay it.
+pub fn detect_cpu_features() {
+    std::hint::black_box(avx());
+}
+
 /// Whether the AVX versions can run on this CPU (the detection is cached by std).
 #[inline]
 pub(crate) fn avx() -> bool {

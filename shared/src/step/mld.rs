@@ -117,30 +117,47 @@ impl Builder {
         Var::Free(self.n_vars - 1)
     }
 
-    fn row(terms: &[(Var, f64)], rhs: f64) -> (Vec<(usize, f64)>, f64) {
-        let mut rhs = rhs;
+    /// `sign (terms . x) (<= or =) sign rhs` with the constants moved to the right-hand
+    /// side and the terms of one variable merged (summed in the order given), in one
+    /// allocation: a step problem has a few hundred rows, so this is most of the cost
+    /// of building one.
+    fn row(terms: &[(Var, f64)], rhs: f64, sign: f64) -> (Vec<(usize, f64)>, f64) {
+        let mut rhs = sign * rhs;
         let mut out: Vec<(usize, f64)> = Vec::with_capacity(terms.len());
         for &(v, c) in terms {
+            let c = sign * c;
             match v {
                 Var::Free(i) => out.push((i, c)),
                 Var::Const(x) => rhs -= c * x,
             }
         }
+        // Stable: the terms of one variable keep their order.
         out.sort_by_key(|t| t.0);
-        let mut merged: Vec<(usize, f64)> = Vec::with_capacity(out.len());
-        for (i, c) in out {
-            match merged.last_mut() {
-                Some(last) if last.0 == i => last.1 += c,
-                _ => merged.push((i, c)),
+        let mut kept = 0;
+        for r in 0..out.len() {
+            if kept > 0 && out[kept - 1].0 == out[r].0 {
+                out[kept - 1].1 += out[r].1;
+            } else {
+                out[kept] = out[r];
+                kept += 1;
             }
         }
-        merged.retain(|t| t.1 != 0.0);
-        (merged, rhs)
+        out.truncate(kept);
+        out.retain(|t| t.1 != 0.0);
+        (out, rhs)
     }
 
     /// terms . x <= rhs
     fn le(&mut self, terms: &[(Var, f64)], rhs: f64) {
-        let (terms, rhs) = Self::row(terms, rhs);
+        self.push_le(Self::row(terms, rhs, 1.0));
+    }
+
+    /// terms . x >= rhs, kept as -terms . x <= -rhs
+    fn ge(&mut self, terms: &[(Var, f64)], rhs: f64) {
+        self.push_le(Self::row(terms, rhs, -1.0));
+    }
+
+    fn push_le(&mut self, (terms, rhs): (Vec<(usize, f64)>, f64)) {
         if terms.is_empty() {
             self.contradiction |= rhs < -CONSTANT_ROW_TOLERANCE;
         } else {
@@ -148,15 +165,9 @@ impl Builder {
         }
     }
 
-    /// terms . x >= rhs
-    fn ge(&mut self, terms: &[(Var, f64)], rhs: f64) {
-        let negated: Vec<(Var, f64)> = terms.iter().map(|&(v, c)| (v, -c)).collect();
-        self.le(&negated, -rhs);
-    }
-
     /// terms . x = rhs
     fn eq(&mut self, terms: &[(Var, f64)], rhs: f64) {
-        let (terms, rhs) = Self::row(terms, rhs);
+        let (terms, rhs) = Self::row(terms, rhs, 1.0);
         if terms.is_empty() {
             self.contradiction |= rhs.abs() > CONSTANT_ROW_TOLERANCE;
         } else {
