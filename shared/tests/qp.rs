@@ -2088,3 +2088,44 @@ fn hybrid_nodes_with_fixed_binaries_match_clarabel() {
     assert!(infeasible >= 120, "{infeasible}");
     assert!(unclear * 50 <= nodes.len(), "{unclear} unclear references");
 }
+
+/// `set_linear` changes the cost and nothing else: a solver whose linear term was
+/// replaced (after solving with the old one, so that it holds saved factorisations)
+/// gives, bit for bit, what a new solver built with the new linear term gives, cold and
+/// warm; and a malformed linear term is refused without touching the solver.
+#[test]
+fn a_replaced_linear_term_solves_like_a_new_solver() {
+    let mut rng = Rng::new(77);
+    let mut count = 0;
+    for inst in corpus().iter().take(40) {
+        let p = &inst.problem;
+        let g2: Vec<f64> = p.g.iter().map(|v| v + rng.range(-1.0, 1.0)).collect();
+        let mut changed = solver(p);
+        let first = changed.solve(&inst.b, None, &options(p));
+        let _ = changed.solve(&inst.b, Some(&first.active), &options(p));
+        changed
+            .set_linear(&g2)
+            .expect("a finite linear term of the right length");
+        let mut fresh = solver(&QpProblem {
+            g: g2.clone(),
+            ..p.clone()
+        });
+        let a = changed.solve(&inst.b, None, &options(p));
+        let b = fresh.solve(&inst.b, None, &options(p));
+        assert_eq!(bits_of(&a), bits_of(&b), "{}", inst.label);
+        let wa = changed.solve(&inst.b, Some(&first.active), &options(p));
+        let wb = fresh.solve(&inst.b, Some(&first.active), &options(p));
+        assert_eq!(bits_of(&wa), bits_of(&wb), "{}", inst.label);
+        // Refused: wrong length, a NaN. The solver still solves the g2 problem.
+        assert!(changed.set_linear(&g2[1..]).is_err());
+        let mut bad = g2.clone();
+        bad[0] = f64::NAN;
+        assert!(changed.set_linear(&bad).is_err());
+        assert_eq!(
+            bits_of(&changed.solve(&inst.b, None, &options(p))),
+            bits_of(&b)
+        );
+        count += 1;
+    }
+    assert_eq!(count, 40);
+}
