@@ -7,6 +7,14 @@
 //! bound reaches the search's cutoff. When the active-set solver reports numerical
 //! trouble (iteration cap, singular update) the node is solved again by clarabel, the
 //! reference engine, and counted.
+//!
+//! The condensed QP regularises the binaries (see [`super::condense`]), which loosens a
+//! node's bound by up to `delta / 4` per binary: enough to keep alive nodes whose true
+//! bound has reached the incumbent. When that can matter — the node's own relaxed point,
+//! feasible for the unregularised relaxation, is not below the cutoff — the node is
+//! solved once more from its own active set with the regularisation centred on that
+//! point; the bound of that solve is the relaxation's optimum to rounding. The second
+//! solve changes only the solver's linear term, so it reuses every factorisation.
 
 use super::clarabel_node::ClarabelNode;
 use super::condense::{condense, Condensed};

@@ -12,7 +12,11 @@
 //! binaries are) gets the term `delta (b^2 - b)`: it vanishes at b = 0 and b = 1, so every
 //! integral point keeps its exact objective, and it is <= 0 on [0, 1], so a relaxation's
 //! value stays a valid lower bound (weaker by at most `delta / 4` per binary). The search
-//! therefore stays exact; `delta` trades conditioning against bound strength.
+//! therefore stays exact; `delta` trades conditioning against bound strength, and the
+//! strength is won back where it decides a node: a tangent-plane correction
+//! ([`RegularisedColumn`]) and, near the cutoff, a second solve regularised around the
+//! node's own point ([`Condensed::linear_term`]). Smaller deltas (1e-6 to 1e-8) were
+//! measured: fewer nodes, slower nodes, a net loss.
 
 use super::MiqpProblem;
 use crate::step::mld::Var;
