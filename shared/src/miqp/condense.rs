@@ -72,8 +72,6 @@ pub struct RegularisedColumn {
     pub column: usize,
     /// Its index among the branched binaries (`None` for xi_E, whose box is [0, 1]).
     pub binary: Option<usize>,
-    /// Its regularisation weight delta.
-    pub delta: f64,
 }
 
 impl Condensed {
@@ -94,7 +92,7 @@ impl Condensed {
         let mut f = value;
         for (k, s) in self.regularised_columns.iter().enumerate() {
             let (b, c) = (z[s.column], Self::centre(centres, k));
-            f -= s.delta * (b * b - 2.0 * c * b);
+            f -= BINARY_REGULARISATION * (b * b - 2.0 * c * b);
         }
         f
     }
@@ -115,7 +113,7 @@ impl Condensed {
         for (k, s) in self.regularised_columns.iter().enumerate() {
             let (b, c) = (z[s.column], Self::centre(centres, k));
             let (lo, hi) = Self::column_box(s, lower, upper);
-            let slope = -2.0 * s.delta * (b - c);
+            let slope = -2.0 * BINARY_REGULARISATION * (b - c);
             bound += (slope * (lo - b)).min(slope * (hi - b));
         }
         // The correction is exact only up to rounding of the multipliers.
@@ -130,7 +128,7 @@ impl Condensed {
     pub fn linear_term(&self, centres: Option<&[f64]>) -> Vec<f64> {
         let mut g = self.g_cost.clone();
         for (k, s) in self.regularised_columns.iter().enumerate() {
-            g[s.column] -= 2.0 * s.delta * Self::centre(centres, k);
+            g[s.column] -= 2.0 * BINARY_REGULARISATION * Self::centre(centres, k);
         }
         g
     }
@@ -302,15 +300,12 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
     let mut regularised_columns = Vec::new();
     for j in regularised {
         let c = column[j]?;
-        let binary = problem.binaries.iter().position(|&b| b == j);
-        let delta = BINARY_REGULARISATION;
         regularised_columns.push(RegularisedColumn {
             column: c,
-            binary,
-            delta,
+            binary: problem.binaries.iter().position(|&b| b == j),
         });
-        h[c * nz + c] += 2.0 * delta;
-        g[c] -= delta;
+        h[c * nz + c] += 2.0 * BINARY_REGULARISATION;
+        g[c] -= BINARY_REGULARISATION;
     }
 
     // Rows, `>=` form, written straight into the row matrix.
@@ -458,7 +453,6 @@ mod tests {
         let regularised = [RegularisedColumn {
             column: 1,
             binary: Some(0),
-            delta: BINARY_REGULARISATION,
         }];
         let (kept, kept_rhs, bound_start) = drop_redundant_rows(rows, rhs, 2, 1, 6, &regularised);
         assert_eq!(kept_rhs, vec![5.0, 0.0, -2.0, 1.0, 0.0, -1.0]);

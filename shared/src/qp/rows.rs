@@ -38,8 +38,10 @@ impl Rows {
         let mut start = Vec::with_capacity(m + 1);
         // The non-zeros are gathered without a branch per entry (the pattern of zeros
         // is irregular, so a branch would be mispredicted often): every entry is
-        // written at the cursor, which advances only past non-zeros.
-        let (mut idx, mut val) = (vec![0; m * n + 1], vec![0.0; m * n + 1]);
+        // written at the cursor, which advances only past non-zeros (so it never passes
+        // the count of non-zeros, and one slot beyond them is enough).
+        let nnz = a.iter().filter(|v| **v != 0.0).count();
+        let (mut idx, mut val) = (vec![0; nnz + 1], vec![0.0; nnz + 1]);
         let mut cursor = 0;
         let mut sparse = Vec::with_capacity(m);
         let mut norm = Vec::with_capacity(m);

@@ -131,18 +131,15 @@ impl Builder {
                 Var::Const(x) => rhs -= c * x,
             }
         }
-        // Stable: the terms of one variable keep their order.
+        // Stable: the terms of one variable keep their order, and are summed in it.
         out.sort_by_key(|t| t.0);
-        let mut kept = 0;
-        for r in 0..out.len() {
-            if kept > 0 && out[kept - 1].0 == out[r].0 {
-                out[kept - 1].1 += out[r].1;
-            } else {
-                out[kept] = out[r];
-                kept += 1;
+        out.dedup_by(|next, kept| {
+            let same = next.0 == kept.0;
+            if same {
+                kept.1 += next.1;
             }
-        }
-        out.truncate(kept);
+            same
+        });
         out.retain(|t| t.1 != 0.0);
         (out, rhs)
     }
