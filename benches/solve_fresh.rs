@@ -6,27 +6,14 @@
 //! core and the instances dumped from case 3; both node engines (`SOLVE_FRESH_ENGINES=fast`
 //! or `=reference` for one).
 
+use std::path::Path;
 use std::process::Command;
 
+#[path = "../shared/benches/support/mod.rs"]
+mod support;
+
 use platoon_shared::corpus::corpus;
-use platoon_shared::step::StepInstance;
-
-fn percentile(sorted: &[f64], q: f64) -> f64 {
-    sorted[((sorted.len() as f64 - 1.0) * q).round() as usize]
-}
-
-fn case3() -> Vec<StepInstance> {
-    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/shared/tests/data/case3");
-    let mut paths: Vec<_> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    paths.sort();
-    paths
-        .iter()
-        .map(|p| serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap())
-        .collect()
-}
+use support::{case3_instances, percentile};
 
 fn main() {
     let dir = tempfile::tempdir().unwrap();
@@ -36,7 +23,13 @@ fn main() {
     for (name, instances) in [
         ("N=7, 3 levels (seed 1)", corpus(1, 300, 7, 3)),
         ("N=7, 2 levels (seed 2)", corpus(2, 150, 7, 2)),
-        ("case 3 dumps", case3()),
+        (
+            "case 3 dumps",
+            case3_instances(Path::new(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/shared/tests/data/case3"
+            ))),
+        ),
     ] {
         let files: Vec<_> = instances
             .iter()

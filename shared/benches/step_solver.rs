@@ -5,31 +5,17 @@
 //! `cargo bench -p platoon-shared --bench step_solver`. Warm loop in one process: each
 //! instance is solved `REPEATS` times and the median of its repeats is its time.
 
+use std::path::Path;
 use std::time::Instant;
+
+mod support;
 
 use platoon_shared::corpus::corpus;
 use platoon_shared::miqp::{solve_step, solve_step_reference, SolveOptions, StepOutcome};
 use platoon_shared::step::StepInstance;
+use support::{case3_instances, percentile};
 
 const REPEATS: usize = 5;
-
-fn percentile(sorted: &[f64], q: f64) -> f64 {
-    let i = ((sorted.len() as f64 - 1.0) * q).round() as usize;
-    sorted[i]
-}
-
-fn case3() -> Vec<StepInstance> {
-    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/case3");
-    let mut paths: Vec<_> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    paths.sort();
-    paths
-        .iter()
-        .map(|p| serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap())
-        .collect()
-}
 
 fn row(
     name: &str,
@@ -73,7 +59,13 @@ fn main() {
     let corpora = [
         ("N=7, 3 levels (seed 1)", corpus(1, 300, 7, 3)),
         ("N=7, 2 levels (seed 2)", corpus(2, 150, 7, 2)),
-        ("case 3 dumps", case3()),
+        (
+            "case 3 dumps",
+            case3_instances(Path::new(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/tests/data/case3"
+            ))),
+        ),
     ];
     for (name, instances) in &corpora {
         row(name, "reference", instances, solve_step_reference);
