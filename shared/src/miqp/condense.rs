@@ -1,11 +1,14 @@
 //! The condensed form of a step MIQP: states eliminated, only inputs and binaries left.
 //!
 //! The dynamics rows define every state as an affine function of the inputs and the
-//! scenario binaries (forward substitution through the prediction matrices). What is
-//! left is a dense QP in z = (inputs, binaries, continuous xi_E) with the one-hot rows as
-//! equalities and everything else as inequalities, `>=` form:
-//! `rows[i] . z >= rhs[i]`. The binaries' bounds are the last rows, so a node changes
-//! only the tail of the right-hand side.
+//! scenario binaries (forward substitution through the prediction matrices), and each
+//! one-hot row defines its last scenario binary as one minus the others. What is left is
+//! a dense QP in z = (inputs, the other binaries, continuous xi_E) with inequalities
+//! only, `>=` form: `rows[i] . z >= rhs[i]`. The binaries' bounds are the last rows (an
+//! eliminated binary's bounds are rows on its siblings), so a node changes only the tail
+//! of the right-hand side. Eliminating the one-hot rows rather than keeping them as
+//! equalities removes a variable and a row per step with free levels: every
+//! factorisation and every iteration of the active-set solver is O(n^2) in the columns.
 //!
 //! **Positive definite Hessian.** The binaries carry no cost, so the condensed Hessian is
 //! only semidefinite. Each binary (and each continuous xi_E, integral whenever the
@@ -43,9 +46,13 @@ pub struct Condensed {
     pub rhs: Vec<f64>,
     /// Number of equality rows.
     pub n_eq: usize,
-    /// First bound row: binary i has `z >= lower` at `bound_start + i` and
-    /// `-z >= -upper` at `bound_start + nb + i`.
+    /// First bound row: binary i, `e_i . z + bound_offset[i]`, has `e_i . z >= lower -
+    /// bound_offset[i]` at `bound_start + i` and `-e_i . z >= bound_offset[i] - upper` at
+    /// `bound_start + nb + i` (`e_i` a unit vector and the offset zero unless the binary
+    /// was eliminated through its one-hot row).
     pub bound_start: usize,
+    /// The constant part of each binary (see `bound_start`).
+    pub bound_offset: Vec<f64>,
     /// Every original variable as `coefficients . z + constant` (row-major, nz + 1).
     pub expand: Vec<f64>,
     /// The regularised columns (see [`RegularisedColumn`]).
@@ -164,9 +171,15 @@ impl Condensed {
     pub fn set_bounds(&mut self, lower: &[f64], upper: &[f64]) {
         let nb = lower.len();
         let s = self.bound_start;
-        self.rhs[s..s + nb].copy_from_slice(lower);
-        for (slot, hi) in self.rhs[s + nb..s + 2 * nb].iter_mut().zip(upper) {
-            *slot = -hi;
+        let (low_rows, high_rows) = self.rhs[s..s + 2 * nb].split_at_mut(nb);
+        for (((lo_slot, hi_slot), (lo, hi)), c) in low_rows
+            .iter_mut()
+            .zip(high_rows)
+            .zip(lower.iter().zip(upper))
+            .zip(&self.bound_offset)
+        {
+            *lo_slot = lo - c;
+            *hi_slot = c - hi;
         }
     }
 }
@@ -185,11 +198,14 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
             }
         }
     }
-    // Independent variables get the condensed columns, in index order.
+    // Equality rows over independent variables only (the one-hot rows of the scenario
+    // binaries) are solved for their last variable, which is substituted like a state.
+    let (eliminated_by, eliminated) = equalities_to_eliminate(problem, &state_step);
+    // The other independent variables get the condensed columns, in index order.
     let mut column: Vec<Option<usize>> = vec![None; nv];
     let mut nz = 0;
     for j in 0..nv {
-        if state_step[j].is_none() {
+        if state_step[j].is_none() && !eliminated[j] {
             column[j] = Some(nz);
             nz += 1;
         }
@@ -206,10 +222,26 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
             known[j] = true;
         }
     }
+    // coef x_t + sum others = rhs  =>  x_t = (rhs - sum others) / coef, every other a column.
+    for &(r, target) in &eliminated_by {
+        let row = &problem.eq[r];
+        let coef = row.terms.iter().find(|t| t.0 == target)?.1;
+        let e = &mut expand[target * width..(target + 1) * width];
+        e[nz] = row.rhs / coef;
+        for &(j, c) in &row.terms {
+            if j != target {
+                e[column[j]?] -= c / coef;
+            }
+        }
+        known[target] = true;
+    }
     // Each dynamics row defines its newest state; rows are taken in step order.
     let mut defining: Vec<(usize, usize)> = Vec::new(); // (step, row)
     let mut other_eq: Vec<usize> = Vec::new();
     for (r, row) in problem.eq.iter().enumerate() {
+        if eliminated_by.iter().any(|&(e, _)| e == r) {
+            continue;
+        }
         let newest = row
             .terms
             .iter()
@@ -290,9 +322,16 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
         constant += q * c * c + lin * c;
     }
     // delta (b^2 - b) on every binary and on every continuous xi_E.
-    let mut regularised: Vec<usize> = problem.binaries.clone();
+    // An eliminated binary is an affine function of regularised columns: its own
+    // regularisation is not needed for a positive definite Hessian.
+    let mut regularised: Vec<usize> = problem
+        .binaries
+        .iter()
+        .copied()
+        .filter(|&j| !eliminated[j])
+        .collect();
     regularised.extend(l.xi_big_e.iter().filter_map(|v| match v {
-        Var::Free(j) if !problem.binaries.contains(j) => Some(*j),
+        Var::Free(j) if !problem.binaries.contains(j) && !eliminated[*j] => Some(*j),
         _ => None,
     }));
     // Every regularised column takes part in the bound correction (see `RegularisedColumn`).
@@ -338,10 +377,15 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
         rhs.push(push(&row.terms, row.rhs, -1.0, out));
     }
     let bound_start = rhs.len();
+    // Binary i is `e_i . z + c_i`: `b >= lo` is `e_i . z >= lo - c_i` (a unit row unless
+    // the binary was eliminated), `-b >= -hi` is `-e_i . z >= c_i - hi`.
+    let bound_offset: Vec<f64> = problem.binaries.iter().map(|&j| expr(j)[nz]).collect();
     for sign in [1.0, -1.0] {
         for &j in &problem.binaries {
             let out = chunks.next().expect("one chunk per row");
-            out[column[j]?] = sign;
+            for (slot, x) in out.iter_mut().zip(&expr(j)[..nz]) {
+                *slot = sign * x;
+            }
             rhs.push(0.0);
         }
     }
@@ -358,9 +402,46 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
         rhs,
         n_eq,
         bound_start,
+        bound_offset,
         expand,
         regularised_columns,
     })
+}
+
+/// The equality rows `condense` substitutes away, as `(row, variable it defines)`, and
+/// a flag per variable: whether some row defines it. A row qualifies when none of its
+/// variables is a state, none is defined by an earlier row, and its last variable is not
+/// another qualifying row's variable (so every other variable of a defining row stays a
+/// column). Substitution is exact: it removes one variable and the row, and the
+/// variable's bounds become rows on the others.
+fn equalities_to_eliminate(
+    problem: &MiqpProblem,
+    state_step: &[Option<usize>],
+) -> (Vec<(usize, usize)>, Vec<bool>) {
+    let mut eliminated = vec![false; problem.n_vars];
+    // Variables some defining row depends on: they must stay columns.
+    let mut kept = vec![false; problem.n_vars];
+    let mut by = Vec::new();
+    for (r, row) in problem.eq.iter().enumerate() {
+        let Some(&(target, coef)) = row.terms.last() else {
+            continue;
+        };
+        let independent = row
+            .terms
+            .iter()
+            .all(|&(j, _)| state_step[j].is_none() && !eliminated[j]);
+        if !independent || coef == 0.0 || kept[target] {
+            continue;
+        }
+        for &(j, _) in &row.terms {
+            if j != target {
+                kept[j] = true;
+            }
+        }
+        eliminated[target] = true;
+        by.push((r, target));
+    }
+    (by, eliminated)
 }
 
 /// Removes the inequality rows that hold on the whole box of the variables.
@@ -458,6 +539,51 @@ mod tests {
         assert_eq!(kept_rhs, vec![5.0, 0.0, -2.0, 1.0, 0.0, -1.0]);
         assert_eq!(bound_start, 4);
         assert_eq!(&kept[6..8], &[1.0, 1.0]);
+    }
+
+    /// The one-hot rows are substituted away: no equality row is left, and for any
+    /// condensed point the expanded variables satisfy every equality row of the problem
+    /// and the bound rows measure each binary's distance to its node bounds.
+    #[test]
+    fn one_hot_rows_are_eliminated_exactly() {
+        let mut eliminated_somewhere = false;
+        for (seed, levels) in [(1, 3), (2, 2)] {
+            for inst in crate::corpus::corpus(seed, 12, 7, levels) {
+                let problem = crate::step::mld::build(&inst, crate::step::reach::BigM::Tight);
+                let c = condense(&problem).expect("a built problem condenses");
+                assert_eq!(c.n_eq, 0);
+                let nb = problem.binaries.len();
+                eliminated_somewhere |= c.bound_offset.iter().any(|&o| o != 0.0);
+                // A point with every coordinate off zero, and node bounds inside [0, 1].
+                let z: Vec<f64> = (0..c.nz).map(|k| 0.3 + 0.05 * k as f64).collect();
+                let lower: Vec<f64> = (0..nb)
+                    .map(|i| if i % 3 == 0 { 1.0 } else { 0.0 })
+                    .collect();
+                let upper: Vec<f64> = (0..nb)
+                    .map(|i| if i % 5 == 0 { 0.0 } else { 1.0 })
+                    .collect();
+                let x = c.expand(&z);
+                for row in &problem.eq {
+                    let lhs: f64 = row.terms.iter().map(|&(j, a)| a * x[j]).sum();
+                    assert!((lhs - row.rhs).abs() <= 1e-9 * (1.0 + row.rhs.abs()));
+                }
+                let mut c = c;
+                c.set_bounds(&lower, &upper);
+                for (i, &j) in problem.binaries.iter().enumerate() {
+                    let row = |r: usize| {
+                        let a = &c.rows[r * c.nz..(r + 1) * c.nz];
+                        a.iter().zip(&z).map(|(a, z)| a * z).sum::<f64>() - c.rhs[r]
+                    };
+                    let (low, high) = (row(c.bound_start + i), row(c.bound_start + nb + i));
+                    assert!((low - (x[j] - lower[i])).abs() <= 1e-12);
+                    assert!((high - (upper[i] - x[j])).abs() <= 1e-12);
+                }
+            }
+        }
+        assert!(
+            eliminated_somewhere,
+            "some binary is eliminated in the corpus"
+        );
     }
 
     /// A row over a column without bounds is never dropped.
