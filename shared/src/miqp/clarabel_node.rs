@@ -48,7 +48,7 @@ impl ClarabelNode {
         let mut b = Vec::new();
         let mut r = 0;
         for row in problem.eq.iter().chain(&problem.ineq) {
-            for &(j, c) in &row.terms {
+            for &(j, c) in row.terms {
                 rows.push(r);
                 cols.push(j);
                 vals.push(c);

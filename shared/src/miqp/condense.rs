@@ -224,11 +224,11 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
     }
     // coef x_t + sum others = rhs  =>  x_t = (rhs - sum others) / coef, every other a column.
     for &(r, target) in &eliminated_by {
-        let row = &problem.eq[r];
+        let row = problem.eq.row(r);
         let coef = row.terms.iter().find(|t| t.0 == target)?.1;
         let e = &mut expand[target * width..(target + 1) * width];
         e[nz] = row.rhs / coef;
-        for &(j, c) in &row.terms {
+        for &(j, c) in row.terms {
             if j != target {
                 e[column[j]?] -= c / coef;
             }
@@ -254,7 +254,7 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
     }
     defining.sort();
     for &(k, r) in &defining {
-        let row = &problem.eq[r];
+        let row = problem.eq.row(r);
         let (target, coef) = row
             .terms
             .iter()
@@ -272,7 +272,7 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
         let (before, rest) = expand.split_at_mut(target * width);
         let (e, after) = rest.split_at_mut(width);
         e[nz] = row.rhs / coef;
-        for &(j, c) in &row.terms {
+        for &(j, c) in row.terms {
             if j == target {
                 continue;
             }
@@ -368,13 +368,18 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
     let mut chunks = rows.chunks_exact_mut(nz);
     for &r in &other_eq {
         let out = chunks.next().expect("one chunk per row");
-        rhs.push(push(&problem.eq[r].terms, problem.eq[r].rhs, 1.0, out));
+        rhs.push(push(
+            problem.eq.row(r).terms,
+            problem.eq.row(r).rhs,
+            1.0,
+            out,
+        ));
     }
     let n_eq = other_eq.len();
     // terms . x <= rhs  <=>  -terms . x >= -rhs
     for row in &problem.ineq {
         let out = chunks.next().expect("one chunk per row");
-        rhs.push(push(&row.terms, row.rhs, -1.0, out));
+        rhs.push(push(row.terms, row.rhs, -1.0, out));
     }
     let bound_start = rhs.len();
     // Binary i is `e_i . z + c_i`: `b >= lo` is `e_i . z >= lo - c_i` (a unit row unless
@@ -433,7 +438,7 @@ fn equalities_to_eliminate(
         if !independent || coef == 0.0 || kept[target] {
             continue;
         }
-        for &(j, _) in &row.terms {
+        for &(j, _) in row.terms {
             if j != target {
                 kept[j] = true;
             }

@@ -59,14 +59,7 @@ pub struct Layout {
     pub w: Vec<Vec<Var>>,
 }
 
-/// One linear row `terms . x (<= or =) rhs`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Row {
-    /// (variable index, coefficient), sorted by index, no duplicates, no zeros.
-    pub terms: Vec<(usize, f64)>,
-    /// Right-hand side.
-    pub rhs: f64,
-}
+pub use super::row_list::{Row, RowIter, RowList};
 
 /// The mixed-integer QP of one step.
 #[derive(Clone, Debug, PartialEq)]
@@ -80,9 +73,9 @@ pub struct MiqpProblem {
     /// Constant part of the objective.
     pub constant: f64,
     /// Equality rows.
-    pub eq: Vec<Row>,
+    pub eq: RowList,
     /// Inequality rows.
-    pub ineq: Vec<Row>,
+    pub ineq: RowList,
     /// Indices of the variables that must be 0 or 1 (the branching candidates).
     pub binaries: Vec<usize>,
     /// Which variable is which.
@@ -104,8 +97,8 @@ struct Builder {
     quad: Vec<f64>,
     lin: Vec<f64>,
     constant: f64,
-    eq: Vec<Row>,
-    ineq: Vec<Row>,
+    eq: RowList,
+    ineq: RowList,
     contradiction: bool,
 }
 
@@ -117,58 +110,24 @@ impl Builder {
         Var::Free(self.n_vars - 1)
     }
 
-    /// `sign (terms . x) (<= or =) sign rhs` with the constants moved to the right-hand
-    /// side and the terms of one variable merged (summed in the order given), in one
-    /// allocation: a step problem has a few hundred rows, so this is most of the cost
-    /// of building one.
-    fn row(terms: &[(Var, f64)], rhs: f64, sign: f64) -> (Vec<(usize, f64)>, f64) {
-        let mut rhs = sign * rhs;
-        let mut out: Vec<(usize, f64)> = Vec::with_capacity(terms.len());
-        for &(v, c) in terms {
-            let c = sign * c;
-            match v {
-                Var::Free(i) => out.push((i, c)),
-                Var::Const(x) => rhs -= c * x,
-            }
-        }
-        // Stable: the terms of one variable keep their order, and are summed in it.
-        out.sort_by_key(|t| t.0);
-        out.dedup_by(|next, kept| {
-            let same = next.0 == kept.0;
-            if same {
-                kept.1 += next.1;
-            }
-            same
-        });
-        out.retain(|t| t.1 != 0.0);
-        (out, rhs)
-    }
-
     /// terms . x <= rhs
     fn le(&mut self, terms: &[(Var, f64)], rhs: f64) {
-        self.push_le(Self::row(terms, rhs, 1.0));
+        if let Err(rhs) = self.ineq.push(terms, rhs, 1.0) {
+            self.contradiction |= rhs < -CONSTANT_ROW_TOLERANCE;
+        }
     }
 
     /// terms . x >= rhs, kept as -terms . x <= -rhs
     fn ge(&mut self, terms: &[(Var, f64)], rhs: f64) {
-        self.push_le(Self::row(terms, rhs, -1.0));
-    }
-
-    fn push_le(&mut self, (terms, rhs): (Vec<(usize, f64)>, f64)) {
-        if terms.is_empty() {
+        if let Err(rhs) = self.ineq.push(terms, rhs, -1.0) {
             self.contradiction |= rhs < -CONSTANT_ROW_TOLERANCE;
-        } else {
-            self.ineq.push(Row { terms, rhs });
         }
     }
 
     /// terms . x = rhs
     fn eq(&mut self, terms: &[(Var, f64)], rhs: f64) {
-        let (terms, rhs) = Self::row(terms, rhs, 1.0);
-        if terms.is_empty() {
+        if let Err(rhs) = self.eq.push(terms, rhs, 1.0) {
             self.contradiction |= rhs.abs() > CONSTANT_ROW_TOLERANCE;
-        } else {
-            self.eq.push(Row { terms, rhs });
         }
     }
 
@@ -218,8 +177,8 @@ pub fn build(inst: &StepInstance, policy: BigM) -> MiqpProblem {
         quad: Vec::new(),
         lin: Vec::new(),
         constant: 0.0,
-        eq: Vec::new(),
-        ineq: Vec::new(),
+        eq: RowList::default(),
+        ineq: RowList::default(),
         contradiction: false,
     };
     let mut binaries = Vec::new();

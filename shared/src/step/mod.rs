@@ -13,6 +13,7 @@
 pub mod check;
 pub mod mld;
 pub mod reach;
+mod row_list;
 mod solution;
 
 use serde::{Deserialize, Serialize};

@@ -105,22 +105,22 @@ impl Affine {
         }
     }
 
-    /// self + s * other
-    fn axpy(&self, s: f64, other: &Affine) -> Affine {
-        Affine {
-            c: self.c + s * other.c,
-            gu: self
-                .gu
-                .iter()
-                .zip(&other.gu)
-                .map(|(a, b)| a + s * b)
-                .collect(),
-            gn: self
-                .gn
-                .iter()
-                .zip(&other.gn)
-                .map(|(a, b)| a + s * b)
-                .collect(),
+    /// self = self + s * other (in place: the recursion allocates nothing per step)
+    fn add_scaled(&mut self, s: f64, other: &Affine) {
+        self.c += s * other.c;
+        for (a, b) in self.gu.iter_mut().zip(&other.gu) {
+            *a += s * b;
+        }
+        for (a, b) in self.gn.iter_mut().zip(&other.gn) {
+            *a += s * b;
+        }
+    }
+
+    /// self = 0 + s * self
+    fn scale(&mut self, s: f64) {
+        self.c = 0.0 + s * self.c;
+        for a in self.gu.iter_mut().chain(self.gn.iter_mut()) {
+            *a = 0.0 + s * *a;
         }
     }
 
@@ -181,14 +181,16 @@ pub fn reach(inst: &StepInstance) -> Reach {
         u0,
     };
     for k in 0..n {
-        let dd_next = dd.axpy(p.ts, &dv).axpy(-p.tau * p.ts, &a);
-        let mut dv_next = dv.axpy(-p.ts, &a);
-        dv_next.c += p.ts * inst.pred_accel[k];
-        dv_next.gn[k] += 1.0;
-        let mut a_next = Affine::constant(0.0, n).axpy(1.0 - p.ts * p.f, &a);
-        a_next.gu[k] += p.ts * p.f;
-        let v_next = v.axpy(p.ts, &a);
-        (dd, dv, a, v) = (dd_next, dv_next, a_next, v_next);
+        // Every update reads the step-k values of the others: a, which all of them
+        // read, is updated last.
+        dd.add_scaled(p.ts, &dv);
+        dd.add_scaled(-p.tau * p.ts, &a);
+        v.add_scaled(p.ts, &a);
+        dv.add_scaled(-p.ts, &a);
+        dv.c += p.ts * inst.pred_accel[k];
+        dv.gn[k] += 1.0;
+        a.scale(1.0 - p.ts * p.f);
+        a.gu[k] += p.ts * p.f;
         out.dd.push(dd.range(&u, &noise));
         out.dv.push(dv.range(&u, &noise));
         out.a.push(a.range(&u, &noise).clamp_to(p.a_min, p.a_max));
