@@ -174,20 +174,29 @@ pub fn build(inst: &StepInstance, policy: BigM) -> MiqpProblem {
     let logic = logic_bounds(inst, &reach, policy);
     let mut b = Builder {
         n_vars: 0,
-        quad: Vec::new(),
-        lin: Vec::new(),
+        // Inputs, states, emergency flags and scenario binaries: one per step each.
+        quad: Vec::with_capacity(n * (8 + inst.levels.iter().map(Vec::len).max().unwrap_or(0))),
+        lin: Vec::with_capacity(n * (8 + inst.levels.iter().map(Vec::len).max().unwrap_or(0))),
         constant: 0.0,
-        eq: RowList::default(),
-        ineq: RowList::default(),
+        // About 5 rows of 4 terms per step for the dynamics and one-hot rows, 16 of 2-3
+        // terms for the bounds and the emergency logic.
+        eq: RowList::with_capacity(5 * n, 20 * n),
+        ineq: RowList::with_capacity(16 * n + 4, 48 * n + 16),
         contradiction: false,
     };
     let mut binaries = Vec::new();
 
     let u: Vec<Var> = (0..n).map(|_| b.var()).collect();
-    let mut dd = vec![Var::Const(inst.x0[0])];
-    let mut dv = vec![Var::Const(inst.x0[1])];
-    let mut a = vec![Var::Const(inst.x0[2])];
-    let mut v = vec![Var::Const(inst.v0)];
+    // Sized once: grown from one element, each would reallocate three times.
+    let start = |first: Var| {
+        let mut vars = Vec::with_capacity(n + 1);
+        vars.push(first);
+        vars
+    };
+    let mut dd = start(Var::Const(inst.x0[0]));
+    let mut dv = start(Var::Const(inst.x0[1]));
+    let mut a = start(Var::Const(inst.x0[2]));
+    let mut v = start(Var::Const(inst.v0));
     for _ in 0..n {
         dd.push(b.var());
         dv.push(b.var());
@@ -198,9 +207,9 @@ pub fn build(inst: &StepInstance, policy: BigM) -> MiqpProblem {
     // Emergency binaries: step 0 from the measurement, later steps free unless decided.
     let (e0, v0, big_e0) = inst.measured_modes();
     let bit = |x: bool| Var::Const(f64::from(u8::from(x)));
-    let mut xi_e = vec![bit(e0)];
-    let mut xi_v = vec![bit(v0)];
-    let mut xi_big_e = vec![bit(big_e0)];
+    let mut xi_e = start(bit(e0));
+    let mut xi_v = start(bit(v0));
+    let mut xi_big_e = start(bit(big_e0));
     for k in 1..n {
         if !inst.emergency_enabled {
             xi_e.push(Var::Const(0.0));
@@ -249,6 +258,7 @@ pub fn build(inst: &StepInstance, policy: BigM) -> MiqpProblem {
     }
 
     // Dynamics.
+    let mut row = Vec::new();
     for k in 0..n {
         b.eq(
             &[
@@ -259,7 +269,8 @@ pub fn build(inst: &StepInstance, policy: BigM) -> MiqpProblem {
             ],
             0.0,
         );
-        let mut row = vec![(dv[k + 1], 1.0), (dv[k], -1.0), (a[k], p.ts)];
+        row.clear();
+        row.extend_from_slice(&[(dv[k + 1], 1.0), (dv[k], -1.0), (a[k], p.ts)]);
         row.extend(w[k].iter().zip(&inst.levels[k]).map(|(&wj, &nj)| (wj, -nj)));
         b.eq(&row, p.ts * inst.pred_accel[k]);
         b.eq(
@@ -343,8 +354,9 @@ pub fn build(inst: &StepInstance, policy: BigM) -> MiqpProblem {
     // One-hot scenarios and the chance constraint.
     let mut chance = Vec::new();
     for k in 0..n {
-        let ones: Vec<(Var, f64)> = w[k].iter().map(|&wj| (wj, 1.0)).collect();
-        b.eq(&ones, 1.0);
+        row.clear();
+        row.extend(w[k].iter().map(|&wj| (wj, 1.0)));
+        b.eq(&row, 1.0);
         for (&wj, &pj) in w[k].iter().zip(&inst.probs[k]) {
             chance.push((wj, pj.ln()));
         }

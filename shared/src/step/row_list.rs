@@ -25,6 +25,15 @@ pub struct RowList {
 }
 
 impl RowList {
+    /// An empty list with room for `rows` rows of `terms` terms in all.
+    pub fn with_capacity(rows: usize, terms: usize) -> Self {
+        Self {
+            terms: Vec::with_capacity(terms),
+            end: Vec::with_capacity(rows),
+            rhs: Vec::with_capacity(rows),
+        }
+    }
+
     /// Number of rows.
     pub fn len(&self) -> usize {
         self.rhs.len()

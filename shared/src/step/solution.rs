@@ -45,10 +45,14 @@ impl StepSolution {
     ) -> Self {
         let p = &inst.params;
         let n = p.horizon;
-        let mut dd = vec![inst.x0[0]];
-        let mut dv = vec![inst.x0[1]];
-        let mut a = vec![inst.x0[2]];
-        let mut v = vec![inst.v0];
+        // Sized once: a trajectory grown from one element reallocates three times.
+        let start = |x: f64| {
+            let mut states = Vec::with_capacity(n + 1);
+            states.push(x);
+            states
+        };
+        let (mut dd, mut dv) = (start(inst.x0[0]), start(inst.x0[1]));
+        let (mut a, mut v) = (start(inst.x0[2]), start(inst.v0));
         let mut objective = 0.0;
         for k in 0..n {
             let noise = inst.levels[k][level[k]];
