@@ -300,7 +300,9 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
     let mut constant = problem.constant;
     // Only the non-zero coefficients of each expression take part (they are few for
     // most variables); the sums run in the same order as a dense loop would.
-    let mut support: Vec<usize> = Vec::with_capacity(nz);
+    // Gathered without a branch per entry: every index is written at the cursor, which
+    // advances past the non-zeros only (one slot beyond them is enough).
+    let mut support = vec![0; nz + 1];
     for j in 0..nv {
         let (q, lin) = (problem.quad[j], problem.lin[j]);
         if q == 0.0 && lin == 0.0 {
@@ -308,13 +310,17 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
         }
         let e = expr(j);
         let c = e[nz];
-        support.clear();
-        support.extend((0..nz).filter(|&a| e[a] != 0.0));
-        for &a in &support {
+        let mut count = 0;
+        for (a, &x) in e[..nz].iter().enumerate() {
+            support[count] = a;
+            count += usize::from(x != 0.0);
+        }
+        let support = &support[..count];
+        for &a in support {
             g[a] += 2.0 * q * c * e[a] + lin * e[a];
             if q != 0.0 {
                 let row = &mut h[a * nz..(a + 1) * nz];
-                for &b in &support {
+                for &b in support {
                     row[b] += 2.0 * q * e[a] * e[b];
                 }
             }
@@ -473,47 +479,47 @@ fn drop_redundant_rows(
         lo[c.column] = 0.0;
         hi[c.column] = 1.0;
     }
-    let single = |row: &[f64]| {
-        let mut nonzeros = row.iter().enumerate().filter(|(_, v)| **v != 0.0);
-        match (nonzeros.next(), nonzeros.next()) {
-            (Some((k, &a)), None) => Some((k, a)),
-            _ => None,
-        }
-    };
+    // Counted without a branch per entry (the zero pattern is irregular).
+    let nonzeros = |row: &[f64]| row.iter().map(|v| usize::from(*v != 0.0)).sum::<usize>();
     for (row, &r) in rows.chunks_exact(nz).zip(&rhs).take(bound_start).skip(n_eq) {
-        if let Some((k, a)) = single(row) {
-            // a z_k >= r
-            if a > 0.0 {
-                lo[k] = lo[k].max(r / a);
-            } else {
-                hi[k] = hi[k].min(r / a);
-            }
+        if nonzeros(row) != 1 {
+            continue;
+        }
+        let k = row.iter().position(|v| *v != 0.0).expect("one non-zero");
+        // a z_k >= r
+        let a = row[k];
+        if a > 0.0 {
+            lo[k] = lo[k].max(r / a);
+        } else {
+            hi[k] = hi[k].min(r / a);
         }
     }
     let holds_on_box = |row: &[f64], r: f64| {
         let mut least = 0.0;
         for ((&a, &l), &h) in row.iter().zip(&lo).zip(&hi) {
-            if a > 0.0 {
-                least += a * l;
-            } else if a < 0.0 {
-                least += a * h;
-            }
+            // Selects, not branches: a zero entry adds zero (whatever its bound).
+            let bound = if a > 0.0 { l } else { h };
+            least += if a != 0.0 { a * bound } else { 0.0 };
         }
-        // An infinite bound makes `least` -inf (or NaN): the row is kept.
-        least >= r && single(row).is_none()
+        // An infinite bound makes `least` -inf: the row is kept.
+        least >= r && nonzeros(row) > 1
     };
-    let mut kept_rows = Vec::with_capacity(rows.len());
-    let mut kept_rhs = Vec::with_capacity(rhs.len());
-    let mut new_bound_start = bound_start;
-    for (i, (row, &r)) in rows.chunks_exact(nz).zip(&rhs).enumerate() {
-        if i >= n_eq && i < bound_start && holds_on_box(row, r) {
-            new_bound_start -= 1;
+    // Compacted in place: row `i` moves to slot `kept` (never after it).
+    let (mut rows, mut rhs) = (rows, rhs);
+    let mut kept = 0;
+    for i in 0..rhs.len() {
+        let r = rhs[i];
+        if i >= n_eq && i < bound_start && holds_on_box(&rows[i * nz..(i + 1) * nz], r) {
             continue;
         }
-        kept_rows.extend_from_slice(row);
-        kept_rhs.push(r);
+        rows.copy_within(i * nz..(i + 1) * nz, kept * nz);
+        rhs[kept] = r;
+        kept += 1;
     }
-    (kept_rows, kept_rhs, new_bound_start)
+    let dropped = rhs.len() - kept;
+    rows.truncate(kept * nz);
+    rhs.truncate(kept);
+    (rows, rhs, bound_start - dropped)
 }
 
 #[cfg(test)]
