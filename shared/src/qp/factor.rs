@@ -68,20 +68,27 @@ pub(crate) fn cholesky_inverse(h: &[f64], n: usize) -> Result<Vec<f64>, Cholesky
             }
         }
     }
-    // Invert the lower triangle column by column: L X = I. Row i of L is zero left of
-    // `first[i]`, so the sum runs from there.
+    // Invert the lower triangle row by row: L X = I, X lower triangular, so
+    // `X_i = (e_i - sum_k L_ik X_k) / L_ii` over the rows k < i of X, from `first[i]`
+    // (row i of L is zero left of it). Each entry's sum runs over k in increasing
+    // order, as an entry-by-entry loop would; as row updates the products are
+    // independent across the entries of a row (they vectorise) and the loads are
+    // contiguous. Row k of X is zero right of k, so only its first k + 1 entries take
+    // part.
     let mut inv = vec![0.0; n * n];
-    for c in 0..n {
-        for i in c..n {
-            let from = c.max(first[i]);
-            if i > c && from == i {
-                continue; // an empty sum: the entry stays zero
+    for i in 0..n {
+        let (done, rest) = inv.split_at_mut(i * n);
+        let row = &mut rest[..=i];
+        row[i] = 1.0;
+        for k in first[i]..i {
+            let lik = l[i * n + k];
+            for (x, y) in row[..=k].iter_mut().zip(&done[k * n..=k * n + k]) {
+                *x -= lik * y;
             }
-            let mut s = if i == c { 1.0 } else { 0.0 };
-            for k in from..i {
-                s -= l[i * n + k] * inv[k * n + c];
-            }
-            inv[i * n + c] = s / l[i * n + i];
+        }
+        let pivot = l[i * n + i];
+        for x in row.iter_mut() {
+            *x /= pivot;
         }
     }
     if inv.iter().any(|v| !v.is_finite()) {
@@ -479,6 +486,38 @@ mod tests {
             cholesky_inverse(&bad, n),
             Err(CholeskyError::NotPositiveDefinite)
         );
+    }
+
+    /// A Hessian like a condensed step problem's: some columns hold only their diagonal
+    /// (the envelope skips them), others couple to everything before them.
+    #[test]
+    fn cholesky_inverse_inverts_a_matrix_with_an_envelope() {
+        let n = 9;
+        let dense = spd(n);
+        let mut h = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                let coupled = (i % 3 != 1 && j % 3 != 1) || i == j;
+                h[i * n + j] = if coupled { dense[i * n + j] } else { 0.0 };
+            }
+        }
+        let inv = cholesky_inverse(&h, n).unwrap();
+        for i in 0..n {
+            for j in 0..n {
+                // (X' X)_ij with X = L^{-1}; H (X' X) = I.
+                let s: f64 = (0..n)
+                    .map(|k| {
+                        let hinv_kj: f64 = (0..n).map(|l| inv[l * n + k] * inv[l * n + j]).sum();
+                        h[i * n + k] * hinv_kj
+                    })
+                    .sum();
+                let want = if i == j { 1.0 } else { 0.0 };
+                assert!((s - want).abs() < 1e-12, "[{i},{j}] = {s}");
+                if j > i {
+                    assert_eq!(inv[i * n + j], 0.0, "X is lower triangular");
+                }
+            }
+        }
     }
 
     #[test]
