@@ -161,10 +161,21 @@ impl Condensed {
 
     /// The original variables of the condensed point `z`.
     pub fn expand(&self, z: &[f64]) -> Vec<f64> {
-        self.expand
-            .chunks_exact(self.nz + 1)
-            .map(|e| e[..self.nz].iter().zip(z).map(|(c, x)| c * x).sum::<f64>() + e[self.nz])
-            .collect()
+        let width = self.nz + 1;
+        // Column by column: each variable's sum runs over k in order (the same bits as
+        // one dot product per variable, which starts from -0.0 like `Iterator::sum`), but
+        // the sums of different variables are independent, so they do not wait on each
+        // other's additions.
+        let mut x = vec![-0.0; self.expand.len() / width];
+        for (k, &zk) in z.iter().enumerate().take(self.nz) {
+            for (xj, e) in x.iter_mut().zip(self.expand.chunks_exact(width)) {
+                *xj += e[k] * zk;
+            }
+        }
+        for (xj, e) in x.iter_mut().zip(self.expand.chunks_exact(width)) {
+            *xj += e[self.nz];
+        }
+        x
     }
 
     /// Writes the binaries' bounds into the right-hand side.
@@ -595,6 +606,26 @@ mod tests {
             eliminated_somewhere,
             "some binary is eliminated in the corpus"
         );
+    }
+
+    /// The expansion gives the bits of one dot product per variable.
+    #[test]
+    fn expansion_is_one_dot_product_per_variable() {
+        let inst = &crate::corpus::corpus(3, 4, 7, 3)[3];
+        let c = condense(&crate::step::mld::build(
+            inst,
+            crate::step::reach::BigM::Tight,
+        ))
+        .expect("a built problem condenses");
+        let z: Vec<f64> = (0..c.nz).map(|k| (k as f64 * 0.37).sin()).collect();
+        let by_dot: Vec<u64> = c
+            .expand
+            .chunks_exact(c.nz + 1)
+            .map(|e| e[..c.nz].iter().zip(&z).map(|(a, x)| a * x).sum::<f64>() + e[c.nz])
+            .map(f64::to_bits)
+            .collect();
+        let got: Vec<u64> = c.expand(&z).into_iter().map(f64::to_bits).collect();
+        assert_eq!(got, by_dot);
     }
 
     /// A row over a column without bounds is never dropped.

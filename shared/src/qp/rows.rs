@@ -73,7 +73,11 @@ impl Rows {
             .iter()
             .map(|&v| if v > 0.0 { 1.0 / v } else { 0.0 })
             .collect();
-        let (mut unit, mut multi, mut full) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut unit, mut multi, mut full) = (
+            Vec::with_capacity(m),
+            Vec::with_capacity(m),
+            Vec::with_capacity(m),
+        );
         for i in 0..m {
             let (s, e) = (start[i], start[i + 1]);
             if e == s + 1 {
@@ -173,6 +177,24 @@ impl Rows {
         }
         for &i in &self.multi {
             out[i] = self.dot(i, z) - b[i];
+        }
+    }
+
+    multiversion! {
+        /// `out_i = a_i' z` for every row, each exactly as [`Rows::dot`] computes it
+        /// (the AVX copy of the dense rows' product is the same operations, lane for
+        /// lane).
+        pub(crate) fn products / products_avx = products_impl(&self, z: &[f64], out: &mut [f64])
+    }
+
+    #[inline(always)]
+    fn products_impl<const AVX: bool>(&self, z: &[f64], out: &mut [f64]) {
+        for (i, slot) in out.iter_mut().enumerate() {
+            *slot = if self.sparse[i] {
+                self.dot(i, z)
+            } else {
+                dot_with::<AVX>(self.dense_row(i), z)
+            };
         }
     }
 
@@ -315,6 +337,13 @@ mod tests {
             // SAFETY: AVX was detected above.
             unsafe { rows.residuals_avx(&z, &b, &mut o2, &mut s) };
             assert_eq!(bits(&o1), bits(&o2));
+            let (mut p1, mut p2) = (vec![0.0; m], vec![0.0; m]);
+            rows.products_impl::<false>(&z, &mut p1);
+            // SAFETY: AVX was detected above.
+            unsafe { rows.products_avx(&z, &mut p2) };
+            let by_row: Vec<f64> = (0..m).map(|i| rows.dot(i, &z)).collect();
+            assert_eq!(bits(&p1), bits(&by_row));
+            assert_eq!(bits(&p2), bits(&by_row));
             let j: Vec<f64> = (0..n * n)
                 .map(|k| ((k * 7 % 19) as f64 - 9.0) / 7.0)
                 .collect();

@@ -135,9 +135,7 @@ fn unconstrained_minimiser(
     if z0.iter().any(|v| !v.is_finite()) {
         return Err(QpSetupError::NonFinite);
     }
-    for (i, slot) in az0.iter_mut().enumerate() {
-        *slot = rows.dot(i, z0);
-    }
+    rows.products(z0, az0);
     Ok(z0.iter().fold(0.0_f64, |s, v| s.max(v.abs())))
 }
 

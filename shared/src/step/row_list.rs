@@ -72,8 +72,11 @@ impl RowList {
                 Var::Const(x) => rhs -= c * x,
             }
         }
-        // Stable: the terms of one variable keep their order, and are summed in it.
-        self.terms[first..].sort_by_key(|t| t.0);
+        // Stable: the terms of one variable keep their order, and are summed in it. Most
+        // rows come in index order already; checking is cheaper than sorting them.
+        if !self.terms[first..].is_sorted_by_key(|t| t.0) {
+            self.terms[first..].sort_by_key(|t| t.0);
+        }
         let mut kept = first;
         for k in first..self.terms.len() {
             let t = self.terms[k];
