@@ -491,36 +491,57 @@ fn drop_redundant_rows(
         hi[c.column] = 1.0;
     }
     // Counted without a branch per entry (the zero pattern is irregular).
-    let nonzeros = |row: &[f64]| row.iter().map(|v| usize::from(*v != 0.0)).sum::<usize>();
-    for (row, &r) in rows.chunks_exact(nz).zip(&rhs).take(bound_start).skip(n_eq) {
-        if nonzeros(row) != 1 {
+    let nonzeros: Vec<usize> = (n_eq..bound_start)
+        .map(|i| {
+            let row = &rows[i * nz..(i + 1) * nz];
+            row.iter().map(|v| usize::from(*v != 0.0)).sum()
+        })
+        .collect();
+    for (i, &count) in (n_eq..bound_start).zip(&nonzeros) {
+        if count != 1 {
             continue;
         }
+        let row = &rows[i * nz..(i + 1) * nz];
         let k = row.iter().position(|v| *v != 0.0).expect("one non-zero");
         // a z_k >= r
-        let a = row[k];
+        let (a, r) = (row[k], rhs[i]);
         if a > 0.0 {
             lo[k] = lo[k].max(r / a);
         } else {
             hi[k] = hi[k].min(r / a);
         }
     }
-    let holds_on_box = |row: &[f64], r: f64| {
-        let mut least = 0.0;
-        for ((&a, &l), &h) in row.iter().zip(&lo).zip(&hi) {
-            // Selects, not branches: a zero entry adds zero (whatever its bound).
-            let bound = if a > 0.0 { l } else { h };
-            least += if a != 0.0 { a * bound } else { 0.0 };
+    // min over the box of a'z, summed over k in order from 0. Infinite bounds are
+    // clamped to the largest finite value, so a zero entry adds a zero (never 0 * inf)
+    // and selects need no test for zero; a row with a non-zero entry on such a bound
+    // still gets a sum far below any right-hand side, and is kept.
+    let lo: Vec<f64> = lo.iter().map(|v| v.max(-f64::MAX)).collect();
+    let hi: Vec<f64> = hi.iter().map(|v| v.min(f64::MAX)).collect();
+    let several: Vec<usize> = (n_eq..bound_start)
+        .zip(&nonzeros)
+        .filter_map(|(i, &count)| (count > 1).then_some(i))
+        .collect();
+    let mut redundant = vec![false; bound_start];
+    // Four rows at a time: four independent chains of additions instead of one.
+    for group in several.chunks(4) {
+        let mut least = [0.0; 4];
+        for k in 0..nz {
+            let (l, h) = (lo[k], hi[k]);
+            for (sum, &i) in least.iter_mut().zip(group) {
+                let a = rows[i * nz + k];
+                *sum += a * if a > 0.0 { l } else { h };
+            }
         }
-        // An infinite bound makes `least` -inf: the row is kept.
-        least >= r && nonzeros(row) > 1
-    };
+        for (sum, &i) in least.iter().zip(group) {
+            redundant[i] = *sum >= rhs[i];
+        }
+    }
     // Compacted in place: row `i` moves to slot `kept` (never after it).
     let (mut rows, mut rhs) = (rows, rhs);
     let mut kept = 0;
     for i in 0..rhs.len() {
         let r = rhs[i];
-        if i >= n_eq && i < bound_start && holds_on_box(&rows[i * nz..(i + 1) * nz], r) {
+        if i < bound_start && redundant[i] {
             continue;
         }
         rows.copy_within(i * nz..(i + 1) * nz, kept * nz);
