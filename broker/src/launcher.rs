@@ -234,7 +234,7 @@ pub fn launch(options: &LaunchOptions, terminate: Arc<AtomicBool>) -> LaunchOutc
             if (recent[i].len() as u32) < runtime.max_restarts {
                 recent[i].push(now);
                 eprintln!("platoon run: {} exited with {status}; restarting", v.name);
-                pending.push((i, Instant::now() + backoff));
+                pending.push((i, now + backoff));
             } else if failure.is_none() {
                 failure = Some(format!(
                     "{} exited with {status}: {} restarts within {} s, no more",

@@ -9,7 +9,6 @@ pub mod clock;
 pub mod input;
 pub mod launcher;
 pub mod leftovers;
-
 pub mod plan;
 pub mod report;
 pub mod signals;

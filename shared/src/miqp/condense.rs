@@ -22,7 +22,7 @@
 //! measured: fewer nodes, slower nodes, a net loss.
 
 use super::MiqpProblem;
-use crate::step::mld::Var;
+use crate::step::mld::{Row, Var};
 
 /// Weight of the regularisation `delta (b^2 - b)` on every binary.
 pub const BINARY_REGULARISATION: f64 = 1e-4;
@@ -233,17 +233,11 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
             known[j] = true;
         }
     }
-    // coef x_t + sum others = rhs  =>  x_t = (rhs - sum others) / coef, every other a column.
+    // The eliminated variables first: every other variable of their rows is a column.
     for &(r, target) in &eliminated_by {
         let row = problem.eq.row(r);
         let coef = row.terms.iter().find(|t| t.0 == target)?.1;
-        let e = &mut expand[target * width..(target + 1) * width];
-        e[nz] = row.rhs / coef;
-        for &(j, c) in row.terms {
-            if j != target {
-                e[column[j]?] -= c / coef;
-            }
-        }
+        substitute(&mut expand, width, row, target, coef);
         known[target] = true;
     }
     // Each dynamics row defines its newest state; rows are taken in step order.
@@ -274,30 +268,10 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
         if known[target] || coef == 0.0 {
             return None;
         }
-        // coef x_target + sum others = rhs  =>  x_target = (rhs - sum others) / coef.
-        // The target's own row of `expand` is still all zero (it is not known yet), so
-        // it is accumulated in place.
         if row.terms.iter().any(|&(j, _)| j != target && !known[j]) {
             return None;
         }
-        let (before, rest) = expand.split_at_mut(target * width);
-        let (e, after) = rest.split_at_mut(width);
-        e[nz] = row.rhs / coef;
-        for &(j, c) in row.terms {
-            if j == target {
-                continue;
-            }
-            let source = if j < target {
-                &before[j * width..(j + 1) * width]
-            } else {
-                let o = (j - target - 1) * width;
-                &after[o..o + width]
-            };
-            let factor = c / coef;
-            for (slot, x) in e.iter_mut().zip(source) {
-                *slot -= factor * x;
-            }
-        }
+        substitute(&mut expand, width, row, target, coef);
         known[target] = true;
     }
     if known.iter().any(|k| !k) {
@@ -385,12 +359,8 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
     let mut chunks = rows.chunks_exact_mut(nz);
     for &r in &other_eq {
         let out = chunks.next().expect("one chunk per row");
-        rhs.push(push(
-            problem.eq.row(r).terms,
-            problem.eq.row(r).rhs,
-            1.0,
-            out,
-        ));
+        let row = problem.eq.row(r);
+        rhs.push(push(row.terms, row.rhs, 1.0, out));
     }
     let n_eq = other_eq.len();
     // terms . x <= rhs  <=>  -terms . x >= -rhs
@@ -428,6 +398,31 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
         expand,
         regularised_columns,
     })
+}
+
+/// Writes `target`'s expression from its defining row, `coef x_target + sum others =
+/// rhs`, as `x_target = (rhs - sum others) / coef` over the others' expressions (all
+/// known). The target's own row of `expand` is still all zero (it is not known yet), so
+/// it is accumulated in place.
+fn substitute(expand: &mut [f64], width: usize, row: Row<'_>, target: usize, coef: f64) {
+    let (before, rest) = expand.split_at_mut(target * width);
+    let (e, after) = rest.split_at_mut(width);
+    e[width - 1] = row.rhs / coef;
+    for &(j, c) in row.terms {
+        if j == target {
+            continue;
+        }
+        let source = if j < target {
+            &before[j * width..(j + 1) * width]
+        } else {
+            let o = (j - target - 1) * width;
+            &after[o..o + width]
+        };
+        let factor = c / coef;
+        for (slot, x) in e.iter_mut().zip(source) {
+            *slot -= factor * x;
+        }
+    }
 }
 
 /// The equality rows `condense` substitutes away, as `(row, variable it defines)`, and

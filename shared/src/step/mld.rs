@@ -112,14 +112,17 @@ impl Builder {
 
     /// terms . x <= rhs
     fn le(&mut self, terms: &[(Var, f64)], rhs: f64) {
-        if let Err(rhs) = self.ineq.push(terms, rhs, 1.0) {
-            self.contradiction |= rhs < -CONSTANT_ROW_TOLERANCE;
-        }
+        self.inequality(terms, rhs, 1.0);
     }
 
     /// terms . x >= rhs, kept as -terms . x <= -rhs
     fn ge(&mut self, terms: &[(Var, f64)], rhs: f64) {
-        if let Err(rhs) = self.ineq.push(terms, rhs, -1.0) {
+        self.inequality(terms, rhs, -1.0);
+    }
+
+    /// sign (terms . x) <= sign rhs; a row on constants alone is checked here.
+    fn inequality(&mut self, terms: &[(Var, f64)], rhs: f64, sign: f64) {
+        if let Err(rhs) = self.ineq.push(terms, rhs, sign) {
             self.contradiction |= rhs < -CONSTANT_ROW_TOLERANCE;
         }
     }
@@ -172,11 +175,12 @@ pub fn build(inst: &StepInstance, policy: BigM) -> MiqpProblem {
     let n = p.horizon;
     let reach = reach(inst);
     let logic = logic_bounds(inst, &reach, policy);
+    // Inputs, states, emergency flags and scenario binaries: one per step each.
+    let vars = n * (8 + inst.levels.iter().map(Vec::len).max().unwrap_or(0));
     let mut b = Builder {
         n_vars: 0,
-        // Inputs, states, emergency flags and scenario binaries: one per step each.
-        quad: Vec::with_capacity(n * (8 + inst.levels.iter().map(Vec::len).max().unwrap_or(0))),
-        lin: Vec::with_capacity(n * (8 + inst.levels.iter().map(Vec::len).max().unwrap_or(0))),
+        quad: Vec::with_capacity(vars),
+        lin: Vec::with_capacity(vars),
         constant: 0.0,
         // About 5 rows of 4 terms per step for the dynamics and one-hot rows, 16 of 2-3
         // terms for the bounds and the emergency logic.
