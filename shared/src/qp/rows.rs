@@ -24,6 +24,13 @@ pub(crate) struct Rows {
     unit: Vec<(usize, usize, f64)>,
     /// Other sparse rows (zero rows included).
     multi: Vec<usize>,
+    /// The `multi` rows padded to `multi_width` entries each (column, value), in column
+    /// order; a padding entry repeats the row's last column with the value zero (or
+    /// column 0 for a zero row). Their products then run without a per-row loop of
+    /// unknown length; a padding term adds a zero, which changes at most the sign of
+    /// a zero sum.
+    multi_terms: Vec<(usize, f64)>,
+    multi_width: usize,
     /// Dense rows.
     full: Vec<usize>,
     /// The dense rows transposed: column `k` (contiguous, `full.len()` long) holds
@@ -88,6 +95,18 @@ impl Rows {
                 full.push(i);
             }
         }
+        let multi_width = multi
+            .iter()
+            .map(|&i| start[i + 1] - start[i])
+            .max()
+            .unwrap_or(0);
+        let mut multi_terms = Vec::with_capacity(multi.len() * multi_width);
+        for &i in &multi {
+            let (s, e) = (start[i], start[i + 1]);
+            multi_terms.extend(idx[s..e].iter().copied().zip(val[s..e].iter().copied()));
+            let pad = idx[s..e].last().copied().unwrap_or(0);
+            multi_terms.extend(std::iter::repeat_n((pad, 0.0), multi_width - (e - s)));
+        }
         let nf = full.len();
         let mut full_t = vec![0.0; n * nf];
         for (r, &i) in full.iter().enumerate() {
@@ -106,6 +125,8 @@ impl Rows {
             inv_norm,
             unit,
             multi,
+            multi_terms,
+            multi_width,
             full,
             full_t,
         }
@@ -132,8 +153,13 @@ impl Rows {
         out: &mut [f64],
         scratch: &mut [f64],
     ) {
+        let m = self.norm.len();
+        assert!(z.len() >= self.n && b.len() >= m && out.len() >= m);
         for &(i, k, v) in &self.unit {
-            out[i] = v * z[k] - b[i];
+            // SAFETY: `new` stores only row indices below m and column indices below n,
+            // and the lengths were checked above (this loop runs once per iteration of
+            // the active-set method over most rows: the checks cost more than the work).
+            unsafe { *out.get_unchecked_mut(i) = v * *z.get_unchecked(k) - *b.get_unchecked(i) };
         }
         let nf = self.full.len();
         if nf > 0 {
@@ -175,8 +201,18 @@ impl Rows {
                 out[i] = v - b[i];
             }
         }
-        for &i in &self.multi {
-            out[i] = self.dot(i, z) - b[i];
+        if self.multi_width > 0 {
+            for (&i, terms) in self
+                .multi
+                .iter()
+                .zip(self.multi_terms.chunks_exact(self.multi_width))
+            {
+                // SAFETY: as for the unit rows (padding repeats a stored column).
+                let sum = terms
+                    .iter()
+                    .fold(-0.0, |s, &(k, v)| s + v * unsafe { *z.get_unchecked(k) });
+                unsafe { *out.get_unchecked_mut(i) = sum - *b.get_unchecked(i) };
+            }
         }
     }
 
