@@ -472,6 +472,12 @@ fn equalities_to_eliminate(
 /// halves the dense rows, whose residuals the active-set solver evaluates at every
 /// iteration. The box is read off the rows with one non-zero (before the binaries'
 /// bound rows); equality rows and the binaries' bound rows are kept as they are.
+///
+/// Of the rows with one non-zero only the tightest per column and direction is kept
+/// (the first of equal ones); the others, and those on a binary that [0, 1] already
+/// implies, are the box's weaker copies. After condensation most of them act on one
+/// column (every limit of the first step's state is a limit on the first input), so
+/// this drops about a fifth of all rows.
 fn drop_redundant_rows(
     rows: Vec<f64>,
     rhs: Vec<f64>,
@@ -492,19 +498,33 @@ fn drop_redundant_rows(
             row.iter().map(|v| usize::from(*v != 0.0)).sum()
         })
         .collect();
+    // The row that sets each column's bound (None: the box of a binary, or no bound).
+    let (mut lo_row, mut hi_row) = (vec![None; nz], vec![None; nz]);
+    let mut unit_rows = Vec::with_capacity(bound_start - n_eq);
     for (i, &count) in (n_eq..bound_start).zip(&nonzeros) {
         if count != 1 {
             continue;
         }
+        unit_rows.push(i);
         let row = &rows[i * nz..(i + 1) * nz];
         let k = row.iter().position(|v| *v != 0.0).expect("one non-zero");
         // a z_k >= r
         let (a, r) = (row[k], rhs[i]);
+        let limit = r / a;
         if a > 0.0 {
-            lo[k] = lo[k].max(r / a);
-        } else {
-            hi[k] = hi[k].min(r / a);
+            if limit > lo[k] {
+                (lo[k], lo_row[k]) = (limit, Some(i));
+            }
+        } else if limit < hi[k] {
+            (hi[k], hi_row[k]) = (limit, Some(i));
         }
+    }
+    let mut redundant = vec![false; bound_start];
+    for &i in &unit_rows {
+        redundant[i] = true;
+    }
+    for &i in lo_row.iter().chain(&hi_row).flatten() {
+        redundant[i] = false;
     }
     // min over the box of a'z, summed over k in order from 0. Infinite bounds are
     // clamped to the largest finite value, so a zero entry adds a zero (never 0 * inf)
@@ -516,7 +536,6 @@ fn drop_redundant_rows(
         .zip(&nonzeros)
         .filter_map(|(i, &count)| (count > 1).then_some(i))
         .collect();
-    let mut redundant = vec![false; bound_start];
     // Four rows at a time: four independent chains of additions instead of one.
     for group in several.chunks(4) {
         let mut least = [0.0; 4];
@@ -577,6 +596,36 @@ mod tests {
         assert_eq!(kept_rhs, vec![5.0, 0.0, -2.0, 1.0, 0.0, -1.0]);
         assert_eq!(bound_start, 4);
         assert_eq!(&kept[6..8], &[1.0, 1.0]);
+    }
+
+    /// Of the rows with one non-zero, only the tightest per column and direction stays
+    /// (the first of equal ones), and none that the box of a binary implies.
+    #[test]
+    fn weaker_copies_of_a_bound_are_dropped() {
+        let rows = vec![
+            1.0, 0.0, // x >= 0: weaker than the next, goes
+            2.0, 0.0, // x >= 0.5: kept
+            1.0, 0.0, // x >= 0.5 again: goes (the first of equal ones stays)
+            -1.0, 0.0, // x <= 2: kept
+            -0.5, 0.0, // x <= 3: goes
+            0.0, 1.0, // b >= -1: implied by b in [0, 1], goes
+            0.0, -2.0, // b <= 0.5: kept
+            1.0, 1.0, // x + b >= 1: kept (x + b >= 0.5 on the box)
+            0.0, 1.0, // bound row b >= 0
+            0.0, -1.0, // bound row -b >= -1
+        ];
+        let rhs = vec![0.0, 1.0, 0.5, -2.0, -1.5, -1.0, -1.0, 1.0, 0.0, -1.0];
+        let regularised = [RegularisedColumn {
+            column: 1,
+            binary: Some(0),
+        }];
+        let (kept, kept_rhs, bound_start) = drop_redundant_rows(rows, rhs, 2, 0, 8, &regularised);
+        assert_eq!(kept_rhs, vec![1.0, -2.0, -1.0, 1.0, 0.0, -1.0]);
+        assert_eq!(bound_start, 4);
+        assert_eq!(
+            kept,
+            vec![2.0, 0.0, -1.0, 0.0, 0.0, -2.0, 1.0, 1.0, 0.0, 1.0, 0.0, -1.0]
+        );
     }
 
     /// The one-hot rows are substituted away: no equality row is left, and for any
