@@ -95,9 +95,10 @@ impl Rows {
                 full.push(i);
             }
         }
+        // At least one entry per row, so that zero rows get their residual `-b_i` too.
         let multi_width = multi
             .iter()
-            .map(|&i| start[i + 1] - start[i])
+            .map(|&i| (start[i + 1] - start[i]).max(1))
             .max()
             .unwrap_or(0);
         let mut multi_terms = Vec::with_capacity(multi.len() * multi_width);
@@ -201,18 +202,42 @@ impl Rows {
                 out[i] = v - b[i];
             }
         }
-        if self.multi_width > 0 {
-            for (&i, terms) in self
-                .multi
-                .iter()
-                .zip(self.multi_terms.chunks_exact(self.multi_width))
-            {
-                // SAFETY: as for the unit rows (padding repeats a stored column).
-                let sum = terms
+        // A width known at compile time unrolls each row's sum completely.
+        match self.multi_width {
+            0 => {}
+            2 => self.multi_residuals::<2>(z, b, out),
+            3 => self.multi_residuals::<3>(z, b, out),
+            4 => self.multi_residuals::<4>(z, b, out),
+            5 => self.multi_residuals::<5>(z, b, out),
+            6 => self.multi_residuals::<6>(z, b, out),
+            _ => {
+                for (&i, terms) in self
+                    .multi
                     .iter()
-                    .fold(-0.0, |s, &(k, v)| s + v * unsafe { *z.get_unchecked(k) });
-                unsafe { *out.get_unchecked_mut(i) = sum - *b.get_unchecked(i) };
+                    .zip(self.multi_terms.chunks_exact(self.multi_width))
+                {
+                    // SAFETY: as for the unit rows (padding repeats a stored column).
+                    let sum = terms
+                        .iter()
+                        .fold(-0.0, |s, &(k, v)| s + v * unsafe { *z.get_unchecked(k) });
+                    unsafe { *out.get_unchecked_mut(i) = sum - *b.get_unchecked(i) };
+                }
             }
+        }
+    }
+
+    /// The `multi` rows' residuals for `multi_width == W` (lengths checked by the caller).
+    #[inline(always)]
+    fn multi_residuals<const W: usize>(&self, z: &[f64], b: &[f64], out: &mut [f64]) {
+        let (rows, _) = self.multi_terms.as_chunks::<W>();
+        for (&i, terms) in self.multi.iter().zip(rows) {
+            let mut sum = -0.0;
+            for &(k, v) in terms {
+                // SAFETY: `new` stores column indices below n only; z.len() >= n.
+                sum += v * unsafe { *z.get_unchecked(k) };
+            }
+            // SAFETY: row indices are below m <= out.len(), b.len().
+            unsafe { *out.get_unchecked_mut(i) = sum - *b.get_unchecked(i) };
         }
     }
 
@@ -355,6 +380,34 @@ mod tests {
         }
         assert_eq!(rows.norm(6), 0.0);
         assert_eq!(rows.inv_norm(6), 0.0);
+    }
+
+    /// Short rows of every padded width (a lone zero row, two to seven non-zeros) get
+    /// the residual of their plain dot product.
+    #[test]
+    fn short_rows_of_every_width_have_exact_residuals() {
+        let n = 32;
+        for width in 0..=7 {
+            // A unit row, a short row of `width` non-zeros (a zero row for 0), a dense row.
+            let mut a = vec![0.0; 3 * n];
+            a[3] = -2.0;
+            for k in 0..width {
+                a[n + 3 * k + 1] = 0.5 + k as f64;
+            }
+            for k in 0..n {
+                a[2 * n + k] = 1.0 + (k % 3) as f64;
+            }
+            let rows = Rows::new(a.clone(), 3, n);
+            let z: Vec<f64> = (0..n).map(|k| (k as f64 * 0.3).sin()).collect();
+            let b = [0.25, -0.75, 1.5];
+            let (mut out, mut scratch) = (vec![f64::NAN; 3], vec![0.0; 3]);
+            rows.residuals(&z, &b, &mut out, &mut scratch);
+            for i in 0..3 {
+                let exact: f64 =
+                    a[i * n..(i + 1) * n].iter().zip(&z).map(|(x, y)| x * y).sum::<f64>() - b[i];
+                assert!((out[i] - exact).abs() <= 1e-12, "width {width}, row {i}");
+            }
+        }
     }
 
     /// The AVX copies give the same bits as the baseline ones.
