@@ -7,7 +7,7 @@ use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 use platoon_shared::qp::{
-    ActiveSetSolver, QpOptions, QpProblem, QpSetupError, QpSolution, QpStatus,
+    ActiveSetSolver, QpOptions, QpProblem, QpSetupError, QpSolution, QpStatus, WarmState,
 };
 use proptest::prelude::*;
 
@@ -1308,6 +1308,107 @@ fn warm_solves_do_not_depend_on_history() {
         );
     }
     assert!(count >= 300, "{count}");
+}
+
+/// A depth-first dive where every node starts from its parent's final state
+/// (`solve_from`): each result satisfies the KKT conditions and matches the cold solve
+/// (status, and z to 1e-8); a second solver fed the same calls gives the same bits.
+fn dive_from_states(
+    solvers: &mut [ActiveSetSolver; 2],
+    p: &QpProblem,
+    b: &[f64],
+    parent: &[WarmState; 2],
+    vars: &[(usize, usize, usize)],
+    depth: usize,
+    count: &mut usize,
+) {
+    let o = options(p);
+    let w = solvers[0].solve_from(b, &parent[0], &o);
+    let again = solvers[1].solve_from(b, &parent[1], &o);
+    assert_eq!(bits_of(&w), bits_of(&again), "depth {depth}");
+    assert!(w.warm_start_used);
+    let cold = solver(p).solve(b, None, &o);
+    assert_eq!(w.status, cold.status, "depth {depth}");
+    *count += 1;
+    if w.status != QpStatus::Optimal {
+        assert!(solvers[0].warm_state().is_none());
+        return;
+    }
+    check_kkt(p, b, &w, "dive from states");
+    assert_close_z(&w.z, &cold.z, 1e-8, "dive from states");
+    if depth == vars.len() {
+        return;
+    }
+    let states = [
+        solvers[0]
+            .warm_state()
+            .expect("an optimal solve leaves a state"),
+        solvers[1]
+            .warm_state()
+            .expect("an optimal solve leaves a state"),
+    ];
+    assert_eq!(states[0].active(), &w.active[..]);
+    let (j, lo_row, hi_row) = vars[depth];
+    let (lo, hi, zj) = (b[lo_row], -b[hi_row], w.z[j]);
+    let mut down = b.to_vec();
+    down[hi_row] = -(lo + 0.5 * (zj - lo));
+    let mut up = b.to_vec();
+    up[lo_row] = zj + 0.5 * (hi - zj);
+    for child in [down, up] {
+        dive_from_states(solvers, p, &child, &states, vars, depth + 1, count);
+    }
+}
+
+#[test]
+fn solves_from_a_parents_state_match_cold_solves() {
+    let mut count = 0;
+    for inst in corpus()
+        .into_iter()
+        .filter(|i| i.bounds.len() >= 4)
+        .take(40)
+    {
+        let p = &inst.problem;
+        let mut solvers = [solver(p), solver(p)];
+        let root = solvers[0].solve(&inst.b, None, &options(p));
+        let _ = solvers[1].solve(&inst.b, None, &options(p));
+        if root.status != QpStatus::Optimal {
+            continue;
+        }
+        let states = [
+            solvers[0].warm_state().expect("optimal root"),
+            solvers[1].warm_state().expect("optimal root"),
+        ];
+        dive_from_states(
+            &mut solvers,
+            p,
+            &inst.b,
+            &states,
+            &inst.bounds[..4],
+            0,
+            &mut count,
+        );
+    }
+    assert!(count >= 300, "{count}");
+}
+
+/// A state of a problem of another size starts nothing: the solve is a cold one.
+#[test]
+fn a_state_of_another_problem_is_ignored() {
+    let corpus = corpus();
+    let (a, b) = (&corpus[0], &corpus[1]);
+    assert_ne!(a.problem.n, b.problem.n);
+    let mut sa = solver(&a.problem);
+    assert!(sa.warm_state().is_none(), "no state before a solve");
+    assert_eq!(
+        sa.solve(&a.b, None, &options(&a.problem)).status,
+        QpStatus::Optimal
+    );
+    let state = sa.warm_state().expect("optimal");
+    let mut sb = solver(&b.problem);
+    let from = sb.solve_from(&b.b, &state, &options(&b.problem));
+    let cold = solver(&b.problem).solve(&b.b, None, &options(&b.problem));
+    assert!(!from.warm_start_used);
+    assert_eq!(bits_of(&from), bits_of(&cold));
 }
 
 proptest! {

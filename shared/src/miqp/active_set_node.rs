@@ -2,7 +2,9 @@
 //!
 //! A node differs from its parent by the bound of one binary (plus the one-hot
 //! siblings), so the parent's optimal active set is dual feasible for the child and a
-//! few Goldfarb–Idnani iterations finish the job. Every iterate of the dual method is
+//! few Goldfarb–Idnani iterations finish the job. The child starts from the parent's
+//! final factorisation itself ([`crate::qp::WarmState`], shared by both children), not
+//! from a refactorisation of its active set. Every iterate of the dual method is
 //! dual feasible, so its objective is a lower bound: the solve stops as soon as that
 //! bound reaches the search's cutoff. When the active-set solver reports numerical
 //! trouble (iteration cap, singular update) the node is solved again by clarabel, the
@@ -20,7 +22,9 @@ use super::clarabel_node::ClarabelNode;
 use super::condense::{condense, Condensed};
 use super::node::{NodeOutcome, NodeQp};
 use super::MiqpProblem;
-use crate::qp::{ActiveSetSolver, QpOptions, QpProblem, QpStatus};
+use std::rc::Rc;
+
+use crate::qp::{ActiveSetSolver, QpOptions, QpProblem, QpStatus, WarmState};
 
 /// Active-set [`NodeQp`] with clarabel as its fallback.
 ///
@@ -76,15 +80,16 @@ impl<'p> ActiveSetNode<'p> {
 
 impl NodeQp for ActiveSetNode<'_> {
     /// The active set of the node's optimum (rows of the condensed problem).
-    type Warm = Vec<usize>;
+    /// The parent's final active set with its factorisation (shared by both children).
+    type Warm = Rc<WarmState>;
 
     fn solve(
         &mut self,
         lower: &[f64],
         upper: &[f64],
-        warm: Option<&Vec<usize>>,
+        warm: Option<&Rc<WarmState>>,
         cutoff: f64,
-    ) -> (NodeOutcome, Option<Vec<usize>>) {
+    ) -> (NodeOutcome, Option<Rc<WarmState>>) {
         let (Some(condensed), Some(solver)) = (self.condensed.as_mut(), self.solver.as_mut())
         else {
             return (self.reference(lower, upper), None);
@@ -101,9 +106,14 @@ impl NodeQp for ActiveSetNode<'_> {
             }
             self.recentred = false;
         }
-        let sol = solver.solve(&condensed.rhs, warm.map(Vec::as_slice), &options);
+        let sol = match warm {
+            Some(state) => solver.solve_from(&condensed.rhs, state, &options),
+            None => solver.solve(&condensed.rhs, None, &options),
+        };
         match sol.status {
             QpStatus::Optimal => {
+                // Taken before a re-centred solve moves the solver on.
+                let state = solver.warm_state().map(Rc::new);
                 let x = condensed.expand(&sol.z);
                 let value = sol.objective + condensed.constant;
                 let mut bound = condensed.lower_bound(&sol.z, value, lower, upper, None);
@@ -119,7 +129,10 @@ impl NodeQp for ActiveSetNode<'_> {
                     {
                         // No cutoff: the re-centred QP's value is no lower bound itself.
                         let options = QpOptions::default();
-                        let again = solver.solve(&condensed.rhs, Some(&sol.active), &options);
+                        let again = match &state {
+                            Some(state) => solver.solve_from(&condensed.rhs, state, &options),
+                            None => solver.solve(&condensed.rhs, Some(&sol.active), &options),
+                        };
                         if again.status == QpStatus::Optimal {
                             let value = again.objective + condensed.constant;
                             let tighter = condensed.lower_bound(
@@ -133,7 +146,7 @@ impl NodeQp for ActiveSetNode<'_> {
                         }
                     }
                 }
-                (NodeOutcome::Solved { x, bound }, Some(sol.active))
+                (NodeOutcome::Solved { x, bound }, state)
             }
             QpStatus::Infeasible => (NodeOutcome::Infeasible, None),
             QpStatus::Cutoff => (NodeOutcome::CutOff, None),

@@ -176,6 +176,11 @@ impl Factor {
         self.r_inv_diag.copy_from_slice(&other.r_inv_diag);
     }
 
+    /// Number of variables.
+    pub(crate) fn n(&self) -> usize {
+        self.n
+    }
+
     /// Number of active normals.
     pub(crate) fn q(&self) -> usize {
         self.q

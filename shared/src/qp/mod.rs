@@ -112,6 +112,14 @@
 //! result (every bit of it) depends on `(problem, b, warm, options)` only, never on
 //! the calls before it. The tests check this against new solvers.
 //!
+//! A parent solved *with* drops leaves a factorisation that no row-by-row build
+//! reproduces, so its children would refactorise its whole active set (about a fifth of
+//! a step solve's work). [`ActiveSetSolver::solve_from`] starts instead from the
+//! [`WarmState`] an optimal solve ended with (its active set and factorisation, copied):
+//! the same result up to rounding, at the price of the purity above — the result then
+//! depends on how the state was reached (deterministically: the same calls give the
+//! same bits). The branch and bound's node engine uses it; `solve` keeps its contract.
+//!
 //! # Performance notes
 //!
 //! Rows with one non-zero (simple bounds) and other sparse rows have their own paths;
@@ -146,7 +154,7 @@ mod solver;
 mod warm;
 
 pub use simd::detect_cpu_features;
-pub use solver::ActiveSetSolver;
+pub use solver::{ActiveSetSolver, WarmState};
 
 /// A strictly convex QP: minimise `0.5 z'Hz + g'z` subject to `a_i'z = b_i` for
 /// `i < n_eq` and `a_i'z >= b_i` for `n_eq <= i < m` (the right-hand side `b` is given

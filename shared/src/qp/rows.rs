@@ -403,8 +403,12 @@ mod tests {
             let (mut out, mut scratch) = (vec![f64::NAN; 3], vec![0.0; 3]);
             rows.residuals(&z, &b, &mut out, &mut scratch);
             for i in 0..3 {
-                let exact: f64 =
-                    a[i * n..(i + 1) * n].iter().zip(&z).map(|(x, y)| x * y).sum::<f64>() - b[i];
+                let exact: f64 = a[i * n..(i + 1) * n]
+                    .iter()
+                    .zip(&z)
+                    .map(|(x, y)| x * y)
+                    .sum::<f64>()
+                    - b[i];
                 assert!((out[i] - exact).abs() <= 1e-12, "width {width}, row {i}");
             }
         }

@@ -63,6 +63,8 @@ pub(crate) struct Work {
     pub(crate) cache: Vec<Snapshot>,
     /// Counts the starts (orders the saved factorisations by last use).
     pub(crate) clock: u64,
+    /// Whether the last solve was optimal (its final state is a valid [`WarmState`]).
+    pub(crate) ended_optimal: bool,
 }
 
 impl Work {
@@ -89,6 +91,44 @@ pub(crate) struct Snapshot {
     pub(crate) active: Vec<usize>,
     /// `clock` at the last use.
     pub(crate) stamp: u64,
+}
+
+/// Where a solve starts: rows to factorise from `J0`, or a saved factorisation.
+#[derive(Clone, Copy)]
+pub(crate) enum Start<'a> {
+    /// The equalities, then these rows (if any), factorised row by row.
+    Rows(Option<&'a [usize]>),
+    /// The final factorisation of an earlier solve.
+    State(&'a WarmState),
+}
+
+/// The active set an optimal solve ended with, together with its factorisation: a
+/// start for later solves of the same solver that skips factorising those rows again
+/// (see [`ActiveSetSolver::solve_from`]).
+///
+/// A factorisation built by adds and drops differs from one built row by row from `J0`
+/// in the last bits, so a solve from a state depends on how the state was reached, not
+/// only on its active set (deterministically: the same calls give the same bits).
+#[derive(Clone, Debug)]
+pub struct WarmState {
+    active: Vec<usize>,
+    skipped_eq: Vec<usize>,
+    fac: Factor,
+}
+
+impl WarmState {
+    /// The active rows, in factorisation order.
+    pub fn active(&self) -> &[usize] {
+        &self.active
+    }
+
+    pub(crate) fn factor(&self) -> &Factor {
+        &self.fac
+    }
+
+    pub(crate) fn skipped_equalities(&self) -> &[usize] {
+        &self.skipped_eq
+    }
 }
 
 /// Dense dual active-set (Goldfarb–Idnani) solver for one fixed `(H, g, A)`; see the
@@ -202,6 +242,7 @@ impl ActiveSetSolver {
             fresh: false,
             cache: Vec::new(),
             clock: 0,
+            ended_optimal: false,
         };
         Ok(Self {
             n,
@@ -284,6 +325,47 @@ impl ActiveSetSolver {
     /// solver saves from earlier calls are reused only where they are exactly what this
     /// call would compute (see the [module docs](super#warm-start)).
     pub fn solve(&mut self, b: &[f64], warm: Option<&[usize]>, options: &QpOptions) -> QpSolution {
+        let warm = warm.filter(|w| self.warm_is_valid(w));
+        self.solve_with(b, Start::Rows(warm), options)
+    }
+
+    /// Like [`ActiveSetSolver::solve`] warm-started from `state.active()`, but the start
+    /// copies the state's factorisation instead of factorising those rows again (a
+    /// dozen iterations' worth of work for a nearly full active set). The result is the
+    /// same up to rounding and depends on the state, not only on its active set (see
+    /// [`WarmState`]). A state of another problem's size is ignored (cold start).
+    pub fn solve_from(&mut self, b: &[f64], state: &WarmState, options: &QpOptions) -> QpSolution {
+        if !self.fits(state) {
+            return self.solve_with(b, Start::Rows(None), options);
+        }
+        self.solve_with(b, Start::State(state), options)
+    }
+
+    /// The active set and factorisation the last solve ended with, if it was optimal.
+    pub fn warm_state(&self) -> Option<WarmState> {
+        if !self.ws.ended_optimal {
+            return None;
+        }
+        let q = self.fac.q();
+        Some(WarmState {
+            active: self.ws.active[..q].to_vec(),
+            skipped_eq: self.ws.skipped_eq.clone(),
+            fac: self.fac.clone(),
+        })
+    }
+
+    /// Whether `state` can start a solve of this solver: same size, rows in range.
+    fn fits(&self, state: &WarmState) -> bool {
+        state.fac.n() == self.n
+            && state.active.len() == state.fac.q()
+            && state
+                .active
+                .iter()
+                .chain(&state.skipped_eq)
+                .all(|&i| i < self.m)
+    }
+
+    fn solve_with(&mut self, b: &[f64], start: Start<'_>, options: &QpOptions) -> QpSolution {
         let tol =
             if options.feasibility_tolerance >= 0.0 && options.feasibility_tolerance.is_finite() {
                 options.feasibility_tolerance
@@ -296,11 +378,10 @@ impl ActiveSetSolver {
             options.cutoff
         };
         let mut iterations = 0;
-        let warm = warm.filter(|w| self.warm_is_valid(w));
-        let warm_start_used = warm.is_some();
+        let warm_start_used = !matches!(start, Start::Rows(None));
         let status = match self.run(
             b,
-            warm,
+            start,
             tol,
             options.max_iterations,
             cutoff,
@@ -314,6 +395,7 @@ impl ActiveSetSolver {
         } else {
             0
         };
+        self.ws.ended_optimal = status == QpStatus::Optimal && self.ws.listed && q == self.fac.q();
         QpSolution {
             status,
             z: self.ws.z.clone(),
@@ -329,7 +411,7 @@ impl ActiveSetSolver {
     fn run(
         &mut self,
         b: &[f64],
-        warm: Option<&[usize]>,
+        start: Start<'_>,
         tol: f64,
         max_iterations: usize,
         cutoff: f64,
@@ -361,7 +443,7 @@ impl ActiveSetSolver {
             }
         }
         self.ws.listed = true;
-        self.start(b, warm, max_iterations, iterations)?;
+        self.start(b, start, max_iterations, iterations)?;
         let mut f = self.objective(&self.ws.z);
         if !f.is_finite() {
             return Err(QpStatus::Numerical);

@@ -15,7 +15,7 @@
 //! all the Goldfarb–Idnani iteration needs from its start.
 
 use super::rows::dot;
-use super::solver::{ActiveSetSolver, Phase, Snapshot, TOL_DEPENDENT};
+use super::solver::{ActiveSetSolver, Phase, Snapshot, Start, WarmState, TOL_DEPENDENT};
 use super::QpStatus;
 
 /// Number of saved warm-start factorisations.
@@ -53,11 +53,14 @@ impl ActiveSetSolver {
     pub(crate) fn start(
         &mut self,
         b: &[f64],
-        warm: Option<&[usize]>,
+        start: Start<'_>,
         max_iterations: usize,
         iterations: &mut usize,
     ) -> Phase {
-        self.factorise_start(warm);
+        match start {
+            Start::Rows(warm) => self.factorise_start(warm),
+            Start::State(state) => self.restore(state),
+        }
         self.eqp(b, false)?;
         // A redundant equality `a_i = N r` is consistent when `r'b_W = b_i` within its
         // tolerance (decided from the right-hand sides, not from the rounding of z).
@@ -183,6 +186,23 @@ impl ActiveSetSolver {
         snap.active.clear();
         snap.active.extend_from_slice(&ws.active);
         snap.stamp = ws.clock;
+    }
+
+    /// Makes `state` the current factorisation and active set. It is not what
+    /// processing rows from `J0` gives, so it never serves a row-by-row start.
+    fn restore(&mut self, state: &WarmState) {
+        self.fac.copy_from(state.factor());
+        let ws = &mut self.ws;
+        ws.is_active.fill(false);
+        ws.active.clear();
+        ws.active.extend_from_slice(state.active());
+        for &i in &ws.active {
+            ws.is_active[i] = true;
+        }
+        ws.skipped_eq.clear();
+        ws.skipped_eq.extend_from_slice(state.skipped_equalities());
+        ws.fresh = false;
+        ws.cur_cands.clear();
     }
 
     /// Adds row `i` to the factorisation unless it depends on the active rows.
