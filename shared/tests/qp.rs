@@ -1391,24 +1391,38 @@ fn solves_from_a_parents_state_match_cold_solves() {
     assert!(count >= 300, "{count}");
 }
 
-/// A state of a problem of another size starts nothing: the solve is a cold one.
+/// A state left by another solver starts nothing, even one of a problem of the same
+/// size: the solve is a cold one. A clone's state does start it.
 #[test]
-fn a_state_of_another_problem_is_ignored() {
+fn a_state_of_another_solver_is_ignored() {
     let corpus = corpus();
-    let (a, b) = (&corpus[0], &corpus[1]);
-    assert_ne!(a.problem.n, b.problem.n);
+    let a = &corpus[0];
+    // The same shape and rows, twice the curvature: a factorisation of `a`'s active
+    // rows would be a wrong start for it.
+    let mut same_size = a.clone();
+    same_size.problem.h.iter_mut().for_each(|v| *v *= 2.0);
+    same_size.label = format!("{} with 2 H", a.label);
+    let same_size = &same_size;
+    let other_size = corpus
+        .iter()
+        .find(|i| i.problem.n != a.problem.n)
+        .expect("two shapes");
     let mut sa = solver(&a.problem);
     assert!(sa.warm_state().is_none(), "no state before a solve");
-    assert_eq!(
-        sa.solve(&a.b, None, &options(&a.problem)).status,
-        QpStatus::Optimal
-    );
+    let root = sa.solve(&a.b, None, &options(&a.problem));
+    assert_eq!(root.status, QpStatus::Optimal);
     let state = sa.warm_state().expect("optimal");
-    let mut sb = solver(&b.problem);
-    let from = sb.solve_from(&b.b, &state, &options(&b.problem));
-    let cold = solver(&b.problem).solve(&b.b, None, &options(&b.problem));
-    assert!(!from.warm_start_used);
-    assert_eq!(bits_of(&from), bits_of(&cold));
+    for other in [same_size, other_size] {
+        let p = &other.problem;
+        let from = solver(p).solve_from(&other.b, &state, &options(p));
+        let cold = solver(p).solve(&other.b, None, &options(p));
+        assert!(!from.warm_start_used, "{}", other.label);
+        assert_eq!(bits_of(&from), bits_of(&cold), "{}", other.label);
+    }
+    let mut clone = sa.clone();
+    let again = clone.solve_from(&a.b, &state, &options(&a.problem));
+    assert!(again.warm_start_used);
+    assert_close_z(&again.z, &root.z, 1e-10, "own state");
 }
 
 proptest! {

@@ -1,5 +1,7 @@
 //! The solver object and the Goldfarb–Idnani iteration.
 
+use std::sync::atomic::{AtomicU64, Ordering};
+
 use super::factor::{cholesky_inverse, CholeskyError, Factor};
 use super::rows::{dot, Rows};
 use super::{QpOptions, QpProblem, QpSetupError, QpSolution, QpStatus};
@@ -10,6 +12,9 @@ pub(crate) const TOL_DEPENDENT: f64 = 1e-10;
 const TOL_RATIO: f64 = 1e-12;
 /// Default feasibility tolerance.
 const DEFAULT_TOLERANCE: f64 = 1e-10;
+
+/// Source of [`ActiveSetSolver`]'s problem identities.
+static NEXT_PROBLEM_ID: AtomicU64 = AtomicU64::new(0);
 
 /// Scratch memory and the state of the current solve.
 #[derive(Clone, Debug)]
@@ -111,6 +116,7 @@ pub(crate) enum Start<'a> {
 /// only on its active set (deterministically: the same calls give the same bits).
 #[derive(Clone, Debug)]
 pub struct WarmState {
+    problem_id: u64,
     active: Vec<usize>,
     skipped_eq: Vec<usize>,
     fac: Factor,
@@ -135,6 +141,9 @@ impl WarmState {
 /// [module docs](super) for the method.
 #[derive(Clone, Debug)]
 pub struct ActiveSetSolver {
+    /// Identifies `(H, A)`: shared by clones, new for every [`ActiveSetSolver::new`]
+    /// (a [`WarmState`] is a factorisation of these rows and of no others).
+    pub(crate) problem_id: u64,
     pub(crate) n: usize,
     pub(crate) m: usize,
     pub(crate) n_eq: usize,
@@ -245,6 +254,7 @@ impl ActiveSetSolver {
             ended_optimal: false,
         };
         Ok(Self {
+            problem_id: NEXT_PROBLEM_ID.fetch_add(1, Ordering::Relaxed),
             n,
             m,
             n_eq,
@@ -333,7 +343,8 @@ impl ActiveSetSolver {
     /// copies the state's factorisation instead of factorising those rows again (a
     /// dozen iterations' worth of work for a nearly full active set). The result is the
     /// same up to rounding and depends on the state, not only on its active set (see
-    /// [`WarmState`]). A state of another problem's size is ignored (cold start).
+    /// [`WarmState`]). A state left by another solver (not a clone of this one) is
+    /// ignored: the solve is a cold one.
     pub fn solve_from(&mut self, b: &[f64], state: &WarmState, options: &QpOptions) -> QpSolution {
         if !self.fits(state) {
             return self.solve_with(b, Start::Rows(None), options);
@@ -348,15 +359,18 @@ impl ActiveSetSolver {
         }
         let q = self.fac.q();
         Some(WarmState {
+            problem_id: self.problem_id,
             active: self.ws.active[..q].to_vec(),
             skipped_eq: self.ws.skipped_eq.clone(),
             fac: self.fac.clone(),
         })
     }
 
-    /// Whether `state` can start a solve of this solver: same size, rows in range.
+    /// Whether `state` can start a solve of this solver: left by it (or a clone) and
+    /// consistent in size.
     fn fits(&self, state: &WarmState) -> bool {
-        state.fac.n() == self.n
+        state.problem_id == self.problem_id
+            && state.fac.n() == self.n
             && state.active.len() == state.fac.q()
             && state
                 .active
