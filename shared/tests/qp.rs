@@ -1231,6 +1231,26 @@ fn solves_are_bit_identical() {
     }
 }
 
+/// The right-hand sides of the two children of a node at `z` that branch on variable
+/// `j` (bound rows `lo_row`, `hi_row`): the upper bound moved halfway down to `z_j`, and
+/// the lower bound halfway up.
+fn branch(b: &[f64], z: &[f64], (j, lo_row, hi_row): (usize, usize, usize)) -> [Vec<f64>; 2] {
+    let (lo, hi, zj) = (b[lo_row], -b[hi_row], z[j]);
+    let mut down = b.to_vec();
+    down[hi_row] = -(lo + 0.5 * (zj - lo));
+    let mut up = b.to_vec();
+    up[lo_row] = zj + 0.5 * (hi - zj);
+    [down, up]
+}
+
+/// Instances with at least four bounded variables to branch on (the dives' corpus).
+fn dive_corpus() -> impl Iterator<Item = Instance> {
+    corpus()
+        .into_iter()
+        .filter(|i| i.bounds.len() >= 4)
+        .take(40)
+}
+
 /// A depth-first branch and bound where every node is warm-started from its parent's
 /// active set: each result is bit-identical to the same warm solve on a brand-new solver
 /// (the saved factorisations it reuses are exact), and to the cold result up to 1e-8.
@@ -1258,13 +1278,7 @@ fn dive_history(
     if depth == vars.len() {
         return;
     }
-    let (j, lo_row, hi_row) = vars[depth];
-    let (lo, hi, zj) = (b[lo_row], -b[hi_row], w.z[j]);
-    let mut down = b.to_vec();
-    down[hi_row] = -(lo + 0.5 * (zj - lo));
-    let mut up = b.to_vec();
-    up[lo_row] = zj + 0.5 * (hi - zj);
-    for child in [down, up] {
+    for child in branch(b, &w.z, vars[depth]) {
         dive_history(s, p, &child, &w.active, vars, depth + 1, count);
     }
 }
@@ -1286,11 +1300,7 @@ fn bits_of(s: &QpSolution) -> Bits {
 #[test]
 fn warm_solves_do_not_depend_on_history() {
     let mut count = 0;
-    for inst in corpus()
-        .into_iter()
-        .filter(|i| i.bounds.len() >= 4)
-        .take(40)
-    {
+    for inst in dive_corpus() {
         let p = &inst.problem;
         let mut s = solver(p);
         let root = s.solve(&inst.b, None, &options(p));
@@ -1348,13 +1358,7 @@ fn dive_from_states(
             .expect("an optimal solve leaves a state"),
     ];
     assert_eq!(states[0].active(), &w.active[..]);
-    let (j, lo_row, hi_row) = vars[depth];
-    let (lo, hi, zj) = (b[lo_row], -b[hi_row], w.z[j]);
-    let mut down = b.to_vec();
-    down[hi_row] = -(lo + 0.5 * (zj - lo));
-    let mut up = b.to_vec();
-    up[lo_row] = zj + 0.5 * (hi - zj);
-    for child in [down, up] {
+    for child in branch(b, &w.z, vars[depth]) {
         dive_from_states(solvers, p, &child, &states, vars, depth + 1, count);
     }
 }
@@ -1362,11 +1366,7 @@ fn dive_from_states(
 #[test]
 fn solves_from_a_parents_state_match_cold_solves() {
     let mut count = 0;
-    for inst in corpus()
-        .into_iter()
-        .filter(|i| i.bounds.len() >= 4)
-        .take(40)
-    {
+    for inst in dive_corpus() {
         let p = &inst.problem;
         let mut solvers = [solver(p), solver(p)];
         let root = solvers[0].solve(&inst.b, None, &options(p));
@@ -1528,32 +1528,18 @@ fn dive(
     if w.status != QpStatus::Optimal || depth == vars.len() {
         return;
     }
-    let (j, lo_row, hi_row) = vars[depth];
-    let (lo, hi, zj) = (b[lo_row], -b[hi_row], w.z[j]);
-    let mut down = b.to_vec();
-    down[hi_row] = -(lo + 0.5 * (zj - lo));
-    dive(
-        warm_solver,
-        cold_solver,
-        &down,
-        &w.active,
-        vars,
-        depth + 1,
-        o,
-        tally,
-    );
-    let mut up = b.to_vec();
-    up[lo_row] = zj + 0.5 * (hi - zj);
-    dive(
-        warm_solver,
-        cold_solver,
-        &up,
-        &w.active,
-        vars,
-        depth + 1,
-        o,
-        tally,
-    );
+    for child in branch(b, &w.z, vars[depth]) {
+        dive(
+            warm_solver,
+            cold_solver,
+            &child,
+            &w.active,
+            vars,
+            depth + 1,
+            o,
+            tally,
+        );
+    }
 }
 
 /// Not a benchmark with assertions: prints the mean cold and warm solve times and
