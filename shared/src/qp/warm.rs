@@ -134,12 +134,7 @@ impl ActiveSetSolver {
                 let snap = &mut ws.cache[k];
                 snap.stamp = ws.clock;
                 self.fac.copy_from(&snap.fac);
-                ws.is_active.fill(false);
-                ws.active.clear();
-                ws.active.extend_from_slice(&snap.active);
-                for &i in &ws.active {
-                    ws.is_active[i] = true;
-                }
+                set_active(&mut ws.active, &mut ws.is_active, &snap.active);
                 slen
             }
             (None, None) => {
@@ -193,12 +188,7 @@ impl ActiveSetSolver {
     fn restore(&mut self, state: &WarmState) {
         self.fac.copy_from(state.factor());
         let ws = &mut self.ws;
-        ws.is_active.fill(false);
-        ws.active.clear();
-        ws.active.extend_from_slice(state.active());
-        for &i in &ws.active {
-            ws.is_active[i] = true;
-        }
+        set_active(&mut ws.active, &mut ws.is_active, state.active());
         ws.skipped_eq.clear();
         ws.skipped_eq.extend_from_slice(state.skipped_equalities());
         ws.fresh = false;
@@ -358,5 +348,15 @@ impl ActiveSetSolver {
         let ws = &mut self.ws;
         ws.z.copy_from_slice(&ws.z_ref);
         ws.u[..q].copy_from_slice(&ws.u_ref[..q]);
+    }
+}
+
+/// Makes `rows` (in factorisation order) the active set of a restored factorisation.
+fn set_active(active: &mut Vec<usize>, is_active: &mut [bool], rows: &[usize]) {
+    is_active.fill(false);
+    active.clear();
+    active.extend_from_slice(rows);
+    for &i in rows {
+        is_active[i] = true;
     }
 }
