@@ -203,37 +203,33 @@ impl Rows {
             }
         }
         // A width known at compile time unrolls each row's sum completely.
+        let terms = &self.multi_terms;
         match self.multi_width {
             0 => {}
-            2 => self.multi_residuals::<2>(z, b, out),
-            3 => self.multi_residuals::<3>(z, b, out),
-            4 => self.multi_residuals::<4>(z, b, out),
-            5 => self.multi_residuals::<5>(z, b, out),
-            6 => self.multi_residuals::<6>(z, b, out),
-            _ => {
-                for (&i, terms) in self
-                    .multi
-                    .iter()
-                    .zip(self.multi_terms.chunks_exact(self.multi_width))
-                {
-                    // SAFETY: as for the unit rows (padding repeats a stored column).
-                    let sum = terms
-                        .iter()
-                        .fold(-0.0, |s, &(k, v)| s + v * unsafe { *z.get_unchecked(k) });
-                    unsafe { *out.get_unchecked_mut(i) = sum - *b.get_unchecked(i) };
-                }
-            }
+            2 => self.short_residuals(terms.as_chunks::<2>().0.iter().map(|r| &r[..]), z, b, out),
+            3 => self.short_residuals(terms.as_chunks::<3>().0.iter().map(|r| &r[..]), z, b, out),
+            4 => self.short_residuals(terms.as_chunks::<4>().0.iter().map(|r| &r[..]), z, b, out),
+            5 => self.short_residuals(terms.as_chunks::<5>().0.iter().map(|r| &r[..]), z, b, out),
+            6 => self.short_residuals(terms.as_chunks::<6>().0.iter().map(|r| &r[..]), z, b, out),
+            w => self.short_residuals(terms.chunks_exact(w), z, b, out),
         }
     }
 
-    /// The `multi` rows' residuals for `multi_width == W` (lengths checked by the caller).
+    /// The `multi` rows' residuals, their padded terms given row by row (lengths checked
+    /// by the caller).
     #[inline(always)]
-    fn multi_residuals<const W: usize>(&self, z: &[f64], b: &[f64], out: &mut [f64]) {
-        let (rows, _) = self.multi_terms.as_chunks::<W>();
+    fn short_residuals<'t>(
+        &self,
+        rows: impl Iterator<Item = &'t [(usize, f64)]>,
+        z: &[f64],
+        b: &[f64],
+        out: &mut [f64],
+    ) {
         for (&i, terms) in self.multi.iter().zip(rows) {
             let mut sum = -0.0;
             for &(k, v) in terms {
-                // SAFETY: `new` stores column indices below n only; z.len() >= n.
+                // SAFETY: `new` stores column indices below n only (padding repeats a
+                // stored column); z.len() >= n.
                 sum += v * unsafe { *z.get_unchecked(k) };
             }
             // SAFETY: row indices are below m <= out.len(), b.len().
