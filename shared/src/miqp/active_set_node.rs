@@ -79,8 +79,8 @@ impl<'p> ActiveSetNode<'p> {
 }
 
 impl NodeQp for ActiveSetNode<'_> {
-    /// The active set of the node's optimum (rows of the condensed problem).
-    /// The parent's final active set with its factorisation (shared by both children).
+    /// The node's final active set (rows of the condensed problem) with its
+    /// factorisation, shared by both children.
     type Warm = Rc<WarmState>;
 
     fn solve(
