@@ -76,7 +76,7 @@ const HANDOVER_SLACK: Duration = Duration::from_secs(10);
 /// Runs the vehicle agent; returns the process exit code.
 pub fn run(args: &VehicleArgs) -> i32 {
     liveness::die_with_parent();
-    platoon_wire::memory::lock_for_real_time();
+    platoon_wire::memory::lock_for_real_time(platoon_wire::memory::AGENT_HEAP_RESERVE);
     platoon_shared::qp::detect_cpu_features();
     match run_inner(args) {
         Ok(()) => 0,

@@ -15,7 +15,7 @@ use crate::input::{read_json, InputError};
 
 /// Reads, validates and solves the instance at `file`; prints the result on stdout.
 pub fn run(file: &Path, node_budget: u64, reference: bool) -> Result<(), CliError> {
-    platoon_wire::memory::lock_for_real_time();
+    platoon_wire::memory::lock_for_real_time(platoon_wire::memory::SOLVE_HEAP_RESERVE);
     platoon_shared::qp::detect_cpu_features();
     let inst: StepInstance = read_json(file)?;
     inst.validate()
