@@ -1045,6 +1045,32 @@ fn iteration_limit_is_reported() {
     assert!(seen >= 30);
 }
 
+/// A non-finite entry anywhere in the rows is refused: in every lane of the scan's
+/// four-entry chunks and in the remainder after them.
+#[test]
+fn a_non_finite_row_entry_is_refused_wherever_it_is() {
+    // Three rows over two columns: six entries, one chunk of four and a remainder of two.
+    for position in 0..6 {
+        for bad in [f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
+            let mut a = vec![1.0, 0.0, 0.0, 1.0, 1.0, 1.0];
+            a[position] = bad;
+            let p = QpProblem {
+                n: 2,
+                h: vec![1.0, 0.0, 0.0, 1.0],
+                g: vec![1.0, 1.0],
+                a,
+                m: 3,
+                n_eq: 0,
+            };
+            assert_eq!(
+                ActiveSetSolver::new(p).err(),
+                Some(QpSetupError::NonFinite),
+                "{bad} at {position}"
+            );
+        }
+    }
+}
+
 #[test]
 fn bad_problems_are_refused() {
     let ok = |h: Vec<f64>| QpProblem {

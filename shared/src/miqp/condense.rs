@@ -304,9 +304,12 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
         for &a in support {
             g[a] += 2.0 * q * c * e[a] + lin * e[a];
             if q != 0.0 {
+                // The whole row in one vectorised pass: off the support the term is a
+                // zero, which changes at most the sign of a zero entry.
+                let scale = 2.0 * q * e[a];
                 let row = &mut h[a * nz..(a + 1) * nz];
-                for &b in support {
-                    row[b] += 2.0 * q * e[a] * e[b];
+                for (slot, &eb) in row.iter_mut().zip(&e[..nz]) {
+                    *slot += scale * eb;
                 }
             }
         }
@@ -530,20 +533,29 @@ fn drop_redundant_rows(
     // clamped to the largest finite value, so a zero entry adds a zero (never 0 * inf)
     // and selects need no test for zero; a row with a non-zero entry on such a bound
     // still gets a sum far below any right-hand side, and is kept.
-    let lo: Vec<f64> = lo.iter().map(|v| v.max(-f64::MAX)).collect();
-    let hi: Vec<f64> = hi.iter().map(|v| v.min(f64::MAX)).collect();
+    for (l, h) in lo.iter_mut().zip(hi.iter_mut()) {
+        (*l, *h) = (l.max(-f64::MAX), h.min(f64::MAX));
+    }
     let several: Vec<usize> = (n_eq..bound_start)
         .zip(&nonzeros)
         .filter_map(|(i, &count)| (count > 1).then_some(i))
         .collect();
-    // Four rows at a time: four independent chains of additions instead of one.
+    // Four rows at a time: four independent chains of additions instead of one. Each
+    // term is `a l` for a > 0 and `a h` otherwise, which (l <= h) is the smaller of the
+    // two: a select without a branch. A last group of fewer than four reads the first
+    // row in the missing places; those sums are not used.
     for group in several.chunks(4) {
         let mut least = [0.0; 4];
+        let row = |r: usize| {
+            group
+                .get(r)
+                .map_or(&rows[..nz], |&i| &rows[i * nz..(i + 1) * nz])
+        };
+        let (r0, r1, r2, r3) = (row(0), row(1), row(2), row(3));
         for k in 0..nz {
             let (l, h) = (lo[k], hi[k]);
-            for (sum, &i) in least.iter_mut().zip(group) {
-                let a = rows[i * nz + k];
-                *sum += a * if a > 0.0 { l } else { h };
+            for (sum, a) in least.iter_mut().zip([r0[k], r1[k], r2[k], r3[k]]) {
+                *sum += (a * l).min(a * h);
             }
         }
         for (sum, &i) in least.iter().zip(group) {

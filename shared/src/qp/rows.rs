@@ -56,8 +56,12 @@ impl Rows {
         for i in 0..m {
             let row = &a[i * n..(i + 1) * n];
             for (k, &v) in row.iter().enumerate() {
-                idx[cursor] = k;
-                val[cursor] = v;
+                // SAFETY: `cursor` counts the non-zeros before this entry, at most
+                // `nnz`, and both vectors hold `nnz + 1` slots.
+                unsafe {
+                    *idx.get_unchecked_mut(cursor) = k;
+                    *val.get_unchecked_mut(cursor) = v;
+                }
                 cursor += usize::from(v != 0.0);
             }
             let sq = val[start[i]..cursor].iter().fold(0.0, |s, v| s + v * v);

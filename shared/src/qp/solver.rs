@@ -207,8 +207,21 @@ impl ActiveSetSolver {
         if n == 0 || h.len() != nn || g.len() != n || a.len() != mn || n_eq > m {
             return Err(QpSetupError::Dimensions);
         }
-        // No early exit: the whole scan vectorises and is cheaper than a branch per entry.
-        let non_finite = |v: &[f64]| v.iter().fold(false, |bad, x| bad | !x.is_finite());
+        // No early exit: `x * 0` is NaN exactly when x is not finite, and four
+        // independent sums of such products vectorise (a chain of tests does not).
+        let non_finite = |v: &[f64]| {
+            let mut lanes = [0.0_f64; 4];
+            let mut chunks = v.chunks_exact(4);
+            for c in &mut chunks {
+                for (lane, x) in lanes.iter_mut().zip(c) {
+                    *lane += x * 0.0;
+                }
+            }
+            for (lane, x) in lanes.iter_mut().zip(chunks.remainder()) {
+                *lane += x * 0.0;
+            }
+            lanes.iter().any(|l| l.is_nan())
+        };
         if non_finite(&h) | non_finite(&g) | non_finite(&a) {
             return Err(QpSetupError::NonFinite);
         }
