@@ -49,23 +49,29 @@ pub(crate) fn cholesky_inverse(h: &[f64], n: usize) -> Result<Vec<f64>, Cholesky
     let first: Vec<usize> = (0..n)
         .map(|i| (0..i).find(|&k| h[i * n + k] != 0.0).unwrap_or(i))
         .collect();
-    for i in 0..n {
-        for j in first[i]..=i {
-            let mut s = h[i * n + j];
-            for k in first[i].max(first[j])..j {
-                s -= l[i * n + k] * l[j * n + k];
-            }
-            if i == j {
-                if !s.is_finite() {
-                    return Err(CholeskyError::NonFinite);
-                }
-                if !(s > pivot_floor) {
-                    return Err(CholeskyError::NotPositiveDefinite);
-                }
-                l[i * n + i] = s.sqrt();
-            } else {
-                l[i * n + j] = s / l[j * n + j];
-            }
+    // Column by column: the entries below a pivot depend on earlier columns only, so
+    // their sums run side by side (row by row, each entry would wait for the division
+    // of its left neighbour). Each entry is the same sum in the same order either way.
+    for j in 0..n {
+        let dot_before = |l: &[f64], i: usize| {
+            let from = first[i].max(first[j]);
+            let (row_i, row_j) = (&l[i * n + from..i * n + j], &l[j * n + from..j * n + j]);
+            row_i
+                .iter()
+                .zip(row_j)
+                .fold(h[i * n + j], |s, (a, b)| s - a * b)
+        };
+        let s = dot_before(&l, j);
+        if !s.is_finite() {
+            return Err(CholeskyError::NonFinite);
+        }
+        if !(s > pivot_floor) {
+            return Err(CholeskyError::NotPositiveDefinite);
+        }
+        let pivot = s.sqrt();
+        l[j * n + j] = pivot;
+        for i in (j + 1..n).filter(|&i| first[i] <= j) {
+            l[i * n + j] = dot_before(&l, i) / pivot;
         }
     }
     // Invert the lower triangle row by row: L X = I, X lower triangular, so
