@@ -267,15 +267,18 @@ impl Factor {
     pub(crate) fn solve_r(&self, x: &[f64], out: &mut [f64]) {
         let q = self.q;
         out[..q].copy_from_slice(&x[..q]);
+        // Every column's update runs over all q entries, not over the c above its
+        // diagonal: a loop of one length for the whole solve has an exit the branch
+        // predictor knows, where q lengths would each be mispredicted once. Below the
+        // diagonal R is stored as zeros, so the entries after c (final already) lose
+        // `0 v`; the diagonal's own product is undone by writing `v` after the loop.
         for c in (0..q).rev() {
-            let col = &self.r[c * self.n..c * self.n + c + 1];
+            let col = &self.r[c * self.n..c * self.n + q];
             let v = out[c] * self.r_inv_diag[c];
-            out[c] = v;
-            if v != 0.0 {
-                for (oi, ri) in out[..c].iter_mut().zip(&col[..c]) {
-                    *oi -= ri * v;
-                }
+            for (oi, ri) in out[..q].iter_mut().zip(col) {
+                *oi -= ri * v;
             }
+            out[c] = v;
         }
     }
 
