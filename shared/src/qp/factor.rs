@@ -570,6 +570,34 @@ mod tests {
         }
     }
 
+    /// The triangular solves read whole columns: below the diagonal of R, and below
+    /// row `nz[c]` of column c of J, the storage must hold exact zeros, whatever
+    /// sequence of adds and drops came before.
+    #[test]
+    fn storage_outside_the_factors_stays_zero() {
+        for n in [5, 9, 17] {
+            let h = spd(n);
+            let j0 = cholesky_inverse(&h, n).unwrap();
+            let mut f = Factor::new(&j0, n);
+            let rows = normals(n, 2 * n);
+            for (k, a) in rows.iter().enumerate() {
+                let mut d = project(&f, a);
+                f.add(&mut d);
+                if k % 3 == 2 {
+                    f.drop((k * 7) % f.q.max(1));
+                }
+                for c in 0..n {
+                    for row in c + 1..n {
+                        assert_eq!(f.r[c * n + row], 0.0, "R below the diagonal, n {n}");
+                    }
+                    for row in f.nz[c]..n {
+                        assert_eq!(f.j[c * n + row], 0.0, "J below nz, n {n}");
+                    }
+                }
+            }
+        }
+    }
+
     fn bits(v: &[f64]) -> Vec<u64> {
         v.iter().map(|x| x.to_bits()).collect()
     }
