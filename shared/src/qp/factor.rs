@@ -86,9 +86,12 @@ pub(crate) fn cholesky_inverse(h: &[f64], n: usize) -> Result<Vec<f64>, Cholesky
         let (done, rest) = inv.split_at_mut(i * n);
         let row = &mut rest[..=i];
         row[i] = 1.0;
+        // Every update runs over the whole row (one loop length per row, which the
+        // branch predictor learns): row k of X is stored with zeros right of k, so the
+        // extra entries lose exact zeros.
         for k in first[i]..i {
             let lik = l[i * n + k];
-            for (x, y) in row[..=k].iter_mut().zip(&done[k * n..=k * n + k]) {
+            for (x, y) in row.iter_mut().zip(&done[k * n..=k * n + i]) {
                 *x -= lik * y;
             }
         }
