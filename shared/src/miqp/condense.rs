@@ -241,8 +241,8 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
         known[target] = true;
     }
     // Each dynamics row defines its newest state; rows are taken in step order.
-    let mut defining: Vec<(usize, usize)> = Vec::new(); // (step, row)
-    let mut other_eq: Vec<usize> = Vec::new();
+    let mut defining: Vec<(usize, usize)> = Vec::with_capacity(problem.eq.len()); // (step, row)
+    let mut other_eq: Vec<usize> = Vec::with_capacity(problem.eq.len());
     for (r, row) in problem.eq.iter().enumerate() {
         if eliminated_by.iter().any(|&(e, _)| e == r) {
             continue;
@@ -330,7 +330,7 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
     }));
     // Every regularised column takes part in the bound correction (see `RegularisedColumn`).
     let g_cost = g.clone();
-    let mut regularised_columns = Vec::new();
+    let mut regularised_columns = Vec::with_capacity(regularised.len());
     for j in regularised {
         let c = column[j]?;
         regularised_columns.push(RegularisedColumn {
@@ -441,7 +441,7 @@ fn equalities_to_eliminate(
     let mut eliminated = vec![false; problem.n_vars];
     // Variables some defining row depends on: they must stay columns.
     let mut kept = vec![false; problem.n_vars];
-    let mut by = Vec::new();
+    let mut by = Vec::with_capacity(problem.eq.len());
     for (r, row) in problem.eq.iter().enumerate() {
         let Some(&(target, coef)) = row.terms.last() else {
             continue;

@@ -188,7 +188,7 @@ pub fn build(inst: &StepInstance, policy: BigM) -> MiqpProblem {
         ineq: RowList::with_capacity(16 * n + 4, 48 * n + 16),
         contradiction: false,
     };
-    let mut binaries = Vec::new();
+    let mut binaries = Vec::with_capacity(n * (2 + inst.levels.first().map_or(0, Vec::len)));
 
     let u: Vec<Var> = (0..n).map(|_| b.var()).collect();
     // Sized once: grown from one element, each would reallocate three times.
@@ -262,7 +262,7 @@ pub fn build(inst: &StepInstance, policy: BigM) -> MiqpProblem {
     }
 
     // Dynamics.
-    let mut row = Vec::new();
+    let mut row = Vec::with_capacity(8);
     for k in 0..n {
         b.eq(
             &[
@@ -356,7 +356,7 @@ pub fn build(inst: &StepInstance, policy: BigM) -> MiqpProblem {
     }
 
     // One-hot scenarios and the chance constraint.
-    let mut chance = Vec::new();
+    let mut chance = Vec::with_capacity(n * inst.levels.first().map_or(0, Vec::len));
     for k in 0..n {
         row.clear();
         row.extend(w[k].iter().map(|&wj| (wj, 1.0)));
