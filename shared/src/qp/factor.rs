@@ -233,8 +233,11 @@ impl Factor {
         let len = self.nz[a].max(self.nz[b]);
         self.nz[a] = len;
         self.nz[b] = len;
+        // Over whole columns: rotations of one length are loops the branch predictor
+        // knows (the rows from `len` on are zeros in both columns, and stay zeros,
+        // possibly -0, which no kernel reads: they all stop at `nz`).
         let (left, right) = self.j.split_at_mut(b * n);
-        rotate(&mut left[a * n..a * n + len], &mut right[..len], c, s);
+        rotate(&mut left[a * n..(a + 1) * n], &mut right[..n], c, s);
     }
 
     /// Swaps columns `a < b` of `J`.
