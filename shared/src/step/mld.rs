@@ -191,12 +191,7 @@ pub fn build(inst: &StepInstance, policy: BigM) -> MiqpProblem {
     let mut binaries = Vec::with_capacity(n * (2 + inst.levels.first().map_or(0, Vec::len)));
 
     let u: Vec<Var> = (0..n).map(|_| b.var()).collect();
-    // Sized once: grown from one element, each would reallocate three times.
-    let start = |first: Var| {
-        let mut vars = Vec::with_capacity(n + 1);
-        vars.push(first);
-        vars
-    };
+    let start = |first: Var| super::trajectory(first, n);
     let mut dd = start(Var::Const(inst.x0[0]));
     let mut dv = start(Var::Const(inst.x0[1]));
     let mut a = start(Var::Const(inst.x0[2]));

@@ -21,6 +21,14 @@ use serde::{Deserialize, Serialize};
 pub use crate::params::StepParams;
 pub use solution::StepSolution;
 
+/// A trajectory over a horizon of `n` steps holding its first element, with room for all
+/// `n + 1`: grown from one element, it would reallocate three times.
+fn trajectory<T>(first: T, n: usize) -> Vec<T> {
+    let mut values = Vec::with_capacity(n + 1);
+    values.push(first);
+    values
+}
+
 /// A named field of an input and what is wrong with it; renders as one line.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("{field}: {message}")]

@@ -173,12 +173,7 @@ pub fn reach(inst: &StepInstance) -> Reach {
     let mut a = Affine::constant(inst.x0[2], n);
     let mut v = Affine::constant(inst.v0, n);
     let point = |x: f64| Interval::new(x, x);
-    // Sized once (n + 1 intervals each): grown from one, each would reallocate.
-    let first = |x: f64| {
-        let mut states = Vec::with_capacity(n + 1);
-        states.push(point(x));
-        states
-    };
+    let first = |x: f64| super::trajectory(point(x), n);
     let mut out = Reach {
         dd: first(inst.x0[0]),
         dv: first(inst.x0[1]),

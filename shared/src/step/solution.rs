@@ -45,12 +45,7 @@ impl StepSolution {
     ) -> Self {
         let p = &inst.params;
         let n = p.horizon;
-        // Sized once: a trajectory grown from one element reallocates three times.
-        let start = |x: f64| {
-            let mut states = Vec::with_capacity(n + 1);
-            states.push(x);
-            states
-        };
+        let start = |x: f64| super::trajectory(x, n);
         let (mut dd, mut dv) = (start(inst.x0[0]), start(inst.x0[1]));
         let (mut a, mut v) = (start(inst.x0[2]), start(inst.v0));
         let mut objective = 0.0;
