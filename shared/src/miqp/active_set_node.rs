@@ -90,6 +90,31 @@ impl NodeQp for ActiveSetNode<'_> {
         warm: Option<&Rc<WarmState>>,
         cutoff: f64,
     ) -> (NodeOutcome, Option<Rc<WarmState>>) {
+        self.relax(lower, upper, warm, cutoff, true)
+    }
+
+    /// The relaxation with both bounds at `values`, without keeping its final state:
+    /// the search starts no node from a fixed one.
+    fn solve_fixed(&mut self, values: &[f64], warm: Option<&Rc<WarmState>>) -> NodeOutcome {
+        self.relax(values, values, warm, f64::INFINITY, false).0
+    }
+
+    fn fallbacks(&self) -> u64 {
+        self.fallbacks
+    }
+}
+
+impl ActiveSetNode<'_> {
+    /// [`NodeQp::solve`]; the warm state for the children is made only if `keep_state`
+    /// (a copy of the final factorisation).
+    fn relax(
+        &mut self,
+        lower: &[f64],
+        upper: &[f64],
+        warm: Option<&Rc<WarmState>>,
+        cutoff: f64,
+        keep_state: bool,
+    ) -> (NodeOutcome, Option<Rc<WarmState>>) {
         let (Some(condensed), Some(solver)) = (self.condensed.as_mut(), self.solver.as_mut())
         else {
             return (self.reference(lower, upper), None);
@@ -113,7 +138,11 @@ impl NodeQp for ActiveSetNode<'_> {
         match sol.status {
             QpStatus::Optimal => {
                 // Taken before a re-centred solve moves the solver on.
-                let state = solver.warm_state().map(Rc::new);
+                let state = if keep_state {
+                    solver.warm_state().map(Rc::new)
+                } else {
+                    None
+                };
                 let x = condensed.expand(&sol.z);
                 let value = sol.objective + condensed.constant;
                 let mut bound = condensed.lower_bound(&sol.z, value, lower, upper, None);
@@ -152,9 +181,5 @@ impl NodeQp for ActiveSetNode<'_> {
             QpStatus::Cutoff => (NodeOutcome::CutOff, None),
             QpStatus::IterationLimit | QpStatus::Numerical => (self.reference(lower, upper), None),
         }
-    }
-
-    fn fallbacks(&self) -> u64 {
-        self.fallbacks
     }
 }

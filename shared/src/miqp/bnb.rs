@@ -133,7 +133,7 @@ impl<Q: NodeQp, C: Candidates> Search<'_, Q, C> {
         }
         // No cutoff here: the point is wanted even if it does not improve.
         self.nodes += 1;
-        let (outcome, _) = self.qp.solve(values, values, warm, f64::INFINITY);
+        let outcome = self.qp.solve_fixed(values, warm);
         if outcome == NodeOutcome::Trouble {
             self.trouble += 1;
         }
@@ -190,10 +190,14 @@ impl<Q: NodeQp, C: Candidates> Search<'_, Q, C> {
             if bound >= self.cutoff() {
                 continue;
             }
+            // The root's rounding and what fixing it gave (the same solve again, from
+            // the same start, gives the same answer: it is not repeated below).
+            let mut root_rounding = None;
             if root {
                 root = false;
                 if let Some(values) = self.candidates.round(&x) {
-                    self.try_fixed(&values, warm.as_ref());
+                    let obj = self.try_fixed(&values, warm.as_ref());
+                    root_rounding = Some((values, obj));
                 }
             }
             let free: Vec<usize> = (0..nb).filter(|&i| node.lower[i] < node.upper[i]).collect();
@@ -225,7 +229,11 @@ impl<Q: NodeQp, C: Candidates> Search<'_, Q, C> {
                 // Integral: close the node if fixing the rounding is within the gap.
                 let values = self.rounded(&x);
                 let tolerance = self.options.gap_abs.max(self.options.gap_rel * bound.abs());
-                if let Some(obj) = self.try_fixed(&values, warm.as_ref()) {
+                let fixed = match root_rounding {
+                    Some((tried, obj)) if tried == values => obj,
+                    _ => self.try_fixed(&values, warm.as_ref()),
+                };
+                if let Some(obj) = fixed {
                     if obj - bound <= tolerance {
                         continue;
                     }

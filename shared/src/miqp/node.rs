@@ -43,6 +43,14 @@ pub trait NodeQp {
         cutoff: f64,
     ) -> (NodeOutcome, Option<Self::Warm>);
 
+    /// Solves the problem with every binary fixed, `problem.binaries[i]` to `values[i]`
+    /// (a candidate for the incumbent; the search starts no node from it), starting
+    /// from `warm` if given. By default the relaxation with both bounds at `values` and
+    /// no cutoff; an engine may skip what only children would need.
+    fn solve_fixed(&mut self, values: &[f64], warm: Option<&Self::Warm>) -> NodeOutcome {
+        self.solve(values, values, warm, f64::INFINITY).0
+    }
+
     /// Relaxations this engine handed to a fallback engine (numerical trouble).
     fn fallbacks(&self) -> u64 {
         0

@@ -216,3 +216,79 @@ fn search_built<Q: NodeQp>(
         engine_fallbacks: outcome.engine_fallbacks,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::miqp::node::NodeOutcome;
+    use crate::qp::WarmState;
+    use std::rc::Rc;
+
+    /// The fast engine, recording what it is asked: the first relaxation's point and
+    /// every fixed solve's values and start (the start kept alive, so that no other
+    /// state can take its address).
+    struct Recording<'p> {
+        inner: ActiveSetNode<'p>,
+        root: Option<Vec<f64>>,
+        fixed: Vec<(Vec<f64>, Option<Rc<WarmState>>)>,
+    }
+
+    impl NodeQp for Recording<'_> {
+        type Warm = Rc<WarmState>;
+
+        fn solve(
+            &mut self,
+            lower: &[f64],
+            upper: &[f64],
+            warm: Option<&Rc<WarmState>>,
+            cutoff: f64,
+        ) -> (NodeOutcome, Option<Rc<WarmState>>) {
+            let out = self.inner.solve(lower, upper, warm, cutoff);
+            if let (None, NodeOutcome::Solved { x, .. }) = (&self.root, &out.0) {
+                self.root = Some(x.clone());
+            }
+            out
+        }
+
+        fn solve_fixed(&mut self, values: &[f64], warm: Option<&Rc<WarmState>>) -> NodeOutcome {
+            self.fixed.push((values.to_vec(), warm.cloned()));
+            self.inner.solve_fixed(values, warm)
+        }
+    }
+
+    /// An integral root is fixed twice in a row, as the root's rounding and to close the
+    /// node: the same solve from the same start, done once.
+    #[test]
+    fn no_fixed_solve_is_repeated_from_the_same_start() {
+        let mut integral_roots = 0;
+        for (i, inst) in crate::corpus::corpus(1, 120, 7, 3).iter().enumerate() {
+            let problem = build(inst, BigM::Tight);
+            let mut qp = Recording {
+                inner: ActiveSetNode::new(&problem),
+                root: None,
+                fixed: Vec::new(),
+            };
+            search_built(inst, &problem, &mut qp, &SolveOptions::default());
+            for (k, (values, start)) in qp.fixed.iter().enumerate() {
+                let repeated = qp.fixed[..k].iter().any(|(v, s)| {
+                    v == values
+                        && match (s, start) {
+                            (Some(a), Some(b)) => Rc::ptr_eq(a, b),
+                            (None, None) => true,
+                            _ => false,
+                        }
+                });
+                assert!(!repeated, "#{i}: fixed solve {k} repeats an earlier one");
+            }
+            let integral = qp.root.is_some_and(|x| {
+                problem
+                    .binaries
+                    .iter()
+                    .all(|&j| (x[j] - x[j].round()).abs() < 1e-6)
+            });
+            integral_roots += usize::from(integral);
+        }
+        // The case the test is about.
+        assert!(integral_roots >= 5, "{integral_roots} integral roots");
+    }
+}
