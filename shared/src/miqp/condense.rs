@@ -529,6 +529,14 @@ fn drop_redundant_rows(
     for &i in lo_row.iter().chain(&hi_row).flatten() {
         redundant[i] = false;
     }
+    // A row with no non-zero left (a limit on a state the measurement already decides,
+    // such as the first step's speed) holds everywhere or nowhere; only the first kind
+    // goes (the solver reports the second as infeasible at every node).
+    for (i, &count) in (n_eq..bound_start).zip(&nonzeros) {
+        if count == 0 {
+            redundant[i] = rhs[i] <= 0.0;
+        }
+    }
     // min over the box of a'z, summed over k in order from 0. Infinite bounds are
     // clamped to the largest finite value, so a zero entry adds a zero (never 0 * inf)
     // and selects need no test for zero; a row with a non-zero entry on such a bound
@@ -586,7 +594,8 @@ mod tests {
 
     /// Two columns: x in [0, 2] (rows of one non-zero), b a regularised column in [0, 1].
     /// `x + b >= -1` holds on the whole box and goes; `x + b >= 1` does not and stays;
-    /// so do the equality, the unit rows and the bound rows, whatever they say.
+    /// so do the equality, the unit rows and the bound rows, whatever they say. Of two
+    /// rows without a non-zero, `0 >= -1` goes and `0 >= 2` stays.
     #[test]
     fn only_rows_that_hold_on_the_box_are_dropped() {
         let rows = vec![
@@ -596,18 +605,20 @@ mod tests {
             1.0, 1.0, // x + b >= -1: redundant
             1.0, 1.0, // x + b >= 1: kept
             -1.0, -1.0, // -x - b >= -3: redundant (x + b <= 3)
+            0.0, 0.0, // 0 >= -1: redundant
+            0.0, 0.0, // 0 >= 2: kept (it holds nowhere)
             0.0, 1.0, // bound row b >= 0
             0.0, -1.0, // bound row -b >= -1
         ];
-        let rhs = vec![5.0, 0.0, -2.0, -1.0, 1.0, -3.0, 0.0, -1.0];
+        let rhs = vec![5.0, 0.0, -2.0, -1.0, 1.0, -3.0, -1.0, 2.0, 0.0, -1.0];
         let regularised = [RegularisedColumn {
             column: 1,
             binary: Some(0),
         }];
-        let (kept, kept_rhs, bound_start) = drop_redundant_rows(rows, rhs, 2, 1, 6, &regularised);
-        assert_eq!(kept_rhs, vec![5.0, 0.0, -2.0, 1.0, 0.0, -1.0]);
-        assert_eq!(bound_start, 4);
-        assert_eq!(&kept[6..8], &[1.0, 1.0]);
+        let (kept, kept_rhs, bound_start) = drop_redundant_rows(rows, rhs, 2, 1, 8, &regularised);
+        assert_eq!(kept_rhs, vec![5.0, 0.0, -2.0, 1.0, 2.0, 0.0, -1.0]);
+        assert_eq!(bound_start, 5);
+        assert_eq!(&kept[6..10], &[1.0, 1.0, 0.0, 0.0]);
     }
 
     /// Of the rows with one non-zero, only the tightest per column and direction stays
