@@ -127,14 +127,13 @@ impl Affine {
     fn range(&self, u: &[Interval], n: &[Interval]) -> Interval {
         let mut lo = self.c;
         let mut hi = self.c;
+        // `g lo <= g hi` for g >= 0 and the other way round for g < 0 (rounding keeps
+        // that order), so the smaller product is the end that bounds from below: a
+        // select instead of a branch on the sign, which follows no pattern.
         for (g, r) in self.gu.iter().zip(u).chain(self.gn.iter().zip(n)) {
-            if *g >= 0.0 {
-                lo += g * r.lo;
-                hi += g * r.hi;
-            } else {
-                lo += g * r.hi;
-                hi += g * r.lo;
-            }
+            let (at_lo, at_hi) = (g * r.lo, g * r.hi);
+            lo += at_lo.min(at_hi);
+            hi += at_lo.max(at_hi);
         }
         Interval::new(lo, hi)
     }
