@@ -143,7 +143,6 @@ pub(crate) struct Factor {
     q: usize,
     j: Vec<f64>,
     nz: Vec<usize>,
-    nz0: Vec<usize>,
     r: Vec<f64>,
     /// `1 / R[k, k]`.
     r_inv_diag: Vec<f64>,
@@ -152,7 +151,7 @@ pub(crate) struct Factor {
 impl Factor {
     /// An empty factorisation (`q = 0`) with `J = j0` (column-major `n×n`).
     pub(crate) fn new(j0: &[f64], n: usize) -> Self {
-        let nz0: Vec<usize> = (0..n)
+        let nz = (0..n)
             .map(|c| {
                 let col = &j0[c * n..(c + 1) * n];
                 col.iter().rposition(|&v| v != 0.0).map_or(0, |k| k + 1)
@@ -162,17 +161,19 @@ impl Factor {
             n,
             q: 0,
             j: j0.to_vec(),
-            nz: nz0.clone(),
-            nz0,
+            nz,
             r: vec![0.0; n * n],
             r_inv_diag: vec![0.0; n],
         }
     }
 
-    /// Forgets every active normal: `q = 0`, `J = j0`.
-    pub(crate) fn reset(&mut self, j0: &[f64]) {
+    /// Forgets every active normal: `q = 0`, `J = j0`, whose column bounds are `nz0`
+    /// (what [`Factor::new`] made of `j0`: [`Factor::nz`] before any update). The
+    /// caller keeps both, so that the copies warm starts make of a factorisation carry
+    /// no `J0` of their own.
+    pub(crate) fn reset(&mut self, j0: &[f64], nz0: &[usize]) {
         self.j.copy_from_slice(j0);
-        self.nz.copy_from_slice(&self.nz0);
+        self.nz.copy_from_slice(nz0);
         self.q = 0;
     }
 

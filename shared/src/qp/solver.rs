@@ -153,6 +153,8 @@ pub struct ActiveSetSolver {
     pub(crate) rows: Rows,
     /// `L^{-T}`, column-major (the initial `J`).
     pub(crate) j0: Vec<f64>,
+    /// The column bounds of `j0` (see [`Factor`]).
+    pub(crate) nz0: Vec<usize>,
     /// The unconstrained minimiser `-H^{-1} g`.
     pub(crate) z0: Vec<f64>,
     /// `a_i' z0` for every row.
@@ -240,6 +242,7 @@ impl ActiveSetSolver {
         let mut az0 = vec![0.0; m];
         let z0_max = unconstrained_minimiser(&j0, n, &g, &rows, &mut z0, &mut az0)?;
         let fac = Factor::new(&j0, n);
+        let nz0 = fac.nz().to_vec();
         let ws = Work {
             z: z0.clone(),
             d: vec![0.0; n],
@@ -275,6 +278,7 @@ impl ActiveSetSolver {
             g,
             rows,
             j0,
+            nz0,
             z0,
             az0,
             z0_max,

@@ -138,7 +138,7 @@ impl ActiveSetSolver {
                 slen
             }
             (None, None) => {
-                self.fac.reset(&self.j0);
+                self.fac.reset(&self.j0, &self.nz0);
                 ws.is_active.fill(false);
                 ws.active.clear();
                 ws.skipped_eq.clear();
