@@ -257,7 +257,11 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
             None => other_eq.push(r),
         }
     }
-    defining.sort();
+    // The build writes the dynamics rows in step order: checked, not sorted (a sort's
+    // code is a kilobyte a fresh process would fetch for nothing).
+    if !defining.is_sorted() {
+        defining.sort();
+    }
     for &(k, r) in &defining {
         let row = problem.eq.row(r);
         let (target, coef) = row
