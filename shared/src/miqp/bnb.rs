@@ -160,12 +160,14 @@ impl<Q: NodeQp, C: Candidates> Search<'_, Q, C> {
         if let Some(values) = self.candidates.initial() {
             self.try_fixed(&values, None);
         }
-        let mut stack = vec![Node {
+        // Depth first: at most one waiting sibling per level, and a level per binary.
+        let mut stack = Vec::with_capacity(nb + 2);
+        stack.push(Node {
             lower: vec![0.0; nb],
             upper: vec![1.0; nb],
             parent_bound: f64::NEG_INFINITY,
             warm: None,
-        }];
+        });
         let mut root = true;
         while let Some(node) = stack.pop() {
             if node.parent_bound >= self.cutoff() {
@@ -200,15 +202,15 @@ impl<Q: NodeQp, C: Candidates> Search<'_, Q, C> {
                     root_rounding = Some((values, obj));
                 }
             }
-            let free: Vec<usize> = (0..nb).filter(|&i| node.lower[i] < node.upper[i]).collect();
-            if free.is_empty() {
+            let is_free = |i: &usize| node.lower[*i] < node.upper[*i];
+            let Some(first_free) = (0..nb).find(is_free) else {
                 if let Some(obj) = self.candidates.accept(&x) {
                     if self.best.as_ref().is_none_or(|(_, b)| obj < *b) {
                         self.best = Some((x, obj));
                     }
                 }
                 continue;
-            }
+            };
             let frac = |i: usize| {
                 let v = x[self.problem.binaries[i]];
                 (v - v.round()).abs()
@@ -217,13 +219,12 @@ impl<Q: NodeQp, C: Candidates> Search<'_, Q, C> {
             // order, then the scenario levels in time order. Early decisions shape the
             // whole trajectory; measured on the seeded corpus this needs fewer nodes
             // than the most fractional rule (p99 58 vs 97 nodes with two levels).
-            let first = free
-                .iter()
-                .copied()
+            let first = (first_free..nb)
+                .filter(is_free)
                 .find(|&i| frac(i) >= INTEGRALITY_TOLERANCE);
             let pick = match first {
                 Some(i) => (i, frac(i)),
-                None => (free[0], frac(free[0])),
+                None => (first_free, frac(first_free)),
             };
             if pick.1 < INTEGRALITY_TOLERANCE {
                 // Integral: close the node if fixing the rounding is within the gap.

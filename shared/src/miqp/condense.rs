@@ -322,12 +322,8 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
     // delta (b^2 - b) on every binary and on every continuous xi_E.
     // An eliminated binary is an affine function of regularised columns: its own
     // regularisation is not needed for a positive definite Hessian.
-    let mut regularised: Vec<usize> = problem
-        .binaries
-        .iter()
-        .copied()
-        .filter(|&j| !eliminated[j])
-        .collect();
+    let mut regularised = Vec::with_capacity(problem.binaries.len() + l.xi_big_e.len());
+    regularised.extend(problem.binaries.iter().copied().filter(|&j| !eliminated[j]));
     regularised.extend(l.xi_big_e.iter().filter_map(|v| match v {
         Var::Free(j) if !problem.binaries.contains(j) && !eliminated[*j] => Some(*j),
         _ => None,
@@ -548,10 +544,12 @@ fn drop_redundant_rows(
     for (l, h) in lo.iter_mut().zip(hi.iter_mut()) {
         (*l, *h) = (l.max(-f64::MAX), h.min(f64::MAX));
     }
-    let several: Vec<usize> = (n_eq..bound_start)
-        .zip(&nonzeros)
-        .filter_map(|(i, &count)| (count > 1).then_some(i))
-        .collect();
+    let mut several = Vec::with_capacity(bound_start - n_eq);
+    several.extend(
+        (n_eq..bound_start)
+            .zip(&nonzeros)
+            .filter_map(|(i, &count)| (count > 1).then_some(i)),
+    );
     // Four rows at a time: four independent chains of additions instead of one. Each
     // term is `a l` for a > 0 and `a h` otherwise, which (l <= h) is the smaller of the
     // two: a select without a branch. A last group of fewer than four reads the first
