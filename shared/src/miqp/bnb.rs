@@ -92,7 +92,10 @@ struct Search<'a, Q: NodeQp, C: Candidates> {
     qp: &'a mut Q,
     candidates: &'a mut C,
     options: SearchOptions,
-    groups: Vec<Option<Vec<usize>>>,
+    /// The one-hot groups: the branched scenario binaries of one step each.
+    groups: Vec<Vec<usize>>,
+    /// The group of each binary (`None` for the emergency flags).
+    group_of: Vec<Option<usize>>,
     best: Option<(Vec<f64>, f64)>,
     nodes: u64,
     trouble: u64,
@@ -274,8 +277,8 @@ impl<Q: NodeQp, C: Candidates> Search<'_, Q, C> {
             warm,
         };
         up.lower[i] = 1.0;
-        if let Some(group) = &self.groups[i] {
-            for &other in group {
+        if let Some(g) = self.group_of[i] {
+            for &other in &self.groups[g] {
                 if other != i {
                     up.upper[other] = 0.0;
                 }
@@ -311,19 +314,27 @@ pub fn branch_and_bound<Q: NodeQp, C: Candidates>(
         };
     }
     // One-hot groups among the binaries: the scenario binaries of one step.
-    let position = |var: usize| problem.binaries.iter().position(|&b| b == var);
-    let mut groups: Vec<Option<Vec<usize>>> = vec![None; problem.binaries.len()];
+    let mut binary_of = vec![None; problem.n_vars];
+    for (i, &var) in problem.binaries.iter().enumerate() {
+        binary_of[var] = Some(i);
+    }
+    let mut group_of = vec![None; problem.binaries.len()];
+    let mut groups = Vec::with_capacity(problem.layout.w.len());
     for step in &problem.layout.w {
         let members: Vec<usize> = step
             .iter()
             .filter_map(|v| match v {
-                crate::step::mld::Var::Free(j) => position(*j),
+                crate::step::mld::Var::Free(j) => binary_of[*j],
                 crate::step::mld::Var::Const(_) => None,
             })
             .collect();
-        for &m in &members {
-            groups[m] = Some(members.clone());
+        if members.is_empty() {
+            continue;
         }
+        for &m in &members {
+            group_of[m] = Some(groups.len());
+        }
+        groups.push(members);
     }
     let mut search = Search {
         problem,
@@ -331,6 +342,7 @@ pub fn branch_and_bound<Q: NodeQp, C: Candidates>(
         candidates,
         options,
         groups,
+        group_of,
         best: None,
         nodes: 0,
         trouble: 0,

@@ -181,24 +181,30 @@ fn search_built<Q: NodeQp>(
     options: &SolveOptions,
 ) -> StepOutcome {
     let l = &problem.layout;
+    // The role of every variable, read off the layout in one pass (each binary is
+    // one flag or one level; a search per binary would branch on every comparison).
+    let mut role_of = vec![None; problem.n_vars];
+    for (k, step) in l.w.iter().enumerate() {
+        for (j, v) in step.iter().enumerate() {
+            if let Var::Free(i) = *v {
+                role_of[i] = Some(Role::Level(k, j));
+            }
+        }
+    }
+    for (k, v) in l.xi_v.iter().enumerate() {
+        if let Var::Free(i) = *v {
+            role_of[i] = Some(Role::SpeedFlag(k));
+        }
+    }
+    for (k, v) in l.xi_e.iter().enumerate() {
+        if let Var::Free(i) = *v {
+            role_of[i] = Some(Role::GapFlag(k));
+        }
+    }
     let roles = problem
         .binaries
         .iter()
-        .map(|&b| {
-            let is = |v: &Var| *v == Var::Free(b);
-            if let Some(k) = l.xi_e.iter().position(is) {
-                Role::GapFlag(k)
-            } else if let Some(k) = l.xi_v.iter().position(is) {
-                Role::SpeedFlag(k)
-            } else {
-                let (k, j) =
-                    l.w.iter()
-                        .enumerate()
-                        .find_map(|(k, step)| step.iter().position(is).map(|j| (k, j)))
-                        .expect("every binary is a flag or a level");
-                Role::Level(k, j)
-            }
-        })
+        .map(|&b| role_of[b].expect("every binary is a flag or a level"))
         .collect();
     let mut candidates = StepCandidates {
         inst,
