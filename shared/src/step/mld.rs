@@ -239,14 +239,14 @@ pub fn build(inst: &StepInstance, policy: BigM) -> MiqpProblem {
     let mut w: Vec<Vec<Var>> = Vec::with_capacity(n);
     for k in 0..n {
         let (levels, probs) = (&inst.levels[k], &inst.probs[k]);
-        let alive: Vec<usize> = (0..levels.len())
+        let alive = (0..levels.len())
             .filter(|&j| !dominated(levels, probs, j))
-            .collect();
+            .count();
         let step: Vec<Var> = (0..levels.len())
             .map(|j| {
-                if !alive.contains(&j) {
+                if dominated(levels, probs, j) {
                     Var::Const(0.0)
-                } else if alive.len() == 1 {
+                } else if alive == 1 {
                     Var::Const(1.0)
                 } else {
                     flag(Decision::Free, &mut b, &mut binaries)
