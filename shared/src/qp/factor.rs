@@ -100,7 +100,7 @@ pub(crate) fn cholesky_inverse(h: &[f64], n: usize) -> Result<Vec<f64>, Cholesky
             *x /= pivot;
         }
     }
-    if inv.iter().any(|v| !v.is_finite()) {
+    if super::simd::any_non_finite(&inv) {
         return Err(CholeskyError::NonFinite);
     }
     Ok(inv)

@@ -18,6 +18,25 @@ pub fn detect_cpu_features() {
     std::hint::black_box(avx());
 }
 
+/// Whether some entry of `v` is infinite or NaN.
+///
+/// `x * 0` is NaN exactly when `x` is not finite, and four independent sums of such
+/// products vectorise and run to the end without a test per entry (a chain of tests
+/// with an early exit does neither; every caller expects the answer "no").
+pub(crate) fn any_non_finite(v: &[f64]) -> bool {
+    let mut lanes = [0.0_f64; 4];
+    let mut chunks = v.chunks_exact(4);
+    for c in &mut chunks {
+        for (lane, x) in lanes.iter_mut().zip(c) {
+            *lane += x * 0.0;
+        }
+    }
+    for (lane, x) in lanes.iter_mut().zip(chunks.remainder()) {
+        *lane += x * 0.0;
+    }
+    lanes.iter().any(|l| l.is_nan())
+}
+
 /// Whether the AVX versions can run on this CPU (the detection is cached by std).
 #[inline]
 pub(crate) fn avx() -> bool {
@@ -151,6 +170,30 @@ pub(crate) fn dot_with<const AVX: bool>(x: &[f64], y: &[f64]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every length up to three chunks and a remainder, every position, every kind of
+    /// non-finite value; finite extremes (f64::MAX, subnormals, -0) are no alarm.
+    #[test]
+    fn a_non_finite_entry_is_found_wherever_it_is() {
+        for len in 0..13 {
+            let finite: Vec<f64> = (0..len)
+                .map(|i| match i % 4 {
+                    0 => f64::MAX,
+                    1 => -f64::MIN_POSITIVE / 4.0,
+                    2 => -0.0,
+                    _ => i as f64,
+                })
+                .collect();
+            assert!(!any_non_finite(&finite), "len {len}");
+            for at in 0..len {
+                for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                    let mut v = finite.clone();
+                    v[at] = bad;
+                    assert!(any_non_finite(&v), "len {len}, {bad} at {at}");
+                }
+            }
+        }
+    }
 
     #[cfg(target_arch = "x86_64")]
     #[test]

@@ -4,6 +4,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use super::factor::{cholesky_inverse, CholeskyError, Factor};
 use super::rows::{dot, Rows};
+use super::simd::any_non_finite;
 use super::{QpOptions, QpProblem, QpSetupError, QpSolution, QpStatus};
 
 /// `|d2| <= TOL_DEPENDENT |d|`: the row is a combination of the active rows.
@@ -183,7 +184,7 @@ fn unconstrained_minimiser(
             *zi -= y * ji;
         }
     }
-    if z0.iter().any(|v| !v.is_finite()) {
+    if any_non_finite(z0) {
         return Err(QpSetupError::NonFinite);
     }
     rows.products(z0, az0);
@@ -209,22 +210,7 @@ impl ActiveSetSolver {
         if n == 0 || h.len() != nn || g.len() != n || a.len() != mn || n_eq > m {
             return Err(QpSetupError::Dimensions);
         }
-        // No early exit: `x * 0` is NaN exactly when x is not finite, and four
-        // independent sums of such products vectorise (a chain of tests does not).
-        let non_finite = |v: &[f64]| {
-            let mut lanes = [0.0_f64; 4];
-            let mut chunks = v.chunks_exact(4);
-            for c in &mut chunks {
-                for (lane, x) in lanes.iter_mut().zip(c) {
-                    *lane += x * 0.0;
-                }
-            }
-            for (lane, x) in lanes.iter_mut().zip(chunks.remainder()) {
-                *lane += x * 0.0;
-            }
-            lanes.iter().any(|l| l.is_nan())
-        };
-        if non_finite(&h) | non_finite(&g) | non_finite(&a) {
+        if any_non_finite(&h) | any_non_finite(&g) | any_non_finite(&a) {
             return Err(QpSetupError::NonFinite);
         }
         let mut hs = vec![0.0; nn];
@@ -295,7 +281,7 @@ impl ActiveSetSolver {
         if g.len() != self.n {
             return Err(QpSetupError::Dimensions);
         }
-        if g.iter().any(|v| !v.is_finite()) {
+        if any_non_finite(g) {
             return Err(QpSetupError::NonFinite);
         }
         let (mut z0, mut az0) = (vec![0.0; self.n], vec![0.0; self.m]);
@@ -451,7 +437,7 @@ impl ActiveSetSolver {
         self.ws.z.copy_from_slice(&self.z0);
         self.ws.listed = false;
         self.ws.clear_implied();
-        if b.len() != self.m || b.iter().any(|v| !v.is_finite()) {
+        if b.len() != self.m || any_non_finite(b) {
             return Err(QpStatus::Numerical);
         }
         for i in 0..self.m {
@@ -613,7 +599,7 @@ impl ActiveSetSolver {
             Self::dual_update(ws, q, n_eq, t);
             *f += t * d2sq * (0.5 * t + u_plus);
             u_plus += t;
-            if !t.is_finite() || !f.is_finite() || ws.z.iter().any(|v| !v.is_finite()) {
+            if !t.is_finite() || !f.is_finite() || any_non_finite(&ws.z) {
                 return Err(QpStatus::Numerical);
             }
             let full = t2 <= t1;

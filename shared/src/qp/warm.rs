@@ -15,6 +15,7 @@
 //! all the Goldfarb–Idnani iteration needs from its start.
 
 use super::rows::dot;
+use super::simd::any_non_finite;
 use super::solver::{ActiveSetSolver, Phase, Snapshot, Start, WarmState, TOL_DEPENDENT};
 use super::QpStatus;
 
@@ -229,7 +230,7 @@ impl ActiveSetSolver {
         z.copy_from_slice(&self.z0);
         self.fac.add_j1_times(&ws.w, z);
         self.fac.solve_r(&ws.w, u);
-        if z.iter().chain(&u[..q]).any(|v| !v.is_finite()) {
+        if any_non_finite(z) || any_non_finite(&u[..q]) {
             return Err(QpStatus::Numerical);
         }
         Ok(())
@@ -274,12 +275,7 @@ impl ActiveSetSolver {
         for k in 0..q {
             ws.u_ref[k] += ws.rdir[k];
         }
-        if ws
-            .z_ref
-            .iter()
-            .chain(&ws.u_ref[..q])
-            .any(|v| !v.is_finite())
-        {
+        if any_non_finite(&ws.z_ref) || any_non_finite(&ws.u_ref[..q]) {
             return Err(QpStatus::Numerical);
         }
         Ok(())
