@@ -85,6 +85,16 @@ fn yes() -> bool {
     true
 }
 
+/// `Ok` if `x` is finite, else the error for the field `name()` names (built only then:
+/// a valid instance of N steps has a few dozen numbers to check).
+fn finite(x: f64, name: impl FnOnce() -> String) -> Result<(), FieldError> {
+    if x.is_finite() {
+        Ok(())
+    } else {
+        Err(FieldError::new(name(), "must be a finite number"))
+    }
+}
+
 impl StepInstance {
     /// Horizon N.
     pub fn horizon(&self) -> usize {
@@ -95,21 +105,14 @@ impl StepInstance {
     pub fn validate(&self) -> Result<(), FieldError> {
         self.params.validate("params.")?;
         let n = self.horizon();
-        let finite = |name: String, x: f64| {
-            if x.is_finite() {
-                Ok(())
-            } else {
-                Err(FieldError::new(name, "must be a finite number"))
-            }
-        };
         for (j, x) in self.x0.iter().enumerate() {
-            finite(format!("x0[{j}]"), *x)?;
+            finite(*x, || format!("x0[{j}]"))?;
         }
-        finite("v0".into(), self.v0)?;
+        finite(self.v0, || "v0".into())?;
         if self.v0 < 0.0 {
             return Err(FieldError::new("v0", "must be >= 0"));
         }
-        finite("u_prev".into(), self.u_prev)?;
+        finite(self.u_prev, || "u_prev".into())?;
         if self.xi_e_prev > 1 {
             return Err(FieldError::new("xi_E_prev", "must be 0 or 1"));
         }
@@ -127,7 +130,7 @@ impl StepInstance {
         length("levels", self.levels.len())?;
         length("probs", self.probs.len())?;
         for (k, a) in self.pred_accel.iter().enumerate() {
-            finite(format!("pred_accel[{k}]"), *a)?;
+            finite(*a, || format!("pred_accel[{k}]"))?;
         }
         for k in 0..n {
             let (levels, probs) = (&self.levels[k], &self.probs[k]);
@@ -148,10 +151,10 @@ impl StepInstance {
                 ));
             }
             for (j, x) in levels.iter().enumerate() {
-                finite(format!("levels[{k}][{j}]"), *x)?;
+                finite(*x, || format!("levels[{k}][{j}]"))?;
             }
             for (j, p) in probs.iter().enumerate() {
-                finite(format!("probs[{k}][{j}]"), *p)?;
+                finite(*p, || format!("probs[{k}][{j}]"))?;
                 if *p <= 0.0 || *p > 1.0 {
                     return Err(FieldError::new(
                         format!("probs[{k}][{j}]"),
@@ -179,5 +182,31 @@ impl StepInstance {
         let e = self.x0[0] + p.d_min <= 0.0;
         let v = self.v0 > p.v_low;
         (e, v, e && v)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// A non-finite number (which JSON cannot carry, but a program can) is refused with
+    /// the field that holds it; every other number of the instance passes.
+    #[test]
+    fn a_non_finite_number_is_named_by_its_field() {
+        let inst = crate::corpus::corpus(1, 1, 7, 3).remove(0);
+        assert_eq!(inst.validate(), Ok(()));
+        let cases: [(&str, fn(&mut super::StepInstance)); 6] = [
+            ("x0[1]", |i| i.x0[1] = f64::NAN),
+            ("v0", |i| i.v0 = f64::INFINITY),
+            ("u_prev", |i| i.u_prev = f64::NEG_INFINITY),
+            ("pred_accel[6]", |i| i.pred_accel[6] = f64::NAN),
+            ("levels[2][1]", |i| i.levels[2][1] = f64::INFINITY),
+            ("probs[4][0]", |i| i.probs[4][0] = f64::NAN),
+        ];
+        for (field, spoil) in cases {
+            let mut bad = inst.clone();
+            spoil(&mut bad);
+            let err = bad.validate().unwrap_err();
+            assert_eq!(err.field, field);
+            assert_eq!(err.message, "must be a finite number");
+        }
     }
 }
