@@ -119,7 +119,10 @@ impl Affine {
     /// self = 0 + s * self
     fn scale(&mut self, s: f64) {
         self.c = 0.0 + s * self.c;
-        for a in self.gu.iter_mut().chain(self.gn.iter_mut()) {
+        for a in self.gu.iter_mut() {
+            *a = 0.0 + s * *a;
+        }
+        for a in self.gn.iter_mut() {
             *a = 0.0 + s * *a;
         }
     }
@@ -130,7 +133,14 @@ impl Affine {
         // `g lo <= g hi` for g >= 0 and the other way round for g < 0 (rounding keeps
         // that order), so the smaller product is the end that bounds from below: a
         // select instead of a branch on the sign, which follows no pattern.
-        for (g, r) in self.gu.iter().zip(u).chain(self.gn.iter().zip(n)) {
+        // The inputs' terms, then the levels' (two loops: a chained iterator checks
+        // which half it is in at every step).
+        for (g, r) in self.gu.iter().zip(u) {
+            let (at_lo, at_hi) = (g * r.lo, g * r.hi);
+            lo += at_lo.min(at_hi);
+            hi += at_lo.max(at_hi);
+        }
+        for (g, r) in self.gn.iter().zip(n) {
             let (at_lo, at_hi) = (g * r.lo, g * r.hi);
             lo += at_lo.min(at_hi);
             hi += at_lo.max(at_hi);
