@@ -128,22 +128,22 @@ impl Affine {
     }
 
     fn range(&self, u: &[Interval], n: &[Interval]) -> Interval {
-        let mut lo = self.c;
-        let mut hi = self.c;
+        let (mut lo, mut hi) = (self.c, self.c);
         // `g lo <= g hi` for g >= 0 and the other way round for g < 0 (rounding keeps
         // that order), so the smaller product is the end that bounds from below: a
         // select instead of a branch on the sign, which follows no pattern.
+        let mut add = |g: f64, r: &Interval| {
+            let (at_lo, at_hi) = (g * r.lo, g * r.hi);
+            lo += at_lo.min(at_hi);
+            hi += at_lo.max(at_hi);
+        };
         // The inputs' terms, then the levels' (two loops: a chained iterator checks
         // which half it is in at every step).
-        for (g, r) in self.gu.iter().zip(u) {
-            let (at_lo, at_hi) = (g * r.lo, g * r.hi);
-            lo += at_lo.min(at_hi);
-            hi += at_lo.max(at_hi);
+        for (&g, r) in self.gu.iter().zip(u) {
+            add(g, r);
         }
-        for (g, r) in self.gn.iter().zip(n) {
-            let (at_lo, at_hi) = (g * r.lo, g * r.hi);
-            lo += at_lo.min(at_hi);
-            hi += at_lo.max(at_hi);
+        for (&g, r) in self.gn.iter().zip(n) {
+            add(g, r);
         }
         Interval::new(lo, hi)
     }
