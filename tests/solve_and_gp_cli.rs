@@ -51,6 +51,109 @@ fn solve_prints_the_check_value_of_interfaces_md() {
     assert!(v["solve_time_us"].as_f64().unwrap() > 0.0);
 }
 
+/// The value of a variable of the LP file (named `role_step` or `w_level_step`) at the
+/// plan `plan` that `platoon solve` printed.
+fn plan_value(plan: &Value, name: &str) -> f64 {
+    let parts: Vec<&str> = name.split('_').collect();
+    let index = |s: &str| s.parse::<usize>().unwrap();
+    let key = match parts[0] {
+        "w" => {
+            return plan["w"][index(parts[2])][index(parts[1])]
+                .as_f64()
+                .unwrap()
+        }
+        "xiE" => "xi_E",
+        role => role,
+    };
+    plan[key][index(parts[1])]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{name} is not in the plan"))
+}
+
+/// The objective of an LP file (`obj: ... [ ... ] / 2 ...` up to `Subject To`) at `plan`.
+fn lp_objective_at(lp: &str, plan: &Value) -> f64 {
+    let start = lp.find("obj:").expect("an objective") + 4;
+    let end = lp.find("Subject To").expect("rows");
+    let tokens: Vec<&str> = lp[start..end].split_whitespace().collect();
+    let (mut sum, mut sign, mut half, mut i) = (0.0, 1.0, 1.0, 0);
+    while i < tokens.len() {
+        match tokens[i] {
+            "+" => sign = 1.0,
+            "-" => sign = -1.0,
+            "[" => half = 0.5,
+            "]" => {
+                assert_eq!(&tokens[i + 1..i + 3], &["/", "2"]);
+                half = 1.0;
+                i += 2;
+            }
+            number => {
+                let c: f64 = number.parse().unwrap();
+                match tokens.get(i + 1) {
+                    Some(&name) if tokens.get(i + 2) == Some(&"^") => {
+                        sum += sign * half * c * plan_value(plan, name).powi(2);
+                        i += 3;
+                    }
+                    Some(&name) if !matches!(name, "+" | "-" | "[") => {
+                        sum += sign * c * plan_value(plan, name);
+                        i += 1;
+                    }
+                    _ => sum += sign * c,
+                }
+                sign = 1.0;
+            }
+        }
+        i += 1;
+    }
+    sum
+}
+
+#[test]
+fn solve_writes_the_problem_it_solved_as_an_lp_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(&dir, "example.json", EXAMPLE);
+    let lp_path = dir.path().join("example.lp");
+    let (code, stdout, stderr) = platoon(&[
+        "solve",
+        file.to_str().unwrap(),
+        "--write-lp",
+        lp_path.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let plan: Value = serde_json::from_str(stdout.trim()).unwrap();
+    let lp = std::fs::read_to_string(&lp_path).unwrap();
+    for section in ["Minimize", "Subject To", "Bounds", "Binaries", "End"] {
+        assert!(lp.lines().any(|l| l == section), "no {section} section");
+    }
+    // The file's objective, read by this test alone, gives the printed objective at the
+    // printed plan: the file is the problem that was solved, constants included.
+    let objective = plan["objective"].as_f64().unwrap();
+    let at_plan = lp_objective_at(&lp, &plan);
+    assert!(
+        (at_plan - objective).abs() <= 1e-9 * objective.abs().max(1.0),
+        "{at_plan} != {objective}"
+    );
+    // Writing the file does not change the answer.
+    let (_, plain, _) = platoon(&["solve", file.to_str().unwrap()]);
+    let plain: Value = serde_json::from_str(plain.trim()).unwrap();
+    assert_eq!(plain["objective"], plan["objective"]);
+    assert_eq!(plain["u"], plan["u"]);
+
+    let unwritable = dir.path().join("no-such-dir").join("x.lp");
+    let (code, stdout, stderr) = platoon(&[
+        "solve",
+        file.to_str().unwrap(),
+        "--write-lp",
+        unwritable.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stdout.is_empty());
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("x.lp") && stderr.contains("cannot write"),
+        "{stderr}"
+    );
+}
+
 #[test]
 fn solve_reports_infeasible_with_its_fallback() {
     let dir = tempfile::tempdir().unwrap();

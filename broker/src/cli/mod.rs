@@ -69,6 +69,10 @@ pub enum Command {
         /// warm-started active-set solver.
         #[arg(long)]
         reference: bool,
+        /// Also write the built problem (after presolve and big-M) in LP format to this
+        /// file, for a solver outside the project; written before the timed solve.
+        #[arg(long, value_name = "FILE")]
+        write_lp: Option<PathBuf>,
     },
     /// Fit the GP speed model to a window and predict at query times, as JSON.
     Gp {
@@ -123,7 +127,8 @@ pub fn run(command: Command) -> i32 {
             file,
             node_budget,
             reference,
-        } => solve::run(&file, node_budget, reference).map(|()| 0),
+            write_lp,
+        } => solve::run(&file, node_budget, reference, write_lp.as_deref()).map(|()| 0),
         Command::Gp { file } => gp::run(&file).map(|()| 0),
         Command::Check { config } => check::run(&config).map(|()| 0),
         Command::Report {

@@ -7,14 +7,21 @@ use platoon_shared::fallback::fallback;
 use platoon_shared::miqp::{
     solve_step, solve_step_reference, SearchOptions, SearchStatus, SolveOptions,
 };
+use platoon_shared::step::mld::build;
 use platoon_shared::step::StepInstance;
 use serde_json::{json, Value};
 
 use super::CliError;
 use crate::input::{read_json, InputError};
 
-/// Reads, validates and solves the instance at `file`; prints the result on stdout.
-pub fn run(file: &Path, node_budget: u64, reference: bool) -> Result<(), CliError> {
+/// Reads, validates and solves the instance at `file`; prints the result on stdout. With
+/// `write_lp`, also writes the problem it solved to that file (LP format).
+pub fn run(
+    file: &Path,
+    node_budget: u64,
+    reference: bool,
+    write_lp: Option<&Path>,
+) -> Result<(), CliError> {
     platoon_wire::memory::lock_for_real_time(platoon_wire::memory::SOLVE_HEAP_RESERVE);
     platoon_shared::qp::detect_cpu_features();
     let inst: StepInstance = read_json(file)?;
@@ -35,6 +42,18 @@ pub fn run(file: &Path, node_budget: u64, reference: bool) -> Result<(), CliErro
         solve_step(&inst, &options)
     };
     let solve_time_us = start.elapsed().as_secs_f64() * 1e6;
+    if let Some(lp) = write_lp {
+        // Built a second time, after the timed solve (a build before it would warm the
+        // build's code); the build is deterministic, so this is the problem just solved.
+        let problem = build(&inst, options.big_m);
+        std::fs::write(
+            lp,
+            problem.to_lp(&format!("platoon step problem {}", file.display())),
+        )
+        .map_err(|e| {
+            CliError::Failed(format!("{}: cannot write the LP file: {e}", lp.display()))
+        })?;
+    }
     let status = match out.status {
         SearchStatus::Optimal => "optimal",
         SearchStatus::Infeasible => "infeasible",

@@ -8,9 +8,11 @@
 //! The sub-modules turn it into a solver-neutral mixed-integer QP:
 //! [`reach`] bounds every state over the horizon (presolve and big-M),
 //! [`mld`] writes the mixed logical dynamical rows, and [`check`] re-verifies a
-//! candidate solution from first principles, independently of both.
+//! candidate solution from first principles, independently of both. [`lp_format`]
+//! writes the built problem for solvers outside this project.
 
 pub mod check;
+pub mod lp_format;
 pub mod mld;
 pub mod reach;
 mod row_list;
