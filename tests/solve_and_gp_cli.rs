@@ -57,6 +57,8 @@ fn plan_value(plan: &Value, name: &str) -> f64 {
     let parts: Vec<&str> = name.split('_').collect();
     let index = |s: &str| s.parse::<usize>().unwrap();
     let key = match parts[0] {
+        "objective" => return 1.0, // objective_constant, fixed at 1
+
         "w" => {
             return plan["w"][index(parts[2])][index(parts[1])]
                 .as_f64()
@@ -107,11 +109,20 @@ fn lp_objective_at(lp: &str, plan: &Value) -> f64 {
     sum
 }
 
+/// A case-3 step problem whose objective has a constant (levels decided by presolve).
+const WITH_CONSTANT: &str = include_str!("../shared/tests/data/case3/t272-v5.json");
+
 #[test]
 fn solve_writes_the_problem_it_solved_as_an_lp_file() {
+    for (name, text) in [("example", EXAMPLE), ("with-constant", WITH_CONSTANT)] {
+        solve_and_read_back_the_lp_file(name, text);
+    }
+}
+
+fn solve_and_read_back_the_lp_file(name: &str, text: &str) {
     let dir = tempfile::tempdir().unwrap();
-    let file = write(&dir, "example.json", EXAMPLE);
-    let lp_path = dir.path().join("example.lp");
+    let file = write(&dir, &format!("{name}.json"), text);
+    let lp_path = dir.path().join(format!("{name}.lp"));
     let (code, stdout, stderr) = platoon(&[
         "solve",
         file.to_str().unwrap(),
@@ -123,6 +134,9 @@ fn solve_writes_the_problem_it_solved_as_an_lp_file() {
     let lp = std::fs::read_to_string(&lp_path).unwrap();
     for section in ["Minimize", "Subject To", "Bounds", "Binaries", "End"] {
         assert!(lp.lines().any(|l| l == section), "no {section} section");
+    }
+    if name == "with-constant" {
+        assert!(lp.contains(" objective_constant = 1e0\n"), "{lp}");
     }
     // The file's objective, read by this test alone, gives the printed objective at the
     // printed plan: the file is the problem that was solved, constants included.

@@ -9,7 +9,8 @@
 //!
 //! Every number is written in the shortest form that reads back to the same `f64`, so the
 //! file is the problem bit for bit. Variables are free (the problem's limits are rows)
-//! except the branched binaries, in [0, 1]. A problem that presolve proved infeasible
+//! except the branched binaries, in [0, 1], and the objective's constant is the cost of a
+//! variable fixed at 1. A problem that presolve proved infeasible
 //! gets one row that no point satisfies, so a reader finds it infeasible too.
 
 use std::fmt::Write;
@@ -49,6 +50,9 @@ pub fn variable_names(problem: &MiqpProblem) -> Vec<String> {
 /// Name of the one variable of the contradiction row of a presolve-infeasible problem.
 const CONTRADICTION: &str = "presolve_contradiction";
 
+/// Name of the variable, fixed at 1, whose cost is the objective's constant.
+pub const OBJECTIVE_CONSTANT: &str = "objective_constant";
+
 impl MiqpProblem {
     /// The problem in LP format: minimise `sum quad x^2 + lin x + constant` subject to the
     /// equality and `<=` rows, every variable free but the binaries. `title` goes into a
@@ -66,7 +70,16 @@ impl MiqpProblem {
                 any = true;
             }
         }
-        if self.quad.iter().any(|&q| q != 0.0) {
+        // The constant is the coefficient of a variable fixed at 1: readers differ on
+        // constants in the objective (Gurobi 14 drops them without a word, which the
+        // comparison in benches/commercial_ratio.py found), none on a fixed variable.
+        let has_quad = self.quad.iter().any(|&q| q != 0.0);
+        let constant_term = self.constant != 0.0 || !(any || has_quad);
+        if constant_term {
+            push_term(&mut out, self.constant, OBJECTIVE_CONSTANT, !any);
+            any = true;
+        }
+        if has_quad {
             out.push_str(if any { " + [" } else { " [" });
             let mut first = true;
             for (i, &q) in self.quad.iter().enumerate() {
@@ -77,10 +90,6 @@ impl MiqpProblem {
                 }
             }
             out.push_str(" ] / 2");
-            any = true;
-        }
-        if self.constant != 0.0 || !any {
-            push_constant(&mut out, self.constant, !any);
         }
         out.push_str("\nSubject To\n");
         push_rows(&mut out, &self.eq, &names, "e", "=");
@@ -100,6 +109,9 @@ impl MiqpProblem {
             if !binary[i] {
                 let _ = writeln!(out, " {name} free");
             }
+        }
+        if constant_term {
+            let _ = writeln!(out, " {OBJECTIVE_CONSTANT} = 1e0");
         }
         if self.infeasible_by_presolve || empty_row {
             let _ = writeln!(out, " {CONTRADICTION} = 0");
@@ -136,18 +148,6 @@ fn push_term(out: &mut String, c: f64, name: &str, first: bool) {
     let _ = write!(out, "{sign}{:e} {name}", c.abs());
 }
 
-/// A constant term, signed like [`push_term`].
-fn push_constant(out: &mut String, c: f64, first: bool) {
-    let sign = if c < 0.0 {
-        " - "
-    } else if first {
-        " "
-    } else {
-        " + "
-    };
-    let _ = write!(out, "{sign}{:e}", c.abs());
-}
-
 /// Every row of `rows` as ` <prefix><i>: terms <sense> rhs`.
 fn push_rows(out: &mut String, rows: &RowList, names: &[String], prefix: &str, sense: &str) {
     for (r, row) in rows.iter().enumerate() {
@@ -180,6 +180,7 @@ mod tests {
         ge: Vec<(Vec<(String, f64)>, f64)>,
         free: Vec<String>,
         fixed_zero: Vec<String>,
+        fixed_one: Vec<String>,
         binaries: Vec<String>,
     }
 
@@ -202,6 +203,10 @@ mod tests {
                 }
                 "End" => {
                     read_objective(&objective, &mut r)?;
+                    // A variable fixed at 1 adds its cost to the constant.
+                    for one in &r.fixed_one {
+                        r.constant += r.lin.remove(one).unwrap_or(0.0);
+                    }
                     return Ok(r);
                 }
                 _ => {}
@@ -265,6 +270,7 @@ mod tests {
                 "Bounds" => match tokens.as_slice() {
                     [n, "free"] => r.free.push(n.to_string()),
                     [n, "=", "0"] => r.fixed_zero.push(n.to_string()),
+                    [n, "=", "1e0"] => r.fixed_one.push(n.to_string()),
                     t => return Err(format!("bound {t:?}")),
                 },
                 "Binaries" => r.binaries.extend(tokens.iter().map(|t| t.to_string())),
@@ -355,8 +361,13 @@ mod tests {
                     assert_eq!(back.lin.get(name).copied().unwrap_or(0.0), problem.lin[i]);
                     assert_eq!(back.quad.get(name).copied().unwrap_or(0.0), problem.quad[i]);
                 }
-                assert!(!back.lin.is_empty() && !back.quad.is_empty());
+                assert!(
+                    !back.quad.is_empty(),
+                    "every step problem has a quadratic cost"
+                );
                 assert_eq!(back.constant, problem.constant);
+                let constant_variable = (problem.constant != 0.0).then(|| OBJECTIVE_CONSTANT);
+                assert_eq!(back.fixed_one, Vec::from_iter(constant_variable));
                 assert_eq!(back.eq, rows_by_name(&problem.eq, &names));
                 assert_eq!(back.le, rows_by_name(&problem.ineq, &names));
                 assert!(back.ge.is_empty() && back.fixed_zero.is_empty());
