@@ -13,7 +13,8 @@ measures exactly that:
   process (its `solve_time_us`) and one Gurobi solve of the LP file (its own `Runtime`,
   the model read outside it), interleaved so both see the same minute of the machine;
 - statuses must agree and objectives must agree to 1e-6 (relative, at least 1e-6
-  absolute); every disagreement is listed.
+  absolute); every disagreement is listed, and the largest relative difference of the
+  objectives is printed (positive: Gurobi's optimum is the lower one).
 
 Gurobi runs in one long-lived process, warmed by a solve before the first measured one,
 with its default thread count: both favour Gurobi, whose times are never fresh-process
@@ -109,7 +110,8 @@ def main():
         print(f"Gurobi {report['gurobi']}, settings {args.settings}, {args.rounds} rounds; "
               "times in ms; ratio = Gurobi / platoon, instance by instance")
         print(f"{'corpus':<22} {'n':>4} {'round':>5}  {'platoon p50/p99/max':>21}  "
-              f"{'Gurobi p50/p99/max':>21}  {'ratio p50':>9} {'p99/p99':>7}  disagree")
+              f"{'Gurobi p50/p99/max':>21}  {'ratio p50':>9} {'p99/p99':>7}  {'obj diff':>8}  "
+              "disagree")
         for folder in map(pathlib.Path, args.dirs):
             files = sorted(folder.glob("*.json"))
             if not files:
@@ -123,11 +125,15 @@ def main():
             gurobi_solve(env, lps[0], params)  # warm Gurobi's code and data
             corpus = {"name": folder.name, "count": len(files), "rounds": []}
             for r in range(args.rounds):
-                ours, theirs, disagree = [], [], []
+                ours, theirs, disagree, worst = [], [], [], 0.0
                 for f, lp, answer in zip(files, lps, answers):
                     ours.append(platoon_solve(args.platoon, f)["solve_time_us"])
                     status, objective, time_us, _ = gurobi_solve(env, lp, params)
                     theirs.append(time_us)
+                    if answer[1] is not None and objective is not None:
+                        # Signed: positive when Gurobi's optimum is the lower one.
+                        gap = (answer[1] - objective) / max(1.0, abs(objective))
+                        worst = max(worst, gap, key=abs)
                     if not agree(answer, (status, objective)):
                         disagree.append({"file": f.name, "platoon": answer,
                                          "gurobi": [status, objective]})
@@ -140,13 +146,14 @@ def main():
                     "ratio_median": percentile(ratios, 0.5),
                     "ratio_min": min(ratios),
                     "p99_ratio": percentile(theirs, 0.99) / percentile(ours, 0.99),
+                    "largest_objective_difference": worst,
                     "disagreements": disagree,
                 }
                 corpus["rounds"].append(row)
                 fmt = lambda d: "/".join(f"{d[q] / 1e3:.3f}" for q in ("p50", "p99", "max"))
                 print(f"{folder.name:<22} {len(files):>4} {r + 1:>5}  {fmt(row['platoon_us']):>21}  "
                       f"{fmt(row['gurobi_us']):>21}  {row['ratio_median']:>9.1f} "
-                      f"{row['p99_ratio']:>7.1f}  {len(disagree)}")
+                      f"{row['p99_ratio']:>7.1f}  {worst:>8.1e}  {len(disagree)}")
                 for d in disagree:
                     print(f"    {d['file']}: platoon {d['platoon']}, Gurobi {d['gurobi']}")
             report["corpora"].append(corpus)
