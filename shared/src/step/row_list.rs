@@ -77,24 +77,23 @@ impl RowList {
         if !self.terms[first..].is_sorted_by_key(|t| t.0) {
             self.terms[first..].sort_by_key(|t| t.0);
         }
+        // One pass merges and drops zeros: a variable's sum is final when the next
+        // variable starts, and only then is a zero (terms that cancel) dropped.
         let mut kept = first;
         for k in first..self.terms.len() {
             let t = self.terms[k];
             if kept > first && self.terms[kept - 1].0 == t.0 {
                 self.terms[kept - 1].1 += t.1;
-            } else {
-                self.terms[kept] = t;
-                kept += 1;
+                continue;
             }
+            if kept > first && self.terms[kept - 1].1 == 0.0 {
+                kept -= 1;
+            }
+            self.terms[kept] = t;
+            kept += 1;
         }
-        // Zeros go after the merge: terms that cancel leave no term.
-        let merged = kept;
-        kept = first;
-        for k in first..merged {
-            if self.terms[k].1 != 0.0 {
-                self.terms[kept] = self.terms[k];
-                kept += 1;
-            }
+        if kept > first && self.terms[kept - 1].1 == 0.0 {
+            kept -= 1;
         }
         self.terms.truncate(kept);
         if kept == first {
@@ -168,5 +167,46 @@ mod tests {
         assert_eq!(rows.row(1).terms, &[(1, 5.0)]);
         let rhs: Vec<f64> = rows.iter().map(|r| r.rhs).collect();
         assert_eq!(rhs, vec![-2.5, 1.0]);
+    }
+
+    /// Against the plain three-pass reference (stable sort, merge, then drop zeros) on
+    /// random rows with repeated variables, cancelling terms and explicit zeros.
+    #[test]
+    fn one_pass_merge_matches_sort_merge_then_filter() {
+        let mut rng = crate::corpus::Rng(7);
+        let mut rows = RowList::default();
+        for case in 0..2000 {
+            let len = rng.below(7) as usize;
+            let terms: Vec<(Var, f64)> = (0..len)
+                .map(|_| {
+                    let v = Var::Free(rng.below(4) as usize);
+                    // Small integers, so that sums cancel exactly and zeros occur.
+                    (v, rng.below(5) as f64 - 2.0)
+                })
+                .collect();
+            let mut expected: Vec<(usize, f64)> = terms
+                .iter()
+                .map(|&(v, c)| match v {
+                    Var::Free(i) => (i, c),
+                    Var::Const(_) => unreachable!(),
+                })
+                .collect();
+            expected.sort_by_key(|t| t.0);
+            let mut merged: Vec<(usize, f64)> = Vec::new();
+            for (i, c) in expected {
+                match merged.last_mut() {
+                    Some(last) if last.0 == i => last.1 += c,
+                    _ => merged.push((i, c)),
+                }
+            }
+            merged.retain(|t| t.1 != 0.0);
+            let pushed = rows.push(&terms, 1.0, 1.0);
+            if merged.is_empty() {
+                assert_eq!(pushed, Err(1.0), "case {case}: {terms:?}");
+            } else {
+                pushed.unwrap();
+                assert_eq!(rows.row(rows.len() - 1).terms, &merged[..], "case {case}");
+            }
+        }
     }
 }
