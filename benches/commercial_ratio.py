@@ -98,16 +98,19 @@ def main():
     parser.add_argument("--platoon", required=True, help="the platoon executable")
     parser.add_argument("--rounds", type=int, default=3, help="measured rounds (default 3)")
     parser.add_argument("--settings", choices=sorted(SETTINGS), default="matched")
+    parser.add_argument("--threads", type=int, default=0,
+                        help="Gurobi's Threads parameter (default 0: its own choice)")
     parser.add_argument("--json", help="also write every measurement to this file")
     parser.add_argument("dirs", nargs="+", help="folders of instance files (*.json)")
     args = parser.parse_args()
 
     env = gp.Env(params={"OutputFlag": 0})
-    params = SETTINGS[args.settings]
-    report = {"settings": args.settings, "gurobi": ".".join(map(str, gp.gurobi.version())),
-              "corpora": []}
+    params = dict(SETTINGS[args.settings], Threads=args.threads)
+    report = {"settings": args.settings, "threads": args.threads,
+              "gurobi": ".".join(map(str, gp.gurobi.version())), "corpora": []}
     with tempfile.TemporaryDirectory() as scratch:
-        print(f"Gurobi {report['gurobi']}, settings {args.settings}, {args.rounds} rounds; "
+        print(f"Gurobi {report['gurobi']}, settings {args.settings}, threads {args.threads}, "
+              f"{args.rounds} rounds; "
               "times in ms; ratio = Gurobi / platoon, instance by instance")
         print(f"{'corpus':<22} {'n':>4} {'round':>5}  {'platoon p50/p99/max':>21}  "
               f"{'Gurobi p50/p99/max':>21}  {'ratio p50':>9} {'p99/p99':>7}  {'obj diff':>8}  "
