@@ -14,8 +14,9 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::evaluation::Evaluation;
 use super::kernel::GpHyper;
-use super::likelihood::value_and_gradient;
+use super::likelihood::value_and_gradient_in;
 use super::optimizer::{minimize_in_box, QuasiNewtonOptions};
 use super::posterior::{validate_data, GpPosterior};
 use super::GpError;
@@ -207,9 +208,11 @@ pub fn fit_with_starts(
         gradient_tolerance: options.gradient_tolerance,
         max_iterations: options.max_iterations,
     };
-    // The optimiser minimises the negative log likelihood.
-    let objective = |theta: &[f64; 3]| {
-        value_and_gradient(times, speeds, bounds.hyper_at(theta))
+    // The optimiser minimises the negative log likelihood. One set of buffers serves
+    // every evaluation of every start.
+    let mut evaluation = Evaluation::default();
+    let mut objective = |theta: &[f64; 3]| {
+        value_and_gradient_in(&mut evaluation, times, speeds, bounds.hyper_at(theta))
             .ok()
             .map(|(l, g)| (-l, [-g[0], -g[1], -g[2]]))
     };
@@ -217,7 +220,7 @@ pub fn fit_with_starts(
     let mut best: Option<(usize, GpHyper, f64)> = None;
     for (index, start) in starts.iter().enumerate() {
         let theta0 = bounds.clamp(*start).to_theta();
-        let Some(result) = minimize_in_box(objective, theta0, lower, upper, &qn) else {
+        let Some(result) = minimize_in_box(&mut objective, theta0, lower, upper, &qn) else {
             continue;
         };
         let lml = -result.value;
@@ -242,6 +245,7 @@ pub fn fit_with_starts(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::gp::likelihood::value_and_gradient;
 
     const TIMES: [f64; 5] = [-0.4, -0.3, -0.2, -0.1, 0.0];
 

@@ -70,17 +70,35 @@ impl GpHyper {
     }
 }
 
-/// The covariance matrix of the noisy observations, `K + sigma_n^2 I`.
-pub(crate) fn noisy_gram(times: &[f64], hyper: GpHyper) -> DMatrix<f64> {
+/// The latent covariance `K` of the samples into `out` (`n x n`, resized if needed).
+///
+/// Each pair is evaluated once: the kernel is symmetric to the last bit, since
+/// `a - b = -(b - a)` exactly and the sign goes in the square, so the upper triangle is a
+/// copy of the lower one.
+pub(crate) fn fill_latent(times: &[f64], hyper: GpHyper, out: &mut DMatrix<f64>) {
     let n = times.len();
-    DMatrix::from_fn(n, n, |i, j| {
-        let k = hyper.latent_covariance(times[i], times[j]);
-        if i == j {
-            k + hyper.noise_var
-        } else {
-            k
+    if out.shape() != (n, n) {
+        *out = DMatrix::zeros(n, n);
+    }
+    for j in 0..n {
+        for i in j..n {
+            let k = hyper.latent_covariance(times[i], times[j]);
+            out[(i, j)] = k;
+            out[(j, i)] = k;
         }
-    })
+    }
+}
+
+/// The covariance matrix of the noisy observations, `K + sigma_n^2 I` (tests; the
+/// likelihood fills its own buffers).
+#[cfg(test)]
+pub(crate) fn noisy_gram(times: &[f64], hyper: GpHyper) -> DMatrix<f64> {
+    let mut gram = DMatrix::zeros(0, 0);
+    fill_latent(times, hyper, &mut gram);
+    for i in 0..times.len() {
+        gram[(i, i)] += hyper.noise_var;
+    }
+    gram
 }
 
 /// The derivatives of `K + sigma_n^2 I` with respect to `theta`, in order
@@ -90,17 +108,46 @@ pub(crate) fn noisy_gram(times: &[f64], hyper: GpHyper) -> DMatrix<f64> {
 /// - `d/d ln sigma_f^2 = k_f(s, s')`,
 /// - `d/d ln sigma_n^2 = sigma_n^2 I`,
 ///
-/// where `k_f` is the latent (noise-free) part of the kernel.
+/// where `k_f` is the latent (noise-free) part of the kernel (tests; the likelihood uses
+/// [`fill_theta_derivatives`]).
+#[cfg(test)]
 pub(crate) fn gram_theta_derivatives(times: &[f64], hyper: GpHyper) -> [DMatrix<f64>; 3] {
+    let mut latent = DMatrix::zeros(0, 0);
+    fill_latent(times, hyper, &mut latent);
+    let mut out = [
+        DMatrix::zeros(0, 0),
+        DMatrix::zeros(0, 0),
+        DMatrix::zeros(0, 0),
+    ];
+    fill_theta_derivatives(times, hyper, &latent, &mut out);
+    out
+}
+
+/// As [`gram_theta_derivatives`], into `out` (resized if needed), from the latent
+/// covariance `latent` of the same samples (see [`fill_latent`]).
+pub(crate) fn fill_theta_derivatives(
+    times: &[f64],
+    hyper: GpHyper,
+    latent: &DMatrix<f64>,
+    out: &mut [DMatrix<f64>; 3],
+) {
     let n = times.len();
+    for d in out.iter_mut() {
+        if d.shape() != (n, n) {
+            *d = DMatrix::zeros(n, n);
+        }
+    }
+    let [d_ell, d_signal, d_noise] = out;
     let inv_ell2 = 1.0 / (hyper.lengthscale * hyper.lengthscale);
-    let d_ell = DMatrix::from_fn(n, n, |i, j| {
-        let d = times[i] - times[j];
-        hyper.latent_covariance(times[i], times[j]) * d * d * inv_ell2
-    });
-    let d_signal = DMatrix::from_fn(n, n, |i, j| hyper.latent_covariance(times[i], times[j]));
-    let d_noise = DMatrix::from_diagonal_element(n, n, hyper.noise_var);
-    [d_ell, d_signal, d_noise]
+    for j in 0..n {
+        for i in 0..n {
+            let d = times[i] - times[j];
+            d_ell[(i, j)] = latent[(i, j)] * d * d * inv_ell2;
+        }
+    }
+    d_signal.copy_from(latent);
+    d_noise.fill(0.0);
+    d_noise.fill_diagonal(hyper.noise_var);
 }
 
 #[cfg(test)]
@@ -128,6 +175,18 @@ mod tests {
         assert!((k[(0, 0)] - 3.01).abs() < 1e-15);
         assert!((k[(0, 1)] - 3.0 * (-0.5f64).exp()).abs() < 1e-15);
         assert_eq!(k[(0, 1)], k[(1, 0)]);
+    }
+
+    #[test]
+    fn gp_kernel_latent_fill_is_every_pair_bit_for_bit() {
+        let t = [-4.0, -0.37, -0.3, -0.1, 0.0, 0.013, 2.5];
+        let mut k = DMatrix::zeros(2, 2);
+        fill_latent(&t, H, &mut k);
+        for (i, &a) in t.iter().enumerate() {
+            for (j, &b) in t.iter().enumerate() {
+                assert_eq!(k[(i, j)].to_bits(), H.latent_covariance(a, b).to_bits());
+            }
+        }
     }
 
     #[test]

@@ -8,8 +8,8 @@
 //! derivative: it only appears where the factorisation is on the edge of failing, and the
 //! likelihood reported is the one actually evaluated.
 
-use super::kernel::{gram_theta_derivatives, GpHyper};
-use super::posterior::GpPosterior;
+use super::evaluation::Evaluation;
+use super::kernel::GpHyper;
 use super::GpError;
 
 /// Log marginal likelihood (natural log, constants included) and its gradient with
@@ -35,38 +35,31 @@ pub(crate) fn value_and_gradient(
     speeds: &[f64],
     hyper: GpHyper,
 ) -> Result<(f64, [f64; 3]), GpError> {
-    let post = GpPosterior::new(times, speeds, hyper)?;
-    let gradient = gradient_of(&post, times);
+    value_and_gradient_in(&mut Evaluation::default(), times, speeds, hyper)
+}
+
+/// As [`value_and_gradient`], in the buffers of `evaluation` (a fit keeps one for all
+/// its evaluations).
+pub(crate) fn value_and_gradient_in(
+    evaluation: &mut Evaluation,
+    times: &[f64],
+    speeds: &[f64],
+    hyper: GpHyper,
+) -> Result<(f64, [f64; 3]), GpError> {
+    evaluation.evaluate(times, speeds, hyper)?;
+    let gradient = evaluation.gradient(times, hyper);
     if gradient.iter().any(|g| !g.is_finite()) {
         return Err(GpError::NonFinite {
             what: "likelihood gradient",
         });
     }
-    Ok((post.log_marginal_likelihood(), gradient))
-}
-
-/// The gradient of a built posterior's log marginal likelihood in `theta`.
-pub(crate) fn gradient_of(post: &GpPosterior, times: &[f64]) -> [f64; 3] {
-    let alpha = post.alpha();
-    let inv = post.inverse_gram();
-    let n = times.len();
-    let derivatives = gram_theta_derivatives(times, post.hyper());
-    let mut gradient = [0.0; 3];
-    for (g, d) in gradient.iter_mut().zip(derivatives.iter()) {
-        let mut s = 0.0;
-        for i in 0..n {
-            for k in 0..n {
-                s += (alpha[i] * alpha[k] - inv[(i, k)]) * d[(k, i)];
-            }
-        }
-        *g = 0.5 * s;
-    }
-    gradient
+    Ok((evaluation.log_marginal_likelihood, gradient))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::gp::GpPosterior;
 
     const TIMES: [f64; 5] = [-0.4, -0.3, -0.2, -0.1, 0.0];
 

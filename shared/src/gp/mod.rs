@@ -28,6 +28,7 @@
 //! mismatched lengths, NaN, non-positive hyper-parameters) come back as [`GpError`],
 //! never as a panic.
 
+mod evaluation;
 pub mod fit;
 pub mod kernel;
 pub mod likelihood;

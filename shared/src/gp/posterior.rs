@@ -15,7 +15,8 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::kernel::{noisy_gram, GpHyper};
+use super::evaluation::Evaluation;
+use super::kernel::GpHyper;
 use super::GpError;
 
 /// Jitter factors tried in order when the plain Cholesky factorisation fails; the jitter
@@ -45,33 +46,28 @@ impl GpPosterior {
     /// [`GpError::NotPositive`] for a non-positive hyper-parameter, and
     /// [`GpError::NotPositiveDefinite`] if even the largest jitter does not help.
     pub fn new(times: &[f64], speeds: &[f64], hyper: GpHyper) -> Result<Self, GpError> {
-        validate_data(times, speeds)?;
-        hyper.validate()?;
-        let gram = noisy_gram(times, hyper);
-        let (chol, jitter) = cholesky_with_jitter(&gram)?;
-        let y = DVector::from_column_slice(speeds);
-        // z = L^-1 y; y^T C^-1 y = |z|^2 is a sum of squares, free of the cancellation
-        // that y . alpha suffers when C is ill-conditioned.
-        let z = solve_lower(&chol, &y);
-        let alpha = solve_upper_transposed(&chol, &z);
-        let n = times.len() as f64;
-        let log_det_half: f64 = chol.diagonal().iter().map(|d| d.ln()).sum();
-        let log_marginal_likelihood =
-            -0.5 * z.dot(&z) - log_det_half - 0.5 * n * (2.0 * std::f64::consts::PI).ln();
-        if !log_marginal_likelihood.is_finite() || alpha.iter().any(|a| !a.is_finite()) {
-            return Err(GpError::NonFinite {
-                what: "log marginal likelihood",
-            });
-        }
-        Ok(GpPosterior {
+        let mut evaluation = Evaluation::default();
+        evaluation.evaluate(times, speeds, hyper)?;
+        Ok(Self::from_evaluation(times, speeds, hyper, evaluation))
+    }
+
+    /// The posterior of an `evaluation` of the samples under `hyper` (its factor and
+    /// `alpha` move in).
+    pub(crate) fn from_evaluation(
+        times: &[f64],
+        speeds: &[f64],
+        hyper: GpHyper,
+        evaluation: Evaluation,
+    ) -> Self {
+        GpPosterior {
             times: times.to_vec(),
             speeds: speeds.to_vec(),
             hyper,
-            chol,
-            alpha,
-            jitter,
-            log_marginal_likelihood,
-        })
+            chol: evaluation.chol,
+            alpha: evaluation.alpha,
+            jitter: evaluation.jitter,
+            log_marginal_likelihood: evaluation.log_marginal_likelihood,
+        }
     }
 
     /// Predictive mean and **latent** standard deviation (noise excluded) at time `t`
@@ -88,7 +84,8 @@ impl GpPosterior {
                 .map(|&s| self.hyper.latent_covariance(t, s)),
         );
         let mean = kstar.dot(&self.alpha);
-        let v = solve_lower(&self.chol, &kstar);
+        let mut v = kstar;
+        solve_lower_in_place(&self.chol, &mut v);
         let var = self.hyper.signal_var - v.dot(&v);
         (mean, var.max(0.0).sqrt())
     }
@@ -119,24 +116,6 @@ impl GpPosterior {
     pub fn speeds(&self) -> &[f64] {
         &self.speeds
     }
-
-    /// `(K + (sigma_n^2 + jitter) I)^-1` from the Cholesky factor (for the gradient).
-    pub(crate) fn inverse_gram(&self) -> DMatrix<f64> {
-        let n = self.times.len();
-        let mut inv = DMatrix::zeros(n, n);
-        for j in 0..n {
-            let mut e = DVector::zeros(n);
-            e[j] = 1.0;
-            let col = solve_upper_transposed(&self.chol, &solve_lower(&self.chol, &e));
-            inv.set_column(j, &col);
-        }
-        inv
-    }
-
-    /// `(K + (sigma_n^2 + jitter) I)^-1 y`.
-    pub(crate) fn alpha(&self) -> &DVector<f64> {
-        &self.alpha
-    }
 }
 
 /// Checks a training window: non-empty, equal lengths, all finite.
@@ -159,10 +138,14 @@ pub(crate) fn validate_data(times: &[f64], speeds: &[f64]) -> Result<(), GpError
     Ok(())
 }
 
-/// Plain Cholesky first; on failure the escalating jitter of [`JITTER_FACTORS`].
-fn cholesky_with_jitter(a: &DMatrix<f64>) -> Result<(DMatrix<f64>, f64), GpError> {
-    if let Some(l) = cholesky_lower(a) {
-        return Ok((l, 0.0));
+/// Plain Cholesky of `a` into `l` (`n x n`, its upper triangle zero and left so) first;
+/// on failure the escalating jitter of [`JITTER_FACTORS`]. Returns the jitter used.
+pub(super) fn cholesky_with_jitter_into(
+    a: &DMatrix<f64>,
+    l: &mut DMatrix<f64>,
+) -> Result<f64, GpError> {
+    if cholesky_lower_into(a, l) {
+        return Ok(0.0);
     }
     let n = a.nrows();
     let mean_diag = a.diagonal().sum() / n as f64;
@@ -175,25 +158,24 @@ fn cholesky_with_jitter(a: &DMatrix<f64>) -> Result<(DMatrix<f64>, f64), GpError
         for i in 0..n {
             b[(i, i)] += jitter;
         }
-        if let Some(l) = cholesky_lower(&b) {
-            return Ok((l, jitter));
+        if cholesky_lower_into(&b, l) {
+            return Ok(jitter);
         }
     }
     Err(GpError::NotPositiveDefinite)
 }
 
-/// Lower Cholesky factor of a symmetric matrix; `None` unless every pivot is finite and
-/// strictly positive.
-fn cholesky_lower(a: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+/// Lower Cholesky factor of a symmetric matrix into the lower triangle of `l`; `false`
+/// unless every pivot is finite and strictly positive.
+fn cholesky_lower_into(a: &DMatrix<f64>, l: &mut DMatrix<f64>) -> bool {
     let n = a.nrows();
-    let mut l = DMatrix::zeros(n, n);
     for j in 0..n {
         let mut d = a[(j, j)];
         for k in 0..j {
             d -= l[(j, k)] * l[(j, k)];
         }
         if !(d.is_finite() && d > 0.0) {
-            return None;
+            return false;
         }
         let d = d.sqrt();
         l[(j, j)] = d;
@@ -205,35 +187,36 @@ fn cholesky_lower(a: &DMatrix<f64>) -> Option<DMatrix<f64>> {
             l[(i, j)] = s / d;
         }
     }
-    Some(l)
+    true
 }
 
-/// Solves `L x = b` for lower-triangular `L` (forward substitution).
-fn solve_lower(l: &DMatrix<f64>, b: &DVector<f64>) -> DVector<f64> {
-    let n = b.len();
-    let mut x = b.clone();
+/// Solves `L x = b` for lower-triangular `L` (forward substitution), `x` holding `b`.
+/// (On the column-major slices: the same operations as with matrix indexing, without
+/// the index arithmetic and checks of each access.)
+pub(super) fn solve_lower_in_place(l: &DMatrix<f64>, x: &mut DVector<f64>) {
+    let n = x.len();
+    let (l, x) = (&l.as_slice()[..n * n], x.as_mut_slice());
     for i in 0..n {
         let mut s = x[i];
         for k in 0..i {
-            s -= l[(i, k)] * x[k];
+            s -= l[k * n + i] * x[k];
         }
-        x[i] = s / l[(i, i)];
+        x[i] = s / l[i * n + i];
     }
-    x
 }
 
-/// Solves `L^T x = b` for lower-triangular `L` (back substitution).
-fn solve_upper_transposed(l: &DMatrix<f64>, b: &DVector<f64>) -> DVector<f64> {
-    let n = b.len();
-    let mut x = b.clone();
+/// Solves `L^T x = b` for lower-triangular `L` (back substitution), `x` holding `b`.
+pub(super) fn solve_upper_transposed_in_place(l: &DMatrix<f64>, x: &mut DVector<f64>) {
+    let n = x.len();
+    let (l, x) = (&l.as_slice()[..n * n], x.as_mut_slice());
     for i in (0..n).rev() {
+        let column = &l[i * n..(i + 1) * n];
         let mut s = x[i];
         for k in (i + 1)..n {
-            s -= l[(k, i)] * x[k];
+            s -= column[k] * x[k];
         }
-        x[i] = s / l[(i, i)];
+        x[i] = s / column[i];
     }
-    x
 }
 
 #[cfg(test)]

@@ -1,0 +1,198 @@
+//! One evaluation of the log marginal likelihood and its gradient, in reusable buffers.
+//!
+//! Why: a fit runs the optimiser from 33 starts, and that means a few thousand
+//! evaluations of the likelihood on a five-point window. Each evaluation used to
+//! allocate about twenty small matrices and vectors. It also evaluated the kernel's
+//! exponential 75 times: once for the Gram matrix, then again for each of its two
+//! derivatives. Allocation and `exp` were half the cost of a fit, and the fit was the
+//! largest part of a DHSMPC tick. Here the buffers live as long as the fit. The latent
+//! kernel is evaluated once per pair (15 exponentials for five points), and the
+//! derivatives reuse it. Every number is the one the allocating code computed, in the
+//! same order, so a fit's result is unchanged bit for bit.
+
+use nalgebra::{DMatrix, DVector};
+
+use super::kernel::{fill_latent, fill_theta_derivatives, GpHyper};
+use super::posterior::{
+    cholesky_with_jitter_into, solve_lower_in_place, solve_upper_transposed_in_place, validate_data,
+};
+use super::GpError;
+
+/// The buffers and results of one likelihood evaluation (see the module docs).
+#[derive(Clone, Debug)]
+pub(crate) struct Evaluation {
+    /// Latent covariance `K`.
+    latent: DMatrix<f64>,
+    /// `K + sigma_n^2 I`.
+    gram: DMatrix<f64>,
+    /// Lower Cholesky factor of `K + (sigma_n^2 + jitter) I`.
+    pub(crate) chol: DMatrix<f64>,
+    /// `L^-1 y`.
+    z: DVector<f64>,
+    /// `(K + (sigma_n^2 + jitter) I)^-1 y`.
+    pub(crate) alpha: DVector<f64>,
+    /// One column of the inverse, while it is computed.
+    column: DVector<f64>,
+    /// `(K + (sigma_n^2 + jitter) I)^-1`.
+    inverse: DMatrix<f64>,
+    /// The derivatives of the Gram matrix in `theta`.
+    derivatives: [DMatrix<f64>; 3],
+    /// The jitter the factorisation needed (0 for none).
+    pub(crate) jitter: f64,
+    /// The log marginal likelihood of the last evaluation.
+    pub(crate) log_marginal_likelihood: f64,
+}
+
+impl Default for Evaluation {
+    fn default() -> Self {
+        let empty = || DMatrix::zeros(0, 0);
+        Self {
+            latent: empty(),
+            gram: empty(),
+            chol: empty(),
+            z: DVector::zeros(0),
+            alpha: DVector::zeros(0),
+            column: DVector::zeros(0),
+            inverse: empty(),
+            derivatives: [empty(), empty(), empty()],
+            jitter: 0.0,
+            log_marginal_likelihood: f64::NAN,
+        }
+    }
+}
+
+impl Evaluation {
+    /// Factorises `K + sigma_n^2 I` of the samples under `hyper` and computes `alpha`
+    /// and the log marginal likelihood. Errors as [`super::GpPosterior::new`].
+    pub(crate) fn evaluate(
+        &mut self,
+        times: &[f64],
+        speeds: &[f64],
+        hyper: GpHyper,
+    ) -> Result<(), GpError> {
+        validate_data(times, speeds)?;
+        hyper.validate()?;
+        let n = times.len();
+        fill_latent(times, hyper, &mut self.latent);
+        if self.gram.shape() != (n, n) {
+            self.gram = DMatrix::zeros(n, n);
+        }
+        self.gram.copy_from(&self.latent);
+        for i in 0..n {
+            self.gram[(i, i)] += hyper.noise_var;
+        }
+        if self.chol.shape() != (n, n) {
+            // Only the lower triangle is ever written: the rest stays zero.
+            self.chol = DMatrix::zeros(n, n);
+        }
+        self.jitter = cholesky_with_jitter_into(&self.gram, &mut self.chol)?;
+        // z = L^-1 y; y^T C^-1 y = |z|^2 is a sum of squares, free of the cancellation
+        // that y . alpha suffers when C is ill-conditioned.
+        if self.z.len() != n {
+            self.z = DVector::zeros(n);
+        }
+        self.z.copy_from_slice(speeds);
+        solve_lower_in_place(&self.chol, &mut self.z);
+        if self.alpha.len() != n {
+            self.alpha = DVector::zeros(n);
+        }
+        self.alpha.copy_from(&self.z);
+        solve_upper_transposed_in_place(&self.chol, &mut self.alpha);
+        let log_det_half: f64 = (0..n).map(|i| self.chol[(i, i)].ln()).sum();
+        let lml = -0.5 * self.z.dot(&self.z)
+            - log_det_half
+            - 0.5 * n as f64 * (2.0 * std::f64::consts::PI).ln();
+        if !lml.is_finite() || self.alpha.iter().any(|a| !a.is_finite()) {
+            return Err(GpError::NonFinite {
+                what: "log marginal likelihood",
+            });
+        }
+        self.log_marginal_likelihood = lml;
+        Ok(())
+    }
+
+    /// The gradient in `theta` of the last evaluation's log marginal likelihood,
+    /// `tr((alpha alpha^T - C^-1) dC/dtheta_j) / 2` (see [`super::likelihood`]).
+    pub(crate) fn gradient(&mut self, times: &[f64], hyper: GpHyper) -> [f64; 3] {
+        let n = times.len();
+        if self.inverse.shape() != (n, n) {
+            self.inverse = DMatrix::zeros(n, n);
+        }
+        if self.column.len() != n {
+            self.column = DVector::zeros(n);
+        }
+        for j in 0..n {
+            self.column.fill(0.0);
+            self.column[j] = 1.0;
+            solve_lower_in_place(&self.chol, &mut self.column);
+            solve_upper_transposed_in_place(&self.chol, &mut self.column);
+            self.inverse.set_column(j, &self.column);
+        }
+        fill_theta_derivatives(times, hyper, &self.latent, &mut self.derivatives);
+        let mut gradient = [0.0; 3];
+        for (g, d) in gradient.iter_mut().zip(self.derivatives.iter()) {
+            let mut s = 0.0;
+            for i in 0..n {
+                for k in 0..n {
+                    s += (self.alpha[i] * self.alpha[k] - self.inverse[(i, k)]) * d[(k, i)];
+                }
+            }
+            *g = 0.5 * s;
+        }
+        gradient
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::corpus::Rng;
+
+    /// One set of buffers reused across windows of every size, across hyper-parameters
+    /// that need a jitter and ones that fail, gives the bits of fresh buffers each time.
+    #[test]
+    fn reused_buffers_give_the_bits_of_fresh_ones() {
+        let mut rng = Rng(3);
+        let mut shared = Evaluation::default();
+        let mut jittered = 0;
+        for case in 0..400 {
+            let n = 1 + rng.below(7) as usize;
+            let times: Vec<f64> = (0..n).map(|i| i as f64 * 0.1 - 0.4).collect();
+            let speeds: Vec<f64> = (0..n).map(|_| rng.uniform(0.0, 30.0)).collect();
+            // Every other case nearly singular (long length scale, almost no noise), where
+            // the plain factorisation fails and a jitter is added.
+            let singular = case % 2 == 0;
+            let hyper = GpHyper {
+                lengthscale: rng.uniform(if singular { 5.0 } else { 0.05 }, 50.0),
+                signal_var: rng.uniform(1e-3, 400.0),
+                noise_var: 10f64.powf(if singular {
+                    rng.uniform(-24.0, -14.0)
+                } else {
+                    rng.uniform(-6.0, 0.0)
+                }),
+            };
+            let mut fresh = Evaluation::default();
+            let expected = fresh
+                .evaluate(&times, &speeds, hyper)
+                .map(|()| (fresh.log_marginal_likelihood, fresh.gradient(&times, hyper)));
+            let got = shared.evaluate(&times, &speeds, hyper).map(|()| {
+                (
+                    shared.log_marginal_likelihood,
+                    shared.gradient(&times, hyper),
+                )
+            });
+            match (expected, got) {
+                (Ok((l0, g0)), Ok((l1, g1))) => {
+                    assert_eq!(l0.to_bits(), l1.to_bits(), "case {case}");
+                    assert_eq!(g0.map(f64::to_bits), g1.map(f64::to_bits), "case {case}");
+                    assert_eq!(fresh.chol, shared.chol, "case {case}");
+                    assert_eq!(fresh.jitter.to_bits(), shared.jitter.to_bits());
+                    jittered += usize::from(fresh.jitter > 0.0);
+                }
+                (Err(e0), Err(e1)) => assert_eq!(e0, e1, "case {case}"),
+                (e0, e1) => panic!("case {case}: fresh {e0:?}, reused {e1:?}"),
+            }
+        }
+        assert!(jittered > 10, "only {jittered} cases took the jitter path");
+    }
+}
