@@ -129,12 +129,15 @@ impl Evaluation {
             self.inverse.set_column(j, &self.column);
         }
         fill_theta_derivatives(times, hyper, &self.latent, &mut self.derivatives);
+        // On the column-major slices: entry (r, c) is at c n + r.
+        let (alpha, inverse) = (self.alpha.as_slice(), self.inverse.as_slice());
         let mut gradient = [0.0; 3];
         for (g, d) in gradient.iter_mut().zip(self.derivatives.iter()) {
+            let d = d.as_slice();
             let mut s = 0.0;
             for i in 0..n {
                 for k in 0..n {
-                    s += (self.alpha[i] * self.alpha[k] - self.inverse[(i, k)]) * d[(k, i)];
+                    s += (alpha[i] * alpha[k] - inverse[k * n + i]) * d[i * n + k];
                 }
             }
             *g = 0.5 * s;

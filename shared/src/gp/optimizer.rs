@@ -273,13 +273,18 @@ fn free_subspace_step<const N: usize>(
     g: &[f64; N],
     free: &[bool; N],
 ) -> Option<[f64; N]> {
-    let idx: Vec<usize> = (0..N).filter(|&i| free[i]).collect();
-    let m = idx.len();
+    // The free components, in order (arrays of N: no allocation per iteration).
+    let mut idx = [0usize; N];
+    let mut m = 0;
+    for (i, _) in free.iter().enumerate().filter(|(_, &f)| f) {
+        idx[m] = i;
+        m += 1;
+    }
     if m == 0 {
         return None;
     }
     // Cholesky of the free block.
-    let mut l = vec![vec![0.0; m]; m];
+    let mut l = [[0.0; N]; N];
     for j in 0..m {
         let mut dj = b[idx[j]][idx[j]];
         for k in 0..j {
@@ -298,7 +303,7 @@ fn free_subspace_step<const N: usize>(
             l[i][j] = s / dj;
         }
     }
-    let mut z = vec![0.0; m];
+    let mut z = [0.0; N];
     for i in 0..m {
         let mut s = -g[idx[i]];
         for k in 0..i {
@@ -314,7 +319,7 @@ fn free_subspace_step<const N: usize>(
         z[i] = s / l[i][i];
     }
     let mut d = [0.0; N];
-    for (k, &i) in idx.iter().enumerate() {
+    for (k, &i) in idx[..m].iter().enumerate() {
         d[i] = z[k];
     }
     if d.iter().all(|v| v.is_finite()) {
