@@ -119,16 +119,21 @@ fn solve_writes_the_problem_it_solved_as_an_lp_file() {
     }
 }
 
+/// `platoon solve FILE --write-lp LP`.
+fn solve_writing_lp(file: &std::path::Path, lp: &std::path::Path) -> (i32, String, String) {
+    platoon(&[
+        "solve",
+        file.to_str().unwrap(),
+        "--write-lp",
+        lp.to_str().unwrap(),
+    ])
+}
+
 fn solve_and_read_back_the_lp_file(name: &str, text: &str) {
     let dir = tempfile::tempdir().unwrap();
     let file = write(&dir, &format!("{name}.json"), text);
     let lp_path = dir.path().join(format!("{name}.lp"));
-    let (code, stdout, stderr) = platoon(&[
-        "solve",
-        file.to_str().unwrap(),
-        "--write-lp",
-        lp_path.to_str().unwrap(),
-    ]);
+    let (code, stdout, stderr) = solve_writing_lp(&file, &lp_path);
     assert_eq!(code, 0, "{stderr}");
     let plan: Value = serde_json::from_str(stdout.trim()).unwrap();
     let lp = std::fs::read_to_string(&lp_path).unwrap();
@@ -153,12 +158,7 @@ fn solve_and_read_back_the_lp_file(name: &str, text: &str) {
     assert_eq!(plain["u"], plan["u"]);
 
     let unwritable = dir.path().join("no-such-dir").join("x.lp");
-    let (code, stdout, stderr) = platoon(&[
-        "solve",
-        file.to_str().unwrap(),
-        "--write-lp",
-        unwritable.to_str().unwrap(),
-    ]);
+    let (code, stdout, stderr) = solve_writing_lp(&file, &unwritable);
     assert_eq!(code, 1, "{stderr}");
     assert!(stdout.is_empty());
     assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
