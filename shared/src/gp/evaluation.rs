@@ -14,7 +14,8 @@ use nalgebra::{DMatrix, DVector};
 
 use super::kernel::{fill_latent, fill_theta_derivatives, GpHyper};
 use super::posterior::{
-    cholesky_with_jitter_into, solve_lower_in_place, solve_upper_transposed_in_place, validate_data,
+    cholesky_with_jitter_into, solve_lower_in_place, solve_lower_in_place_from,
+    solve_upper_transposed_in_place, validate_data,
 };
 use super::GpError;
 
@@ -124,7 +125,7 @@ impl Evaluation {
         for j in 0..n {
             self.column.fill(0.0);
             self.column[j] = 1.0;
-            solve_lower_in_place(&self.chol, &mut self.column);
+            solve_lower_in_place_from(&self.chol, &mut self.column, j);
             solve_upper_transposed_in_place(&self.chol, &mut self.column);
             self.inverse.set_column(j, &self.column);
         }
@@ -132,7 +133,7 @@ impl Evaluation {
         // On the column-major slices: entry (r, c) is at c n + r.
         let (alpha, inverse) = (self.alpha.as_slice(), self.inverse.as_slice());
         let mut gradient = [0.0; 3];
-        for (g, d) in gradient.iter_mut().zip(self.derivatives.iter()) {
+        for (g, d) in gradient.iter_mut().zip(&self.derivatives[..2]) {
             let d = d.as_slice();
             let mut s = 0.0;
             for i in 0..n {
@@ -142,6 +143,13 @@ impl Evaluation {
             }
             *g = 0.5 * s;
         }
+        // The noise derivative is sigma_n^2 I: its off-diagonal terms are +-0.0, which
+        // leave a sum whose first term is not -0.0 unchanged, so only the diagonal counts.
+        let mut s = 0.0;
+        for i in 0..n {
+            s += (alpha[i] * alpha[i] - inverse[i * n + i]) * hyper.noise_var;
+        }
+        gradient[2] = 0.5 * s;
         gradient
     }
 }

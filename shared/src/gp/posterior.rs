@@ -194,11 +194,19 @@ fn cholesky_lower_into(a: &DMatrix<f64>, l: &mut DMatrix<f64>) -> bool {
 /// (On the column-major slices: the same operations as with matrix indexing, without
 /// the index arithmetic and checks of each access.)
 pub(super) fn solve_lower_in_place(l: &DMatrix<f64>, x: &mut DVector<f64>) {
+    solve_lower_in_place_from(l, x, 0);
+}
+
+/// As [`solve_lower_in_place`] for a `b` whose first `first` entries are `+0.0`: those
+/// stay `+0.0` and contribute nothing, so they are skipped. (Exact: a running sum that
+/// starts at `+0.0` or `1.0` and subtracts `+-0.0` is unchanged, and `+0.0 / d = +0.0`
+/// for the positive pivots of a Cholesky factor.)
+pub(super) fn solve_lower_in_place_from(l: &DMatrix<f64>, x: &mut DVector<f64>, first: usize) {
     let n = x.len();
     let (l, x) = (&l.as_slice()[..n * n], x.as_mut_slice());
-    for i in 0..n {
+    for i in first..n {
         let mut s = x[i];
-        for k in 0..i {
+        for k in first..i {
             s -= l[k * n + i] * x[k];
         }
         x[i] = s / l[i * n + i];
