@@ -366,7 +366,7 @@ mod tests {
                     "every step problem has a quadratic cost"
                 );
                 assert_eq!(back.constant, problem.constant);
-                let constant_variable = (problem.constant != 0.0).then(|| OBJECTIVE_CONSTANT);
+                let constant_variable = (problem.constant != 0.0).then_some(OBJECTIVE_CONSTANT);
                 assert_eq!(back.fixed_one, Vec::from_iter(constant_variable));
                 assert_eq!(back.eq, rows_by_name(&problem.eq, &names));
                 assert_eq!(back.le, rows_by_name(&problem.ineq, &names));
