@@ -66,10 +66,14 @@ def platoon_solve(binary, instance, lp=None):
 
 def gurobi_solve(env, lp, params):
     """(status, objective or None, own solve time in us, nodes) of one Gurobi solve."""
-    model = gp.read(str(lp), env)
-    for name, value in params.items():
-        model.setParam(name, value)
-    model.optimize()
+    try:
+        model = gp.read(str(lp), env)
+        for name, value in params.items():
+            model.setParam(name, value)
+        model.optimize()
+    except gp.GurobiError as e:
+        # E.g. a problem beyond the size-limited licence (2000 variables or rows).
+        sys.exit(f"{lp}: Gurobi refused the problem: {e}")
     status = {GRB.OPTIMAL: "optimal", GRB.INFEASIBLE: "infeasible",
               GRB.INF_OR_UNBD: "infeasible"}.get(model.Status, f"gurobi status {model.Status}")
     objective = model.ObjVal if model.Status == GRB.OPTIMAL else None
