@@ -114,22 +114,21 @@ pub(crate) fn noisy_gram(times: &[f64], hyper: GpHyper) -> DMatrix<f64> {
 pub(crate) fn gram_theta_derivatives(times: &[f64], hyper: GpHyper) -> [DMatrix<f64>; 3] {
     let mut latent = DMatrix::zeros(0, 0);
     fill_latent(times, hyper, &mut latent);
-    let mut out = [
-        DMatrix::zeros(0, 0),
-        DMatrix::zeros(0, 0),
-        DMatrix::zeros(0, 0),
-    ];
+    let mut out = [DMatrix::zeros(0, 0), DMatrix::zeros(0, 0)];
     fill_theta_derivatives(times, hyper, &latent, &mut out);
-    out
+    let [d_ell, d_signal] = out;
+    let d_noise = DMatrix::from_diagonal_element(times.len(), times.len(), hyper.noise_var);
+    [d_ell, d_signal, d_noise]
 }
 
-/// As [`gram_theta_derivatives`], into `out` (resized if needed), from the latent
-/// covariance `latent` of the same samples (see [`fill_latent`]).
+/// The first two derivatives of `K + sigma_n^2 I` in `theta` (in `ln ell` and in
+/// `ln sigma_f^2`; the third is `sigma_n^2 I`) into `out` (resized if needed), from the
+/// latent covariance `latent` of the same samples (see [`fill_latent`]).
 pub(crate) fn fill_theta_derivatives(
     times: &[f64],
     hyper: GpHyper,
     latent: &DMatrix<f64>,
-    out: &mut [DMatrix<f64>; 3],
+    out: &mut [DMatrix<f64>; 2],
 ) {
     let n = times.len();
     for d in out.iter_mut() {
@@ -137,7 +136,7 @@ pub(crate) fn fill_theta_derivatives(
             *d = DMatrix::zeros(n, n);
         }
     }
-    let [d_ell, d_signal, d_noise] = out;
+    let [d_ell, d_signal] = out;
     let inv_ell2 = 1.0 / (hyper.lengthscale * hyper.lengthscale);
     for j in 0..n {
         for i in 0..n {
@@ -146,8 +145,6 @@ pub(crate) fn fill_theta_derivatives(
         }
     }
     d_signal.copy_from(latent);
-    d_noise.fill(0.0);
-    d_noise.fill_diagonal(hyper.noise_var);
 }
 
 #[cfg(test)]

@@ -15,7 +15,7 @@ use super::GpError;
 /// Log marginal likelihood (natural log, constants included) and its gradient with
 /// respect to `theta = (ln ell, ln sigma_f^2, ln sigma_n^2)`.
 ///
-/// Errors as [`GpPosterior::new`], plus [`GpError::NonFinite`] for a non-finite `theta`
+/// Errors as [`super::GpPosterior::new`], plus [`GpError::NonFinite`] for a non-finite `theta`
 /// or a gradient that overflows.
 pub fn log_marginal_likelihood_and_gradient(
     times: &[f64],

@@ -53,7 +53,7 @@ impl GpPosterior {
 
     /// The posterior of an `evaluation` of the samples under `hyper` (its factor and
     /// `alpha` move in).
-    pub(crate) fn from_evaluation(
+    fn from_evaluation(
         times: &[f64],
         speeds: &[f64],
         hyper: GpHyper,
@@ -197,10 +197,12 @@ pub(super) fn solve_lower_in_place(l: &DMatrix<f64>, x: &mut DVector<f64>) {
     solve_lower_in_place_from(l, x, 0);
 }
 
-/// As [`solve_lower_in_place`] for a `b` whose first `first` entries are `+0.0`: those
-/// stay `+0.0` and contribute nothing, so they are skipped. (Exact: a running sum that
-/// starts at `+0.0` or `1.0` and subtracts `+-0.0` is unchanged, and `+0.0 / d = +0.0`
-/// for the positive pivots of a Cholesky factor.)
+/// As [`solve_lower_in_place`] for a `b` whose first `first` entries are `+0.0` and
+/// none of whose other entries is `-0.0` (a unit vector, say), with a finite `L` (any
+/// factor [`cholesky_with_jitter_into`] returns): the first entries stay `+0.0` and
+/// contribute nothing, so they are skipped. Exact under those conditions: a running sum
+/// that starts at a value other than `-0.0` and subtracts `+-0.0` is unchanged, and
+/// `+0.0 / d = +0.0` for the positive pivots of a Cholesky factor.
 pub(super) fn solve_lower_in_place_from(l: &DMatrix<f64>, x: &mut DVector<f64>, first: usize) {
     let n = x.len();
     let (l, x) = (&l.as_slice()[..n * n], x.as_mut_slice());
