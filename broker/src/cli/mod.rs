@@ -70,7 +70,7 @@ pub enum Command {
         #[arg(long)]
         reference: bool,
         /// Also write the built problem (after presolve and big-M) in LP format to this
-        /// file, for a solver outside the project; written before the timed solve.
+        /// file, for a solver outside the project; written after the timed solve.
         #[arg(long, value_name = "FILE")]
         write_lp: Option<PathBuf>,
     },

@@ -56,12 +56,19 @@ pub const OBJECTIVE_CONSTANT: &str = "objective_constant";
 impl MiqpProblem {
     /// The problem in LP format: minimise `sum quad x^2 + lin x + constant` subject to the
     /// equality and `<=` rows, every variable free but the binaries. `title` goes into a
-    /// comment on the first line (newlines become spaces).
+    /// comment on the first line (control characters become spaces, and it is cut at
+    /// the line limit). Rows are named `c_eq_<i>` and `c_le_<i>`, in the problem's order
+    /// (a name must not start with `e`, which LP readers take for an exponent).
     pub fn to_lp(&self, title: &str) -> String {
         let names = variable_names(self);
         let mut out = String::with_capacity(64 * (self.eq.len() + self.ineq.len() + 8));
         // Writing to a String cannot fail, hence the ignored results below.
-        let _ = writeln!(out, "\\ {}", title.replace(['\n', '\r'], " "));
+        let title: String = title
+            .chars()
+            .map(|c| if c.is_control() { ' ' } else { c })
+            .take(LINE_LIMIT)
+            .collect();
+        let _ = writeln!(out, "\\ {title}");
         out.push_str("Minimize\n obj:");
         let mut any = false;
         for (i, &l) in self.lin.iter().enumerate() {
@@ -92,8 +99,8 @@ impl MiqpProblem {
             out.push_str(" ] / 2");
         }
         out.push_str("\nSubject To\n");
-        push_rows(&mut out, &self.eq, &names, "e", "=");
-        push_rows(&mut out, &self.ineq, &names, "i", "<=");
+        push_rows(&mut out, &self.eq, &names, "c_eq_", "=");
+        push_rows(&mut out, &self.ineq, &names, "c_le_", "<=");
         // A row on constants alone never reaches a solver (presolve checks it), but should
         // one appear, the format needs a variable in it: the contradiction variable, at 0.
         let empty_row = self.eq.iter().chain(&self.ineq).any(|r| r.terms.is_empty());
@@ -127,17 +134,26 @@ impl MiqpProblem {
     }
 }
 
-/// Longest line the objective is let to grow to before it continues on the next (some
-/// readers limit lines to 255 or 510 characters).
-const LINE_LIMIT: usize = 200;
+/// Longest a line may grow before the next term goes on a new line. A term or a right-
+/// hand side adds at most about 60 characters (a 24-character number, a name, signs), so
+/// lines stay under 255 characters, the shortest limit among LP readers.
+const LINE_LIMIT: usize = 180;
 
-/// ` + c name` or ` - |c| name` (no sign before the first term of a positive `c`); on a
-/// new line when the current one is long.
-fn push_term(out: &mut String, c: f64, name: &str, first: bool) {
+/// A new line if the current one is past [`LINE_LIMIT`] (a statement may continue on
+/// the next line anywhere between its tokens).
+fn wrap(out: &mut String) {
     let line_start = out.rfind('\n').map_or(0, |i| i + 1);
     if out.len() - line_start > LINE_LIMIT {
         out.push('\n');
     }
+}
+
+/// ` + c name` or ` - |c| name` (no sign before the first term of a positive `c`); on a
+/// new line when the current one is long. Every number of a step problem is finite
+/// (the instance is validated), which the format needs: it has no NaN.
+fn push_term(out: &mut String, c: f64, name: &str, first: bool) {
+    debug_assert!(c.is_finite(), "{name}: {c}");
+    wrap(out);
     let sign = if c < 0.0 {
         " - "
     } else if first {
@@ -158,6 +174,8 @@ fn push_rows(out: &mut String, rows: &RowList, names: &[String], prefix: &str, s
         for (k, &(j, c)) in row.terms.iter().enumerate() {
             push_term(out, c, &names[j], k == 0);
         }
+        debug_assert!(row.rhs.is_finite(), "{prefix}{r}: {}", row.rhs);
+        wrap(out);
         let _ = writeln!(out, " {sense} {:e}", row.rhs);
     }
 }
@@ -217,12 +235,13 @@ mod tests {
                 objective.push(' ');
                 continue;
             }
-            // So may a row: a line that starts with a sign continues the one before.
+            // So may a row: a line that starts with a sign or a sense continues the one
+            // before.
             let mut joined = String::new();
             if section == "Subject To" {
                 while lines
                     .peek()
-                    .is_some_and(|l| l.trim_start().starts_with(['+', '-']))
+                    .is_some_and(|l| l.trim_start().starts_with(['+', '-', '<', '>', '=']))
                 {
                     joined.push(' ');
                     joined.push_str(lines.next().unwrap_or_default());
@@ -342,8 +361,9 @@ mod tests {
     #[test]
     fn the_file_reads_back_as_the_same_problem_bit_for_bit() {
         let mut checked = 0;
-        for levels in [1, 2, 3] {
-            for inst in crate::corpus::corpus(11, 40, 7, levels) {
+        // N = 12 with five levels: long chance rows, which must wrap.
+        for (horizon, levels) in [(7, 1), (7, 2), (7, 3), (12, 5)] {
+            for inst in crate::corpus::corpus(11, 40, horizon, levels) {
                 let problem = build(&inst, BigM::Tight);
                 if problem.infeasible_by_presolve {
                     continue;
@@ -360,6 +380,11 @@ mod tests {
                 for (i, name) in names.iter().enumerate() {
                     assert_eq!(back.lin.get(name).copied().unwrap_or(0.0), problem.lin[i]);
                     assert_eq!(back.quad.get(name).copied().unwrap_or(0.0), problem.quad[i]);
+                }
+                let known = |n: &String| names.contains(n);
+                assert!(back.lin.keys().chain(back.quad.keys()).all(known));
+                for (terms, _) in back.eq.iter().chain(&back.le) {
+                    assert!(terms.iter().map(|(n, _)| n).all(known));
                 }
                 assert!(
                     !back.quad.is_empty(),
@@ -402,7 +427,7 @@ mod tests {
     #[test]
     fn the_reader_refuses_what_the_format_does_not_say() {
         assert!(read("Minimize\n obj: 1e0 x + [ 2e0 x ^ 2 ]\nEnd\n").is_err());
-        assert!(read("Minimize\n obj: 1e0 x\nSubject To\n c: 1e0 x =< 2\nEnd\n").is_err());
+        assert!(read("Minimize\n obj: 1e0 x\nSubject To\n c: 1e0 x <> 2\nEnd\n").is_err());
         let ok = read("Minimize\n obj: - 2e0 x + [ 3e0 x ^ 2 ] / 2 - 5e-1\nEnd\n").unwrap();
         assert_eq!((ok.lin["x"], ok.quad["x"], ok.constant), (-2.0, 1.5, -0.5));
     }
