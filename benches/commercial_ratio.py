@@ -83,7 +83,8 @@ def gurobi_solve(env, lp, params):
 
 
 def percentile(values, q):
-    """The q-quantile by the nearest rank (the project's benches use the same)."""
+    """The q-quantile by the nearest rank, ceil(q n) (the Rust benches round (n - 1) q
+    instead, which can pick the neighbouring sample)."""
     ordered = sorted(values)
     return ordered[min(len(ordered) - 1, max(0, math.ceil(q * len(ordered)) - 1))]
 
