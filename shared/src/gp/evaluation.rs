@@ -64,6 +64,21 @@ impl Default for Evaluation {
 }
 
 impl Evaluation {
+    /// Sizes every buffer for windows of `n` samples: all of them change size together,
+    /// here only, and anew (zeroed) when they do. The factor's upper triangle is never
+    /// written, so it stays zero.
+    fn size_for(&mut self, n: usize) {
+        if self.latent.shape() == (n, n) {
+            return;
+        }
+        let square = || DMatrix::zeros(n, n);
+        (self.latent, self.gram, self.chol, self.inverse) =
+            (square(), square(), square(), square());
+        self.derivatives = [square(), square()];
+        (self.z, self.alpha, self.column) =
+            (DVector::zeros(n), DVector::zeros(n), DVector::zeros(n));
+    }
+
     /// Factorises `K + sigma_n^2 I` of the samples under `hyper` and computes `alpha`
     /// and the log marginal likelihood. Errors as [`super::GpPosterior::new`].
     pub(crate) fn evaluate(
@@ -75,29 +90,17 @@ impl Evaluation {
         validate_data(times, speeds)?;
         hyper.validate()?;
         let n = times.len();
+        self.size_for(n);
         fill_latent(times, hyper, &mut self.latent);
-        if self.gram.shape() != (n, n) {
-            self.gram = DMatrix::zeros(n, n);
-        }
         self.gram.copy_from(&self.latent);
         for i in 0..n {
             self.gram[(i, i)] += hyper.noise_var;
         }
-        if self.chol.shape() != (n, n) {
-            // Only the lower triangle is ever written: the rest stays zero.
-            self.chol = DMatrix::zeros(n, n);
-        }
         self.jitter = cholesky_with_jitter_into(&self.gram, &mut self.chol)?;
         // z = L^-1 y; y^T C^-1 y = |z|^2 is a sum of squares, free of the cancellation
         // that y . alpha suffers when C is ill-conditioned.
-        if self.z.len() != n {
-            self.z = DVector::zeros(n);
-        }
         self.z.copy_from_slice(speeds);
         solve_lower_in_place(&self.chol, &mut self.z);
-        if self.alpha.len() != n {
-            self.alpha = DVector::zeros(n);
-        }
         self.alpha.copy_from(&self.z);
         solve_upper_transposed_in_place(&self.chol, &mut self.alpha);
         let log_det_half: f64 = (0..n).map(|i| self.chol[(i, i)].ln()).sum();
@@ -118,12 +121,6 @@ impl Evaluation {
     /// meaningful after an [`Evaluation::evaluate`] of the same samples that succeeded.
     pub(crate) fn gradient(&mut self, times: &[f64], hyper: GpHyper) -> [f64; 3] {
         let n = times.len();
-        if self.inverse.shape() != (n, n) {
-            self.inverse = DMatrix::zeros(n, n);
-        }
-        if self.column.len() != n {
-            self.column = DVector::zeros(n);
-        }
         for j in 0..n {
             self.column.fill(0.0);
             self.column[j] = 1.0;

@@ -70,16 +70,14 @@ impl GpHyper {
     }
 }
 
-/// The latent covariance `K` of the samples into `out` (`n x n`, resized if needed).
+/// The latent covariance `K` of the samples into `out` (`n x n`, `n` samples).
 ///
 /// Each pair is evaluated once: the kernel is symmetric to the last bit, since
 /// `a - b = -(b - a)` exactly and the sign goes in the square, so the upper triangle is a
 /// copy of the lower one.
 pub(crate) fn fill_latent(times: &[f64], hyper: GpHyper, out: &mut DMatrix<f64>) {
     let n = times.len();
-    if out.shape() != (n, n) {
-        *out = DMatrix::zeros(n, n);
-    }
+    debug_assert_eq!(out.shape(), (n, n), "a buffer for {n} samples");
     for j in 0..n {
         for i in j..n {
             let k = hyper.latent_covariance(times[i], times[j]);
@@ -93,7 +91,7 @@ pub(crate) fn fill_latent(times: &[f64], hyper: GpHyper, out: &mut DMatrix<f64>)
 /// likelihood fills its own buffers).
 #[cfg(test)]
 pub(crate) fn noisy_gram(times: &[f64], hyper: GpHyper) -> DMatrix<f64> {
-    let mut gram = DMatrix::zeros(0, 0);
+    let mut gram = DMatrix::zeros(times.len(), times.len());
     fill_latent(times, hyper, &mut gram);
     for i in 0..times.len() {
         gram[(i, i)] += hyper.noise_var;
@@ -112,18 +110,19 @@ pub(crate) fn noisy_gram(times: &[f64], hyper: GpHyper) -> DMatrix<f64> {
 /// [`fill_theta_derivatives`]).
 #[cfg(test)]
 pub(crate) fn gram_theta_derivatives(times: &[f64], hyper: GpHyper) -> [DMatrix<f64>; 3] {
-    let mut latent = DMatrix::zeros(0, 0);
+    let n = times.len();
+    let mut latent = DMatrix::zeros(n, n);
     fill_latent(times, hyper, &mut latent);
-    let mut out = [DMatrix::zeros(0, 0), DMatrix::zeros(0, 0)];
+    let mut out = [DMatrix::zeros(n, n), DMatrix::zeros(n, n)];
     fill_theta_derivatives(times, hyper, &latent, &mut out);
     let [d_ell, d_signal] = out;
-    let d_noise = DMatrix::from_diagonal_element(times.len(), times.len(), hyper.noise_var);
+    let d_noise = DMatrix::from_diagonal_element(n, n, hyper.noise_var);
     [d_ell, d_signal, d_noise]
 }
 
 /// The first two derivatives of `K + sigma_n^2 I` in `theta` (in `ln ell` and in
-/// `ln sigma_f^2`; the third is `sigma_n^2 I`) into `out` (resized if needed), from the
-/// latent covariance `latent` of the same samples (see [`fill_latent`]).
+/// `ln sigma_f^2`; the third is `sigma_n^2 I`) into `out` (both `n x n`, `n` samples),
+/// from the latent covariance `latent` of the same samples (see [`fill_latent`]).
 pub(crate) fn fill_theta_derivatives(
     times: &[f64],
     hyper: GpHyper,
@@ -131,11 +130,10 @@ pub(crate) fn fill_theta_derivatives(
     out: &mut [DMatrix<f64>; 2],
 ) {
     let n = times.len();
-    for d in out.iter_mut() {
-        if d.shape() != (n, n) {
-            *d = DMatrix::zeros(n, n);
-        }
-    }
+    debug_assert!(
+        out.iter().all(|d| d.shape() == (n, n)),
+        "buffers for {n} samples"
+    );
     let [d_ell, d_signal] = out;
     let inv_ell2 = 1.0 / (hyper.lengthscale * hyper.lengthscale);
     for j in 0..n {
@@ -177,7 +175,7 @@ mod tests {
     #[test]
     fn gp_kernel_latent_fill_is_every_pair_bit_for_bit() {
         let t = [-4.0, -0.37, -0.3, -0.1, 0.0, 0.013, 2.5];
-        let mut k = DMatrix::zeros(2, 2);
+        let mut k = DMatrix::zeros(t.len(), t.len());
         fill_latent(&t, H, &mut k);
         for (i, &a) in t.iter().enumerate() {
             for (j, &b) in t.iter().enumerate() {

@@ -48,18 +48,8 @@ impl GpPosterior {
     pub fn new(times: &[f64], speeds: &[f64], hyper: GpHyper) -> Result<Self, GpError> {
         let mut evaluation = Evaluation::default();
         evaluation.evaluate(times, speeds, hyper)?;
-        Ok(Self::from_evaluation(times, speeds, hyper, evaluation))
-    }
-
-    /// The posterior of an `evaluation` of the samples under `hyper` (its factor and
-    /// `alpha` move in).
-    fn from_evaluation(
-        times: &[f64],
-        speeds: &[f64],
-        hyper: GpHyper,
-        evaluation: Evaluation,
-    ) -> Self {
-        GpPosterior {
+        // The factor and alpha move in.
+        Ok(GpPosterior {
             times: times.to_vec(),
             speeds: speeds.to_vec(),
             hyper,
@@ -67,7 +57,7 @@ impl GpPosterior {
             alpha: evaluation.alpha,
             jitter: evaluation.jitter,
             log_marginal_likelihood: evaluation.log_marginal_likelihood,
-        }
+        })
     }
 
     /// Predictive mean and **latent** standard deviation (noise excluded) at time `t`
