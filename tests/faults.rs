@@ -238,3 +238,50 @@ fn malformed_packets_are_rejected_counted_and_survived() {
     assert_eq!(summary["agent_restarts"], 0);
     assert_nothing_left(&run_id);
 }
+
+/// A vehicle process that sends NaN, infinite and out-of-bounds inputs: the tick drives
+/// it with the watchdog on exactly those ticks, logs each rejection, and the run
+/// completes with a world that stays finite.
+#[test]
+fn non_finite_and_out_of_bounds_commands_are_driven_by_the_watchdog_and_logged() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let log_path = dir.path().join("bad.log");
+    let launched = launch(
+        &config("case2-dhmpc"),
+        &log_path,
+        &["--duration", "3", "--fault", "3:bad-commands"],
+    );
+    let run_id = launched.run_id.clone();
+    let (code, summary) = launched.finish();
+    assert_eq!(code, 0, "{summary}");
+    assert_eq!(summary["ticks"], 30);
+    assert_eq!(summary["complete"], true);
+    // Ticks 0, 2 and 4 of every 6 carry a bad input: 15 of 30.
+    assert_eq!(summary["commands_rejected"], 15, "{summary}");
+    assert_eq!(summary["agent_restarts"], 0);
+    let log = platoon_shared::runlog::read(&log_path).unwrap();
+    for record in &log.ticks {
+        let v3 = &record.vehicles[3];
+        let bad = record.tick % 6 % 2 == 0;
+        let rejected = record.events.iter().any(|e| {
+            matches!(
+                e,
+                platoon_shared::runlog::Event::CommandRejected { vehicle: 3, .. }
+            )
+        });
+        assert_eq!(rejected, bad, "tick {}", record.tick);
+        assert_eq!(
+            v3.status == platoon_shared::runlog::SolveStatus::Watchdog,
+            bad,
+            "tick {}",
+            record.tick
+        );
+        assert!(v3.input.is_finite() && (-4.0..=3.0).contains(&v3.input));
+        assert!(record
+            .vehicles
+            .iter()
+            .all(|v| v.position.is_finite() && v.speed.is_finite() && v.accel.is_finite()));
+    }
+    assert_nothing_left(&run_id);
+}

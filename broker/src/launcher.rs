@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 use platoon_shared::runlog;
 
 use crate::plan::RunPlan;
-use crate::summary::{RunIdentity, Summary, SummaryBuilder};
+use platoon_shared::metrics::{RunIdentity, Summary, SummaryBuilder};
 
 /// How to launch a run.
 #[derive(Clone, Debug)]
@@ -324,6 +324,7 @@ pub fn summarise(options: &LaunchOptions, wall_time_s: f64) -> Option<Summary> {
         log: options.plan.out.display().to_string(),
         wall_time_s,
         deterministic: deterministic && !options.plan.realtime,
+        ticks_planned: options.plan.ticks,
     }))
 }
 

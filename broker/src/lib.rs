@@ -3,7 +3,6 @@
 //! The control core (`platoon-shared`) is pure; everything that touches files, clocks
 //! and processes lives here. [`cli`] is the front end of every subcommand.
 
-pub mod channel;
 pub mod cli;
 pub mod clock;
 pub mod input;
@@ -11,9 +10,5 @@ pub mod launcher;
 pub mod leftovers;
 pub mod plan;
 pub mod report;
-pub mod signals;
 pub mod sim;
 pub mod soak;
-pub mod summary;
-pub mod watchdog;
-pub mod world;

@@ -93,16 +93,11 @@ pub fn soak(options: &SoakOptions) -> Result<(Value, i32), String> {
         .stdin(Stdio::null())
         .stdout(Stdio::piped());
     // The run must not outlive its soak: SIGTERM to the launcher if the soak dies.
-    // SAFETY: prctl(PR_SET_PDEATHSIG) is async-signal-safe and touches no memory.
+    // SAFETY: the hook runs between fork and exec, where only async-signal-safe calls
+    // are allowed; die_with_parent is one prctl(2) and allocates nothing.
     unsafe {
         command.pre_exec(|| {
-            libc::prctl(
-                libc::PR_SET_PDEATHSIG,
-                libc::SIGTERM as libc::c_ulong,
-                0,
-                0,
-                0,
-            );
+            platoon_wire::process::die_with_parent();
             Ok(())
         });
     }

@@ -27,6 +27,15 @@ pub struct Channel {
 }
 
 impl Channel {
+    /// The channel of scenario `config`, its loss draws seeded with `seed`.
+    pub fn from_config(config: &crate::config::ScenarioConfig, seed: u64) -> Self {
+        Self {
+            period_ticks: config.comm_period_ticks(),
+            loss: config.loss,
+            seed,
+        }
+    }
+
     /// Whether a packet sent at `tick` is transmitted.
     pub fn scheduled(&self, tick: u64) -> bool {
         tick % self.period_ticks.max(1) == 0

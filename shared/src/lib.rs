@@ -1,26 +1,45 @@
-//! # platoon-shared: the pure control core of a CACC platoon
+//! # platoon-shared: the deterministic model of a CACC platoon
 //!
-//! Everything a vehicle needs to decide its next input lives here, and nothing in here
-//! performs I/O or reads a clock: the same inputs give the same bits, in one process or
-//! in many. The layers, bottom up:
+//! Everything that decides what happens in a run lives here, as pure functions of their
+//! inputs: no clock is read, no thread is spawned, and the same inputs give the same bits
+//! in one process or in many. The only I/O of the crate sits at its edge, in two modules
+//! that say so: [`config`] reads scenario files and [`runlog`] reads and writes run logs;
+//! every other module is pure. It may not depend on the wire, the broker or the agents.
+//!
+//! The layers, bottom up:
 //!
 //! - [`params`]: the numbers of the formulation (no literal in the solver is a parameter).
+//! - [`qp`]: the dense dual active-set QP solver (Goldfarb-Idnani) on condensed problems.
 //! - [`step`]: one follower's (or the leader's) step problem at one tick, in mixed logical
 //!   dynamical form: presolve by interval reachability, big-M rows, and an independent
 //!   feasibility checker.
-//! - [`miqp`]: the exact branch and bound whose node relaxations are solved by a
-//!   [`miqp::NodeQp`] (clarabel is the reference engine).
+//! - [`miqp`]: the exact branch and bound over the step problem's binaries, whose node
+//!   relaxations are solved by a [`miqp::NodeQp`] (clarabel is the reference engine).
 //! - [`fallback`]: what a vehicle applies when the step problem has no solution.
 //! - [`gp`]: the Gaussian-process speed model each vehicle fits and broadcasts.
+//! - [`predictor`]: what a follower predicts of its predecessor from the packets it got.
+//! - [`vehicle`]: one vehicle's controller, tick by tick, as a state machine.
+//! - [`world`], [`channel`], [`watchdog`]: the plant and radar, the radio channel, and
+//!   the actuator watchdog that drives a vehicle without a valid command.
+//! - [`tick`]: one tick of the whole platoon, the step every run loop calls.
+//! - [`metrics`]: the run summary and the report's metrics, from the tick records.
+//! - [`config`]: scenario files, parsed and validated (reads files).
+//! - [`runlog`]: the run log's records, framing and digest (reads and writes files).
+//! - [`corpus`]: seeded step problems for tests and benchmarks.
 
+pub mod channel;
 pub mod config;
 pub mod corpus;
 pub mod fallback;
 pub mod gp;
+pub mod metrics;
 pub mod miqp;
 pub mod params;
 pub mod predictor;
 pub mod qp;
 pub mod runlog;
 pub mod step;
+pub mod tick;
 pub mod vehicle;
+pub mod watchdog;
+pub mod world;

@@ -5,7 +5,7 @@
 //! at the comfort jerk, never releasing a harder brake already applied; and brake at
 //! u_min whenever the measured emergency condition holds. The same rule for every cause.
 
-use platoon_shared::params::StepParams;
+use crate::params::StepParams;
 
 /// What the watchdog needs to know about the vehicle.
 #[derive(Clone, Copy, Debug, PartialEq)]

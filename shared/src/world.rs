@@ -5,8 +5,9 @@
 //! model lacks: speed never goes below zero, and a stopped vehicle does not accelerate
 //! backwards. Collisions (gap < 0) are recorded once per episode and never stop a run.
 
-use platoon_shared::runlog::Event;
-use platoon_shared::vehicle::SensorReading;
+use crate::metrics::EpisodeTracker;
+use crate::runlog::Event;
+use crate::vehicle::SensorReading;
 
 /// The numbers the world needs.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -43,7 +44,22 @@ pub struct Body {
 pub struct World {
     setup: WorldSetup,
     bodies: Vec<Body>,
-    colliding: Vec<bool>,
+    episodes: EpisodeTracker,
+}
+
+impl WorldSetup {
+    /// The world of scenario `config`.
+    pub fn from_config(config: &crate::config::ScenarioConfig) -> Self {
+        Self {
+            vehicles: config.vehicles,
+            ts: config.ts,
+            f: config.vehicle.f,
+            length: config.vehicle.length,
+            tau: config.tau,
+            d_standstill: config.vehicle.d_standstill,
+            initial_speed: config.initial_speed,
+        }
+    }
 }
 
 impl World {
@@ -61,7 +77,7 @@ impl World {
         Self {
             setup,
             bodies,
-            colliding: vec![false; setup.vehicles],
+            episodes: EpisodeTracker::new(setup.vehicles),
         }
     }
 
@@ -104,18 +120,17 @@ impl World {
             body.speed = v;
             body.accel = a;
         }
-        let mut events = Vec::new();
-        for i in 1..self.bodies.len() {
-            let overlapping = self.gap(i).is_some_and(|g| g < 0.0);
-            if overlapping && !self.colliding[i] {
-                events.push(Event::Collision {
-                    follower: i as u32,
-                    rel_speed: self.bodies[i].speed - self.bodies[i - 1].speed,
-                });
-            }
-            self.colliding[i] = overlapping;
-        }
-        events
+        let observed: Vec<(Option<f64>, f64)> = (0..self.bodies.len())
+            .map(|i| (self.gap(i), self.bodies[i].speed))
+            .collect();
+        self.episodes
+            .observe_tick(0, &observed)
+            .into_iter()
+            .map(|c| Event::Collision {
+                follower: c.follower,
+                rel_speed: c.rel_speed,
+            })
+            .collect()
     }
 }
 

@@ -25,7 +25,6 @@ mod text;
 use std::io::{self, IsTerminal, Write};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use iceoryx2::node::Node;
@@ -172,7 +171,9 @@ pub fn run(args: &MonitorArgs) -> i32 {
     guarded(|| {
         // iceoryx2 logs to stderr: on the table's screen that would be garbage.
         set_log_level_from_env_or(LogLevel::Error);
-        let stop = termination_flag();
+        // SIGINT and SIGTERM then no longer kill the process, so the monitor detaches
+        // cleanly and leaves nothing of the run behind.
+        let stop = platoon_wire::process::termination_flag();
         let stdout = io::stdout();
         let table = !args.json && !args.list && stdout.is_terminal();
         let mut out = stdout.lock();
@@ -185,17 +186,6 @@ pub fn run(args: &MonitorArgs) -> i32 {
 pub fn run_to(args: &MonitorArgs, out: &mut dyn Write) -> i32 {
     let never = AtomicBool::new(false);
     guarded(|| watch(args, false, out, &never))
-}
-
-/// A flag raised by SIGINT or SIGTERM (which then no longer kill the process, so the
-/// monitor detaches cleanly and leaves nothing of the run behind).
-fn termination_flag() -> Arc<AtomicBool> {
-    let flag = Arc::new(AtomicBool::new(false));
-    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        // Registration fails only for forbidden signals; these two are allowed.
-        let _ = signal_hook::flag::register(signal, Arc::clone(&flag));
-    }
-    flag
 }
 
 fn guarded(f: impl FnOnce() -> Result<i32, MonitorError>) -> i32 {

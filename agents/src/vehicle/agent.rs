@@ -1,19 +1,23 @@
-//! The vehicle process's loop.
+//! The vehicle process's loop: attach, (after a restart) take the hand-over, then
+//! answer every tick until the run ends.
 
 use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::*;
 use platoon_shared::config;
-use platoon_shared::runlog::SolveStatus;
 use platoon_shared::vehicle::{VehicleController, VehicleSetup};
 use platoon_wire::agent_to_broker::{kind, status, CommandMsg};
 use platoon_wire::broker_to_agent::TickMsg;
-use platoon_wire::iox::{self, RunServices};
+use platoon_wire::iox;
 use platoon_wire::names;
 use platoon_wire::state::WireState;
 use platoon_wire::{WirePacket, FORMAT_VERSION};
 
+use super::error::{AgentError, FaultError};
+use super::ports::VehiclePorts;
 use super::receive::accept_packet;
 use crate::liveness;
 
@@ -34,7 +38,8 @@ pub struct VehicleArgs {
     #[arg(long, default_value_t = 0)]
     pub incarnation: u64,
     /// (tests only) Misbehave: `crash-after:N` (abort at tick N), `hang-after:N` (stop
-    /// answering at tick N, stay alive), `garbage-packets` (send malformed packets).
+    /// answering at tick N, stay alive), `garbage-packets` (send malformed packets),
+    /// `bad-commands` (send NaN and out-of-bounds inputs).
     #[arg(long, hide = true)]
     pub fault: Option<Fault>,
     /// (benchmarks only) Answer every tick at once with u = 0, solving nothing: what is
@@ -52,17 +57,20 @@ pub enum Fault {
     HangAfter(u64),
     /// Corrupt every outgoing packet (NaN horizon, bad hyper-parameters, wrong sender).
     GarbagePackets,
+    /// Replace every other input by NaN, an infinity or a value far out of bounds.
+    BadCommands,
 }
 
 impl std::str::FromStr for Fault {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        let tick = |n: &str| n.parse::<u64>().map_err(|e| format!("{s}: {e}"));
+    type Err = FaultError;
+    fn from_str(s: &str) -> Result<Self, FaultError> {
+        let tick = |n: &str| n.parse::<u64>().map_err(|_| FaultError(s.to_string()));
         match s.split_once(':') {
             Some(("crash-after", n)) => Ok(Fault::CrashAfter(tick(n)?)),
             Some(("hang-after", n)) => Ok(Fault::HangAfter(tick(n)?)),
             None if s == "garbage-packets" => Ok(Fault::GarbagePackets),
-            _ => Err(format!("unknown fault {s}")),
+            None if s == "bad-commands" => Ok(Fault::BadCommands),
+            _ => Err(FaultError(s.to_string())),
         }
     }
 }
@@ -75,265 +83,253 @@ const HANDOVER_SLACK: Duration = Duration::from_secs(10);
 
 /// Runs the vehicle agent; returns the process exit code.
 pub fn run(args: &VehicleArgs) -> i32 {
-    liveness::die_with_parent();
+    platoon_wire::process::die_with_parent();
     platoon_wire::memory::lock_for_real_time(platoon_wire::memory::AGENT_HEAP_RESERVE);
     platoon_shared::qp::detect_cpu_features();
     match run_inner(args) {
         Ok(()) => 0,
-        Err(message) => {
-            eprintln!("platoon vehicle {}: {message}", args.vehicle_id);
+        Err(e) => {
+            eprintln!("platoon vehicle {}: {e}", args.vehicle_id);
             1
         }
     }
 }
 
-fn run_inner(args: &VehicleArgs) -> Result<(), String> {
+/// Whether the loop goes on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Flow {
+    Continue,
+    Stop,
+}
+
+/// The vehicle's side of the run, apart from its ports.
+struct Vehicle<'a> {
+    args: &'a VehicleArgs,
+    controller: VehicleController,
+    terminate: Arc<AtomicBool>,
+    parent: u32,
+    last_tick: Option<u64>,
+}
+
+fn run_inner(args: &VehicleArgs) -> Result<(), AgentError> {
     let parent = liveness::parent_pid();
-    let terminate = liveness::termination_flag();
-    let loaded = config::load(&args.config).map_err(|e| e.to_string())?;
+    let terminate = platoon_wire::process::termination_flag();
+    let loaded = config::load(&args.config)?;
     let id = args.vehicle_id;
     if id as usize >= loaded.config.vehicles {
-        return Err(format!(
-            "no vehicle {id} in a platoon of {}",
-            loaded.config.vehicles
-        ));
+        return Err(AgentError::NoSuchVehicle {
+            id,
+            vehicles: loaded.config.vehicles,
+        });
     }
     let setup = VehicleSetup::from_config(&loaded.config, id);
-    let horizon = setup.params.horizon;
-    let gp_bounds = setup.gp_fit.bounds;
-    let node = iox::node(&names::vehicle_node(&args.run_id, id)).map_err(|e| e.to_string())?;
-    let services = RunServices::open(&node, &args.run_id).map_err(|e| e.to_string())?;
-    let ticks = services
-        .tick
-        .subscriber_builder()
-        .create()
-        .map_err(iox::failed("tick subscriber"))?;
-    let tick_listener = services
-        .tick_event
-        .listener_builder()
-        .create()
-        .map_err(iox::failed("tick listener"))?;
-    let handovers = services
-        .handover
-        .subscriber_builder()
-        .create()
-        .map_err(iox::failed("hand-over subscriber"))?;
-    let commands = services
-        .command
-        .publisher_builder()
-        .create()
-        .map_err(iox::failed("command publisher"))?;
-    let wake_clock = services
-        .command_event
-        .notifier_builder()
-        .create()
-        .map_err(iox::failed("clock notifier"))?;
-    let waitset = WaitSetBuilder::new()
-        .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
-        .map_err(iox::failed("waitset"))?;
-    let guard = waitset
-        .attach_notification(&tick_listener)
-        .map_err(iox::failed("attach"))?;
-    let iox_config = iox::config();
-    let clock_name = names::clock_node(&args.run_id);
-
-    let send = |msg: CommandMsg| -> Result<(), String> {
-        let sample = commands.loan_uninit().map_err(iox::failed("loan"))?;
-        sample
-            .write_payload(msg)
-            .send()
-            .map_err(iox::failed("send"))?;
-        wake_clock
-            .notify_with_custom_event_id(EventId::new(id as usize))
-            .map_err(iox::failed("notify"))?;
-        Ok(())
+    let ports = VehiclePorts::open(&args.run_id, id)?;
+    let mut vehicle = Vehicle {
+        args,
+        controller: VehicleController::new(setup),
+        terminate,
+        parent,
+        last_tick: None,
     };
-    let mut controller = VehicleController::new(setup.clone());
-    let ready = command(id, args.incarnation, kind::READY, u64::MAX, &controller)?;
-    send(ready)?;
-
+    ports.send(vehicle.message(kind::READY, u64::MAX)?)?;
     if args.incarnation > 0 {
-        let deadline = Instant::now()
-            + Duration::from_secs_f64(loaded.config.runtime.hang_timeout.max(0.0))
-            + HANDOVER_SLACK;
+        let hang = Duration::try_from_secs_f64(loaded.config.runtime.hang_timeout)
+            .unwrap_or(Duration::ZERO);
+        vehicle.await_handover(&ports, hang + HANDOVER_SLACK)?;
+    }
+    vehicle.serve(&ports)
+}
+
+impl Vehicle<'_> {
+    /// A message of `kind` for `tick` carrying the controller's current state.
+    fn message(&self, kind: u8, tick: u64) -> Result<CommandMsg, AgentError> {
+        Ok(CommandMsg {
+            format_version: FORMAT_VERSION,
+            vehicle: self.args.vehicle_id,
+            tick,
+            incarnation: self.args.incarnation,
+            u: 0.0,
+            nodes: 0,
+            solve_time_us: 0.0,
+            kind,
+            mode: 0,
+            status: status::OPTIMAL,
+            has_packet: 0,
+            packets_rejected: 0,
+            packet: WirePacket::empty(),
+            state: WireState::from_state(self.controller.state())?,
+        })
+    }
+
+    /// A restarted process: waits for the clock's hand-over of the state it resumes from.
+    fn await_handover(
+        &mut self,
+        ports: &VehiclePorts,
+        timeout: Duration,
+    ) -> Result<(), AgentError> {
+        let deadline = Instant::now() + timeout;
         let mut asked = Instant::now();
-        'wait: loop {
-            while let Some(sample) = handovers.receive().map_err(|e| format!("{e:?}"))? {
-                if sample.vehicle == id && sample.incarnation == args.incarnation {
-                    let state = sample.state.to_state().map_err(|e| e.to_string())?;
-                    controller = VehicleController::restore(setup.clone(), state);
-                    break 'wait;
-                }
+        loop {
+            if let Some(handover) = ports.handover(self.args.incarnation)? {
+                self.controller.set_state(handover.state.to_state()?);
+                return Ok(());
             }
-            if Instant::now() > deadline || liveness::terminating(&terminate) {
-                return Err("no hand-over from the clock agent".into());
+            if Instant::now() > deadline || liveness::terminating(&self.terminate) {
+                return Err(AgentError::NoHandover);
             }
             // READY may have gone out before the clock's subscriber was connected.
             if asked.elapsed() >= LIVENESS_PERIOD {
                 asked = Instant::now();
-                send(command(
-                    id,
-                    args.incarnation,
-                    kind::READY,
-                    u64::MAX,
-                    &controller,
-                )?)?;
+                ports.send(self.message(kind::READY, u64::MAX)?)?;
             }
             std::thread::sleep(Duration::from_millis(2));
         }
     }
 
-    let mut last_tick: Option<u64> = None;
-    let mut last_check = Instant::now();
-    loop {
-        if liveness::terminating(&terminate) || liveness::orphaned(parent) {
-            return Ok(());
-        }
-        let _ = waitset.wait_and_process_once_with_timeout(
-            |attachment| {
-                if attachment.has_event_from(&guard) {
-                    let _ = tick_listener.try_wait(|_| {});
-                }
-                CallbackProgression::Continue
-            },
-            LIVENESS_PERIOD,
-        );
-        // The newest tick wins; older ones are stale.
-        let mut newest: Option<iceoryx2::sample::Sample<ipc::Service, TickMsg, ()>> = None;
-        while let Some(sample) = ticks.receive().map_err(|e| format!("{e:?}"))? {
-            if newest.as_ref().is_none_or(|n| sample.tick >= n.tick) {
-                newest = Some(sample);
-            }
-        }
-        if let Some(msg) = newest {
-            if msg.format_version != FORMAT_VERSION {
-                return Err(format!("tick of format version {}", msg.format_version));
-            }
-            if msg.shutdown != 0 {
+    /// Answers ticks until the run ends, the process is told to stop, or it is orphaned.
+    fn serve(&mut self, ports: &VehiclePorts) -> Result<(), AgentError> {
+        let waitset = WaitSetBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(iox::failed("waitset"))?;
+        let guard = waitset
+            .attach_notification(&ports.tick_listener)
+            .map_err(iox::failed("waitset attachment"))?;
+        let iox_config = iox::config();
+        let clock_name = names::clock_node(&self.args.run_id);
+        let mut last_check = Instant::now();
+        loop {
+            if liveness::terminating(&self.terminate) || liveness::orphaned(self.parent) {
                 return Ok(());
             }
-            if last_tick.is_some_and(|t| msg.tick <= t) {
-                continue;
-            }
-            match args.fault {
-                Some(Fault::CrashAfter(n)) if msg.tick >= n => std::process::abort(),
-                Some(Fault::HangAfter(n)) if msg.tick >= n => {
-                    // Alive but silent: keep the node, answer nothing, until killed.
-                    while !liveness::terminating(&terminate) {
-                        std::thread::sleep(Duration::from_millis(50));
+            let _ = waitset.wait_and_process_once_with_timeout(
+                |attachment| {
+                    if attachment.has_event_from(&guard) {
+                        let _ = ports.tick_listener.try_wait(|_| {});
                     }
+                    CallbackProgression::Continue
+                },
+                LIVENESS_PERIOD,
+            );
+            if let Some(msg) = ports.newest_tick()? {
+                if self.on_tick(ports, &msg)? == Flow::Stop {
                     return Ok(());
                 }
-                _ => {}
             }
-            let Some(entry) = msg.entries.get(id as usize) else {
-                return Err(format!("tick {} has no entry for vehicle {id}", msg.tick));
-            };
-            last_tick = Some(msg.tick);
-            let mut rejected = 0u32;
-            let delivered = if entry.has_packet != 0 {
-                match accept_packet(&entry.packet, id, msg.tick, horizon, &gp_bounds) {
-                    Ok(p) => Some(p),
-                    Err(reason) => {
-                        eprintln!(
-                            "platoon vehicle {id}: tick {}: rejected: {reason}",
-                            msg.tick
-                        );
-                        rejected = 1;
-                        None
-                    }
+            if last_check.elapsed() >= LIVENESS_PERIOD {
+                last_check = Instant::now();
+                if self.check_run(ports, &iox_config, &clock_name)? == Flow::Stop {
+                    return Ok(());
                 }
-            } else {
-                None
-            };
-            if args.trivial {
-                let tick = msg.tick;
-                drop(msg);
-                send(command(
-                    id,
-                    args.incarnation,
-                    kind::COMMAND,
-                    tick,
-                    &controller,
-                )?)?;
-                continue;
-            }
-            let reading = entry.reading(msg.tick);
-            let started = Instant::now();
-            let out = controller.step(&reading, delivered);
-            let solve_time_us = started.elapsed().as_secs_f64() * 1e6;
-            let mut reply = command(id, args.incarnation, kind::COMMAND, msg.tick, &controller)?;
-            reply.u = out.command.u;
-            reply.mode = out.command.mode;
-            reply.nodes = out.command.nodes;
-            reply.solve_time_us = solve_time_us;
-            reply.packets_rejected = rejected;
-            reply.status = match out.command.status {
-                SolveStatus::Optimal => status::OPTIMAL,
-                SolveStatus::BudgetExhausted => status::BUDGET_EXHAUSTED,
-                _ => status::FALLBACK,
-            };
-            if let Some(packet) = &out.packet {
-                reply.packet = WirePacket::from_packet(packet).map_err(|e| e.to_string())?;
-                reply.has_packet = 1;
-                if args.fault == Some(Fault::GarbagePackets) {
-                    garble(&mut reply.packet, msg.tick);
-                }
-            }
-            drop(msg);
-            send(reply)?;
-        }
-        if last_check.elapsed() >= LIVENESS_PERIOD {
-            last_check = Instant::now();
-            // Until the first tick arrives, the clock may not have been connected when
-            // READY went out (a sample reaches only subscribers already connected).
-            if last_tick.is_none() {
-                send(command(
-                    id,
-                    args.incarnation,
-                    kind::READY,
-                    u64::MAX,
-                    &controller,
-                )?)?;
-            }
-            if !liveness::node_alive(&iox_config, &clock_name) {
-                // Its last words may be the shutdown tick, sent just before it left.
-                while let Some(sample) = ticks.receive().map_err(|e| format!("{e:?}"))? {
-                    if sample.shutdown != 0 {
-                        return Ok(());
-                    }
-                }
-                return Err("the clock agent is gone".into());
             }
         }
     }
-}
 
-/// A command message of `kind` for `tick` carrying the controller's current state.
-fn command(
-    id: u32,
-    incarnation: u64,
-    kind: u8,
-    tick: u64,
-    controller: &VehicleController,
-) -> Result<CommandMsg, String> {
-    Ok(CommandMsg {
-        format_version: FORMAT_VERSION,
-        vehicle: id,
-        tick,
-        incarnation,
-        u: 0.0,
-        nodes: 0,
-        solve_time_us: 0.0,
-        kind,
-        mode: 0,
-        status: status::OPTIMAL,
-        has_packet: 0,
-        packets_rejected: 0,
-        packet: WirePacket::empty(),
-        state: WireState::from_state(controller.state()).map_err(|e| e.to_string())?,
-    })
+    /// Until the first tick, READY again (the clock may not have been connected when it
+    /// first went out); and whether the clock is still there.
+    fn check_run(
+        &self,
+        ports: &VehiclePorts,
+        iox_config: &iceoryx2::config::Config,
+        clock_name: &str,
+    ) -> Result<Flow, AgentError> {
+        if self.last_tick.is_none() {
+            ports.send(self.message(kind::READY, u64::MAX)?)?;
+        }
+        if liveness::node_alive(iox_config, clock_name) {
+            return Ok(Flow::Continue);
+        }
+        // Its last words may be the shutdown tick, sent just before it left.
+        if ports.shutdown_waiting()? {
+            return Ok(Flow::Stop);
+        }
+        Err(AgentError::ClockGone)
+    }
+
+    /// One tick message: answered once, unless it ends the run.
+    fn on_tick(&mut self, ports: &VehiclePorts, msg: &TickMsg) -> Result<Flow, AgentError> {
+        if msg.format_version != FORMAT_VERSION {
+            return Err(AgentError::FormatVersion(msg.format_version));
+        }
+        if msg.shutdown != 0 {
+            return Ok(Flow::Stop);
+        }
+        if self.last_tick.is_some_and(|t| msg.tick <= t) {
+            return Ok(Flow::Continue);
+        }
+        match self.args.fault {
+            Some(Fault::CrashAfter(n)) if msg.tick >= n => std::process::abort(),
+            Some(Fault::HangAfter(n)) if msg.tick >= n => {
+                // Alive but silent: keep the node, answer nothing, until killed.
+                while !liveness::terminating(&self.terminate) {
+                    std::thread::sleep(Duration::from_millis(50));
+                }
+                return Ok(Flow::Stop);
+            }
+            _ => {}
+        }
+        self.last_tick = Some(msg.tick);
+        let reply = if self.args.trivial {
+            self.message(kind::COMMAND, msg.tick)?
+        } else {
+            self.step(msg)?
+        };
+        ports.send(reply)?;
+        Ok(Flow::Continue)
+    }
+
+    /// The controller's step on tick `msg`, as the command message to send.
+    fn step(&mut self, msg: &TickMsg) -> Result<CommandMsg, AgentError> {
+        let id = self.args.vehicle_id;
+        let entry = msg
+            .entries
+            .get(id as usize)
+            .ok_or(AgentError::NoEntry { tick: msg.tick, id })?;
+        let setup = self.controller.setup();
+        let mut rejected = 0u32;
+        let delivered = if entry.has_packet != 0 {
+            let accepted = accept_packet(
+                &entry.packet,
+                id,
+                msg.tick,
+                setup.params.horizon,
+                &setup.gp_fit.bounds,
+            );
+            accepted
+                .map_err(|reason| {
+                    eprintln!(
+                        "platoon vehicle {id}: tick {}: rejected: {reason}",
+                        msg.tick
+                    );
+                    rejected = 1;
+                })
+                .ok()
+        } else {
+            None
+        };
+        let started = Instant::now();
+        let out = self.controller.step(&entry.reading(msg.tick), delivered);
+        let solve_time_us = started.elapsed().as_secs_f64() * 1e6;
+        let mut reply = self.message(kind::COMMAND, msg.tick)?;
+        reply.u = out.command.u;
+        reply.mode = out.command.mode;
+        reply.nodes = out.command.nodes;
+        reply.solve_time_us = solve_time_us;
+        reply.packets_rejected = rejected;
+        reply.status = status::encode(out.command.status);
+        if let Some(packet) = &out.packet {
+            reply.packet = WirePacket::from_packet(packet)?;
+            reply.has_packet = 1;
+        }
+        match self.args.fault {
+            Some(Fault::GarbagePackets) if reply.has_packet != 0 => {
+                garble(&mut reply.packet, msg.tick);
+            }
+            Some(Fault::BadCommands) => reply.u = bad_input(msg.tick).unwrap_or(reply.u),
+            _ => {}
+        }
+        Ok(reply)
+    }
 }
 
 /// Corrupts a packet in one of several ways, chosen by the tick (the fixture of the
@@ -348,5 +344,16 @@ fn garble(packet: &mut WirePacket, tick: u64) {
         1 => packet.hyper[0] = 1e9,
         2 => packet.sender = packet.sender.wrapping_add(7),
         _ => packet.format_version = FORMAT_VERSION + 1,
+    }
+}
+
+/// The input a bad-commands vehicle sends instead of its own at `tick` (every other
+/// tick): NaN, +infinity, or 1000 m/s^2.
+fn bad_input(tick: u64) -> Option<f64> {
+    match tick % 6 {
+        0 => Some(f64::NAN),
+        2 => Some(f64::INFINITY),
+        4 => Some(1000.0),
+        _ => None,
     }
 }

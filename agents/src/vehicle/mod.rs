@@ -7,7 +7,10 @@
 //! is processed once, and only the newest one (a vehicle that fell behind skips ahead).
 
 mod agent;
+mod error;
+mod ports;
 mod receive;
 
-pub use agent::{run, VehicleArgs};
+pub use agent::{run, Fault, VehicleArgs};
+pub use error::{AgentError, FaultError};
 pub use receive::{accept_packet, PacketRejection};

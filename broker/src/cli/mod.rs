@@ -140,7 +140,7 @@ pub fn run(command: Command) -> i32 {
         Command::Sim {
             run,
             dump_instances,
-        } => sim::run(&run, dump_instances).map(|()| 0),
+        } => sim::run(&run, dump_instances),
         Command::Run {
             run: args,
             realtime,

@@ -93,16 +93,13 @@ pub fn run(args: &RunArgs, realtime: &RealtimeArgs) -> Result<i32, CliError> {
             "must be a positive number",
         )));
     }
-    let terminate = crate::signals::termination_flag();
+    let terminate = platoon_wire::process::termination_flag();
     let run_id = new_run_id(&args.config);
     let out = args
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(format!("{run_id}.log")));
-    let ticks = match args.duration {
-        Some(d) => (d / loaded.config.ts).round() as u64,
-        None => loaded.config.ticks(),
-    };
+    let ticks = loaded.config.ticks_for(args.duration);
     let options = LaunchOptions {
         plan: RunPlan {
             run_id: run_id.clone(),
@@ -152,18 +149,9 @@ pub fn run(args: &RunArgs, realtime: &RealtimeArgs) -> Result<i32, CliError> {
 pub fn clock(args: &ClockArgs) -> Result<i32, CliError> {
     // Orphan guard: if the launcher dies (even by SIGKILL) the kernel sends SIGTERM,
     // and the clock ends the run in order (log closed, vehicles told).
-    // SAFETY: prctl(PR_SET_PDEATHSIG) takes a signal number and no pointers.
-    unsafe {
-        libc::prctl(
-            libc::PR_SET_PDEATHSIG,
-            libc::SIGTERM as libc::c_ulong,
-            0,
-            0,
-            0,
-        );
-    }
+    platoon_wire::process::die_with_parent();
     let loaded = load_config(&args.config)?;
-    let terminate = crate::signals::termination_flag();
+    let terminate = platoon_wire::process::termination_flag();
     let options = ClockOptions {
         plan: RunPlan {
             run_id: args.run_id.clone(),

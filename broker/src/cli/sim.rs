@@ -74,7 +74,7 @@ pub fn check_duration(path: &Path, duration: Option<f64>) -> Result<(), CliError
 }
 
 /// Runs `platoon sim`.
-pub fn run(args: &RunArgs, dump_instances: Option<PathBuf>) -> Result<(), CliError> {
+pub fn run(args: &RunArgs, dump_instances: Option<PathBuf>) -> Result<i32, CliError> {
     let loaded = load_config(&args.config)?;
     check_duration(&args.config, args.duration)?;
     let run_id = new_run_id(&args.config);
@@ -83,15 +83,17 @@ pub fn run(args: &RunArgs, dump_instances: Option<PathBuf>) -> Result<(), CliErr
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(format!("{run_id}.log")));
     let options = SimOptions {
-        seed: args.seed,
-        duration: args.duration,
+        seed: args.seed.unwrap_or(loaded.config.seed),
+        ticks: loaded.config.ticks_for(args.duration),
         out: out.clone(),
         dump_instances,
         run_id: run_id.clone(),
         progress: true,
     };
     eprintln!("platoon sim: run {run_id}, log {}", out.display());
-    let summary = sim::run(&loaded, &options).map_err(|e| CliError::Failed(e.to_string()))?;
+    let terminate = platoon_wire::process::termination_flag();
+    let summary =
+        sim::run(&loaded, &options, &terminate).map_err(|e| CliError::Failed(e.to_string()))?;
     if let Some(svg) = &args.svg {
         write_figure(&out, svg)?;
     }
@@ -103,7 +105,7 @@ pub fn run(args: &RunArgs, dump_instances: Option<PathBuf>) -> Result<(), CliErr
     } else {
         print!("{}", summary.table());
     }
-    Ok(())
+    Ok(if summary.complete { 0 } else { 130 })
 }
 
 /// Writes the four-panel figure of the log at `log` to `svg`.

@@ -10,46 +10,17 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use platoon_shared::predictor::MbcPacket;
 use platoon_shared::runlog::Event;
+use platoon_shared::tick::{Reply, VehicleCommand};
 use platoon_shared::vehicle::VehicleController;
 use platoon_wire::agent_to_broker::{kind, CommandMsg};
 use platoon_wire::broker_to_agent::HandoverMsg;
 use platoon_wire::state::WireState;
 use platoon_wire::FORMAT_VERSION;
 
+use super::error::ClockError;
 use super::ports::ClockPorts;
 use super::supervise::{vehicle_nodes, Slot};
-
-/// A vehicle's command for the tick, copied out of shared memory.
-#[derive(Clone, Debug)]
-pub struct Command {
-    /// Input.
-    pub u: f64,
-    /// Mode.
-    pub mode: u8,
-    /// Wire status code.
-    pub status: u8,
-    /// Relaxations solved.
-    pub nodes: u64,
-    /// Controller step time (us).
-    pub solve_time_us: f64,
-    /// Outgoing packet.
-    pub packet: Option<MbcPacket>,
-    /// Packets the vehicle rejected this tick.
-    pub packets_rejected: u32,
-    /// 1 if the vehicle's outgoing packet could not be decoded (and was dropped).
-    pub undecodable: u32,
-}
-
-/// What arrived from one vehicle for a tick.
-#[derive(Clone, Debug)]
-pub enum Received {
-    /// Its command.
-    Command(Command),
-    /// Nothing by the deadline (or the vehicle is down).
-    Missing,
-}
 
 const SLICE: Duration = Duration::from_millis(20);
 
@@ -59,22 +30,21 @@ pub fn wait_ready(
     slots: &mut [Slot],
     timeout: Duration,
     terminate: &AtomicBool,
-) -> Result<(), String> {
+) -> Result<(), ClockError> {
     let deadline = Instant::now() + timeout;
     while !slots.iter().all(|s| s.up) {
         if terminate.load(Ordering::Relaxed) {
-            return Err("interrupted while waiting for the vehicle agents".into());
+            return Err(ClockError::Interrupted);
         }
         if Instant::now() > deadline {
             let absent: Vec<String> = (0..slots.len())
                 .filter(|&i| !slots[i].up)
                 .map(|i| i.to_string())
                 .collect();
-            return Err(format!(
-                "vehicle agents {} did not attach within {:.1} s",
-                absent.join(", "),
-                timeout.as_secs_f64()
-            ));
+            return Err(ClockError::Attach {
+                absent: absent.join(", "),
+                seconds: timeout.as_secs_f64(),
+            });
         }
         let _ = ports.command_listener.timed_wait(|_| {}, SLICE);
         while let Ok(Some(sample)) = ports.commands.receive() {
@@ -92,7 +62,8 @@ pub fn wait_ready(
 }
 
 /// Collects the commands of `tick` from every vehicle that is up, until all are in, the
-/// deadline passes, or the vehicles still missing are dead.
+/// deadline passes, or the vehicles still missing are dead. Transport events (restarts,
+/// deaths, packets rejected) go to `events`.
 #[allow(clippy::too_many_arguments)]
 pub fn collect(
     ports: &ClockPorts,
@@ -102,15 +73,15 @@ pub fn collect(
     deadline: Instant,
     terminate: &AtomicBool,
     events: &mut Vec<Event>,
-) -> Result<Vec<Received>, String> {
+) -> Result<Vec<Reply>, ClockError> {
     let n = slots.len();
-    let mut got: Vec<Received> = vec![Received::Missing; n];
+    let mut got: Vec<Reply> = vec![Reply::Missing; n];
     let mut last_check = Instant::now();
     loop {
         while let Some(sample) = ports
             .commands
             .receive()
-            .map_err(|e| format!("command receive: {e:?}"))?
+            .map_err(platoon_wire::iox::failed("command receive"))?
         {
             let i = sample.vehicle as usize;
             if sample.format_version != FORMAT_VERSION || i >= n {
@@ -128,16 +99,13 @@ pub fn collect(
             } else if sample.kind == kind::COMMAND
                 && sample.tick == tick
                 && sample.incarnation == slot.incarnation
-                && matches!(got[i], Received::Missing)
+                && matches!(got[i], Reply::Missing)
             {
-                got[i] = Received::Command(copy(&sample));
-                if let Ok(state) = sample.state.to_state() {
-                    slot.shadow = VehicleController::restore(slot.shadow.setup().clone(), state);
-                }
+                got[i] = reply(&sample, n, events);
             }
         }
         let waiting: Vec<usize> = (0..n)
-            .filter(|&i| slots[i].up && matches!(got[i], Received::Missing))
+            .filter(|&i| slots[i].up && matches!(got[i], Reply::Missing))
             .collect();
         if waiting.is_empty() {
             return Ok(got);
@@ -171,47 +139,68 @@ pub fn collect(
     }
 }
 
-/// Hands a restarted vehicle its state and counts it in from the next tick on.
-pub fn admit(ports: &ClockPorts, vehicle: usize, slot: &mut Slot) -> Result<(), String> {
+/// Hands a restarted vehicle its state (`controller`, the tick's copy) and counts it in
+/// from the next tick on.
+pub fn admit(
+    ports: &ClockPorts,
+    vehicle: usize,
+    slot: &mut Slot,
+    controller: &VehicleController,
+) -> Result<(), ClockError> {
     let Some(incarnation) = slot.pending.take() else {
         return Ok(());
     };
-    handover(ports, vehicle, incarnation, &slot.shadow)?;
-    slot.incarnation = incarnation;
-    slot.up = true;
-    slot.silent_since = None;
-    slot.misses = 0;
-    Ok(())
-}
-
-fn handover(
-    ports: &ClockPorts,
-    vehicle: usize,
-    incarnation: u64,
-    shadow: &VehicleController,
-) -> Result<(), String> {
-    let state = WireState::from_state(shadow.state()).map_err(|e| e.to_string())?;
     ports.publish_handover(HandoverMsg {
         format_version: FORMAT_VERSION,
         vehicle: vehicle as u32,
         incarnation,
-        state,
-    })
+        state: WireState::from_state(controller.state())?,
+    })?;
+    slot.incarnation = incarnation;
+    slot.up = true;
+    slot.silent_since = None;
+    Ok(())
 }
 
-fn copy(msg: &CommandMsg) -> Command {
+/// The tick's reply from a command message, copied out of shared memory; the packets
+/// its sender rejected on receipt are logged.
+fn reply(msg: &CommandMsg, vehicles: usize, events: &mut Vec<Event>) -> Reply {
+    let vehicle = msg.vehicle;
+    for _ in 0..msg.packets_rejected {
+        events.push(Event::PacketRejected {
+            vehicle,
+            reason: "malformed packet from the predecessor".into(),
+        });
+    }
     // An undecodable packet (another format version) cannot travel the channel; it is
     // rejected here, on its receiver's behalf, and counted like the receiver's rejects.
-    let decoded = (msg.has_packet != 0).then(|| msg.packet.to_packet());
-    let undecodable = u32::from(matches!(decoded, Some(Err(_))));
-    Command {
+    let packet = match (msg.has_packet != 0).then(|| msg.packet.to_packet()) {
+        Some(Ok(packet)) => Some(packet),
+        Some(Err(_)) => {
+            if (vehicle as usize) + 1 < vehicles {
+                events.push(Event::PacketRejected {
+                    vehicle: vehicle + 1,
+                    reason: format!("undecodable packet from vehicle {vehicle}"),
+                });
+            }
+            None
+        }
+        None => None,
+    };
+    let Some(status) = platoon_wire::agent_to_broker::status::decode(msg.status) else {
+        return Reply::Unreadable(format!("unknown solve status code {}", msg.status));
+    };
+    let state = match msg.state.to_state() {
+        Ok(state) => state,
+        Err(e) => return Reply::Unreadable(format!("controller state: {e}")),
+    };
+    Reply::command(VehicleCommand {
         u: msg.u,
         mode: msg.mode,
-        status: msg.status,
+        status,
         nodes: msg.nodes,
         solve_time_us: msg.solve_time_us,
-        packet: decoded.and_then(Result::ok),
-        packets_rejected: msg.packets_rejected,
-        undecodable,
-    }
+        packet,
+        state,
+    })
 }

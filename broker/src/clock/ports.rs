@@ -18,6 +18,9 @@ use platoon_wire::telemetry::{TelemetryEntry, TelemetryMsg};
 use platoon_wire::{WirePacket, FORMAT_VERSION};
 
 use platoon_wire::iox::failed as e;
+use platoon_wire::WireError;
+
+use super::error::ClockError;
 
 /// Every port the clock agent holds.
 pub struct ClockPorts {
@@ -36,52 +39,23 @@ pub struct ClockPorts {
 
 impl ClockPorts {
     /// Creates the clock's node and opens its ports on the run's services.
-    pub fn open(run_id: &str) -> Result<Self, String> {
-        let node = iox::node(&names::clock_node(run_id)).map_err(|e| e.to_string())?;
-        let s = RunServices::open(&node, run_id).map_err(|e| e.to_string())?;
+    pub fn open(run_id: &str) -> Result<Self, ClockError> {
+        let node = iox::node(&names::clock_node(run_id))?;
+        let s = RunServices::open(&node, run_id)?;
         Ok(Self {
-            ticks: s
-                .tick
-                .publisher_builder()
-                .create()
-                .map_err(e("tick publisher"))?,
-            wake_vehicles: s
-                .tick_event
-                .notifier_builder()
-                .create()
-                .map_err(e("tick notifier"))?,
-            commands: s
-                .command
-                .subscriber_builder()
-                .create()
-                .map_err(e("command subscriber"))?,
-            command_listener: s
-                .command_event
-                .listener_builder()
-                .create()
-                .map_err(e("command listener"))?,
-            handovers: s
-                .handover
-                .publisher_builder()
-                .create()
-                .map_err(e("hand-over publisher"))?,
-            telemetry: s
-                .telemetry
-                .publisher_builder()
-                .create()
-                .map_err(e("telemetry publisher"))?,
-            wake_monitors: s
-                .telemetry_event
-                .notifier_builder()
-                .create()
-                .map_err(e("telemetry notifier"))?,
+            ticks: iox::publisher(&s.tick, "tick publisher")?,
+            wake_vehicles: iox::notifier(&s.tick_event, "tick notifier")?,
+            commands: iox::subscriber(&s.command, "command subscriber")?,
+            command_listener: iox::listener(&s.command_event, "command listener")?,
+            handovers: iox::publisher(&s.handover, "hand-over publisher")?,
+            telemetry: iox::publisher(&s.telemetry, "telemetry publisher")?,
+            wake_monitors: iox::notifier(&s.telemetry_event, "telemetry notifier")?,
             node,
         })
     }
 
-    fn send_tick(&self, msg: TickMsg) -> Result<(), String> {
-        let sample = self.ticks.loan_uninit().map_err(e("tick loan"))?;
-        sample.write_payload(msg).send().map_err(e("tick send"))?;
+    fn send_tick(&self, msg: TickMsg) -> Result<(), ClockError> {
+        iox::send(&self.ticks, msg, "tick publisher")?;
         self.wake_vehicles.notify().map_err(e("tick notify"))?;
         Ok(())
     }
@@ -92,11 +66,11 @@ impl ClockPorts {
         tick: u64,
         readings: &[SensorReading],
         inbox: &[Option<MbcPacket>],
-    ) -> Result<(), String> {
+    ) -> Result<(), ClockError> {
         let mut entries = StaticVec::new();
         for (i, (r, packet)) in readings.iter().zip(inbox).enumerate() {
             let (has_packet, packet) = match packet {
-                Some(p) => (1, WirePacket::from_packet(p).map_err(|e| e.to_string())?),
+                Some(p) => (1, WirePacket::from_packet(p)?),
                 None => (0, WirePacket::empty()),
             };
             let entry = TickEntry {
@@ -110,9 +84,7 @@ impl ClockPorts {
                 reserved: [0; 2],
                 packet,
             };
-            entries
-                .push(entry)
-                .map_err(|_| "more vehicles than the wire carries".to_string())?;
+            entries.push(entry).map_err(|_| too_many(readings.len()))?;
         }
         self.send_tick(TickMsg {
             format_version: FORMAT_VERSION,
@@ -123,17 +95,12 @@ impl ClockPorts {
     }
 
     /// Publishes a hand-over for a restarted vehicle.
-    pub fn publish_handover(&self, msg: HandoverMsg) -> Result<(), String> {
-        let sample = self.handovers.loan_uninit().map_err(e("hand-over loan"))?;
-        sample
-            .write_payload(msg)
-            .send()
-            .map_err(e("hand-over send"))?;
-        Ok(())
+    pub fn publish_handover(&self, msg: HandoverMsg) -> Result<(), ClockError> {
+        Ok(iox::send(&self.handovers, msg, "hand-over publisher")?)
     }
 
     /// Publishes the telemetry of one recorded tick.
-    pub fn publish_telemetry(&self, record: &TickRecord, finished: bool) -> Result<(), String> {
+    pub fn publish_telemetry(&self, record: &TickRecord, finished: bool) -> Result<(), ClockError> {
         let mut entries = StaticVec::new();
         for (i, v) in record.vehicles.iter().enumerate() {
             let entry = TelemetryEntry {
@@ -152,7 +119,7 @@ impl ClockPorts {
             };
             entries
                 .push(entry)
-                .map_err(|_| "more vehicles than the wire carries".to_string())?;
+                .map_err(|_| too_many(record.vehicles.len()))?;
         }
         let msg = TelemetryMsg {
             format_version: FORMAT_VERSION,
@@ -160,17 +127,18 @@ impl ClockPorts {
             tick: record.tick,
             entries,
         };
-        let sample = self.telemetry.loan_uninit().map_err(e("telemetry loan"))?;
-        sample
-            .write_payload(msg)
-            .send()
-            .map_err(e("telemetry send"))?;
+        self.send_telemetry(msg)
+    }
+
+    fn send_telemetry(&self, msg: TelemetryMsg) -> Result<(), ClockError> {
+        iox::send(&self.telemetry, msg, "telemetry publisher")?;
+        // A monitor that misses a wake-up catches up at its next poll.
         let _ = self.wake_monitors.notify();
         Ok(())
     }
 
     /// Tells vehicles and monitors that the run is over.
-    pub fn publish_shutdown(&self) -> Result<(), String> {
+    pub fn publish_shutdown(&self) -> Result<(), ClockError> {
         self.send_tick(TickMsg {
             format_version: FORMAT_VERSION,
             shutdown: 1,
@@ -183,12 +151,14 @@ impl ClockPorts {
             tick: u64::MAX,
             entries: StaticVec::new(),
         };
-        let sample = self.telemetry.loan_uninit().map_err(e("telemetry loan"))?;
-        sample
-            .write_payload(msg)
-            .send()
-            .map_err(e("telemetry send"))?;
-        let _ = self.wake_monitors.notify();
-        Ok(())
+        self.send_telemetry(msg)
+    }
+}
+
+fn too_many(vehicles: usize) -> WireError {
+    WireError::Capacity {
+        what: "the platoon",
+        len: vehicles,
+        capacity: platoon_wire::MAX_VEHICLES,
     }
 }

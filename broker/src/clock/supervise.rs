@@ -1,5 +1,6 @@
 //! What the clock agent knows of each vehicle process: up or down, which incarnation,
-//! and a current copy of its controller state.
+//! since when it is silent. (The vehicle's controller state is the tick's: see
+//! `platoon_shared::tick`.)
 //!
 //! Death is seen through iceoryx2's node registry (a SIGKILLed process shows as a dead
 //! node at once); silence is timed here. A dead vehicle is driven by the actuator
@@ -10,41 +11,23 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::node::{Node, NodeState, NodeView};
 use iceoryx2::prelude::*;
-use platoon_shared::vehicle::{VehicleController, VehicleSetup};
+use platoon_shared::runlog::Event;
+use platoon_shared::tick::Reply;
 use platoon_wire::names;
 
-/// One vehicle as the clock sees it.
+/// One vehicle as the clock sees it (a vehicle that has not attached yet by default).
+#[derive(Clone, Debug, Default)]
 pub struct Slot {
     /// Incarnation of the process the clock listens to (0 = first start).
     pub incarnation: u64,
     /// Whether that process is believed alive and attached.
     pub up: bool,
-    /// The vehicle's controller as of the end of the last tick (commands update it;
-    /// missed ticks are replayed into it with the watchdog's input).
-    pub shadow: VehicleController,
-    /// Ticks in a row without a command.
-    pub misses: u64,
     /// Since when it has been alive but silent.
     pub silent_since: Option<Instant>,
     /// Its process id, as its node reports it.
     pub pid: Option<u32>,
     /// A restarted process that said READY and waits for its hand-over (incarnation).
     pub pending: Option<u64>,
-}
-
-impl Slot {
-    /// A slot for a vehicle that has not attached yet.
-    pub fn new(setup: VehicleSetup) -> Self {
-        Self {
-            incarnation: 0,
-            up: false,
-            shadow: VehicleController::new(setup),
-            misses: 0,
-            silent_since: None,
-            pid: None,
-            pending: None,
-        }
-    }
 }
 
 /// Liveness of every vehicle node of the run: (vehicle, alive, pid).
@@ -75,6 +58,40 @@ pub fn kill(pid: u32) {
     // SAFETY: kill(2) with a pid taken from the vehicle's own node record.
     unsafe {
         libc::kill(pid as i32, libc::SIGKILL);
+    }
+}
+
+/// Times the silence of every vehicle that is up; one silent for `hang_timeout` since
+/// the start of its first unanswered tick is killed (the launcher restarts it).
+pub fn watch_silence(
+    slots: &mut [Slot],
+    replies: &[Reply],
+    tick_start: Instant,
+    hang_timeout: Duration,
+    events: &mut Vec<Event>,
+) {
+    for (i, (slot, reply)) in slots.iter_mut().zip(replies).enumerate() {
+        if !matches!(reply, Reply::Missing) {
+            slot.silent_since = None;
+            continue;
+        }
+        if !slot.up {
+            continue;
+        }
+        let since = *slot.silent_since.get_or_insert(tick_start);
+        if Instant::now().duration_since(since) < hang_timeout {
+            continue;
+        }
+        if let Some(pid) = slot.pid {
+            events.push(Event::Note {
+                text: format!(
+                    "vehicle {i} hung for {:.1} s: killed",
+                    hang_timeout.as_secs_f64()
+                ),
+            });
+            kill(pid);
+        }
+        slot.up = false;
     }
 }
 

@@ -15,8 +15,8 @@ use std::path::Path;
 use platoon_shared::config::ScenarioConfig;
 use platoon_shared::runlog::{LinkEvent, RunLog, SolveStatus};
 
-use super::metrics::sampling_time;
 use super::ReportError;
+use platoon_shared::metrics::sampling_time;
 
 /// The header line (without newline).
 pub const CSV_HEADER: &str = "tick,time_s,vehicle,position,speed,accel,input,mode,gap,link,packet_age,packets_lost,status,nodes,solve_time_us";

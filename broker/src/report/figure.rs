@@ -30,8 +30,8 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use platoon_shared::config::ScenarioConfig;
 use platoon_shared::runlog::RunLog;
 
-use super::metrics::sampling_time;
 use super::ReportError;
+use platoon_shared::metrics::{sampling_time, EpisodeTracker};
 
 /// Width of the figure (px).
 pub const WIDTH: u32 = 1200;
@@ -373,23 +373,15 @@ fn draw(
         1.0
     };
     let marks: Marks = {
+        // Episodes from the gaps, as in the metrics, marked at their first gap.
+        let mut episodes = EpisodeTracker::new(n);
         let mut m = Vec::new();
-        // Episodes from the gaps, as in the metrics.
-        for i in 1..n {
-            let mut inside = false;
-            for r in &log.ticks {
-                match r.vehicles.get(i).and_then(|v| v.gap) {
-                    Some(g) if g < 0.0 => {
-                        if !inside {
-                            m.push(((r.tick as f64 + 1.0) * ts, g, i as u32));
-                        }
-                        inside = true;
-                    }
-                    _ => inside = false,
-                }
+        for r in &log.ticks {
+            for c in episodes.observe_record(r) {
+                let gap = r.vehicles[c.follower as usize].gap.unwrap_or(0.0);
+                m.push(((r.tick as f64 + 1.0) * ts, gap, c.follower));
             }
         }
-        m.sort_by(|a, b| a.0.total_cmp(&b.0));
         m
     };
 

@@ -3,7 +3,7 @@
 //! A run log (`platoon_shared::runlog`) holds the scenario's config text in its header
 //! and one record per tick. This module turns it into:
 //!
-//! - [`Metrics`] ([`metrics`]): safety (minimum gaps, collision episodes, emergency
+//! - [`Metrics`] (`platoon_shared::metrics`): safety (minimum gaps, collision episodes, emergency
 //!   braking), comfort (RMS acceleration and jerk), string stability (spacing-error norm
 //!   ratios down the string), channel load (packets and bytes per second, loss) and
 //!   solver load (solve-time percentiles, fallbacks, watchdog, restarts), with a
@@ -19,15 +19,14 @@
 
 pub mod csv;
 pub mod figure;
-pub mod metrics;
 
 use std::path::{Path, PathBuf};
 
 use platoon_shared::config::{self, ConfigError, ScenarioConfig};
 use platoon_shared::runlog::{self, RunLog, RunLogError};
 
-pub use metrics::{
-    mbc_packet_bytes, ChannelMetrics, Collision, FollowerMetrics, Metrics, SolveTimes,
+pub use platoon_shared::metrics::{
+    mbc_packet_bytes, ChannelMetrics, Collision, FollowerMetrics, Metrics, Percentiles,
     StringStability, VehicleMetrics,
 };
 

@@ -32,9 +32,12 @@
 //! - **Solve time**: nearest-rank percentiles (the ⌈q·n⌉-th smallest) of `solve_time_us`
 //!   over every vehicle-tick whose status is not `Watchdog` (those had no solve).
 
-use platoon_shared::config::ScenarioConfig;
-use platoon_shared::runlog::{Event, RunLog, SolveStatus};
 use serde::Serialize;
+
+use super::episodes::{collisions_of, Collision};
+use super::percentiles::Percentiles;
+use crate::config::ScenarioConfig;
+use crate::runlog::{Event, RunLog, SolveStatus};
 
 /// Wire size (bytes) of one model-based-communication packet for horizon `horizon` and
 /// GP window `window`: sender (u32, 4) + send tick (u64, 8) + the N planned accelerations
@@ -46,8 +49,6 @@ pub fn mbc_packet_bytes(horizon: usize, window: usize) -> u64 {
     let (n, w) = (horizon as u64, window as u64);
     4 + 8 + 8 * n + 3 * 8 + 16 * w + 4
 }
-
-pub use crate::summary::Collision;
 
 /// What one follower did.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -111,32 +112,6 @@ pub struct ChannelMetrics {
     pub bytes_per_s: Option<f64>,
 }
 
-/// Solve-time percentiles (microseconds).
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct SolveTimes {
-    /// Vehicle-ticks counted (status not `Watchdog`).
-    pub samples: u64,
-    /// Median (nearest rank).
-    pub p50: Option<f64>,
-    /// 99th percentile (nearest rank).
-    pub p99: Option<f64>,
-    /// Maximum.
-    pub max: Option<f64>,
-}
-
-impl SolveTimes {
-    /// Nearest-rank percentiles of the finite `values` (the run summary's definition).
-    pub fn of(values: &[f64]) -> Self {
-        let p = crate::summary::Percentiles::nearest_rank(values);
-        Self {
-            samples: values.iter().filter(|x| x.is_finite()).count() as u64,
-            p50: p.as_ref().map(|p| p.p50),
-            p99: p.as_ref().map(|p| p.p99),
-            max: p.as_ref().map(|p| p.max),
-        }
-    }
-}
-
 /// Everything `platoon report` computes about a run (serialised by `--json`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Metrics {
@@ -181,7 +156,7 @@ pub struct Metrics {
     /// Channel load.
     pub channel: ChannelMetrics,
     /// Solve times of the vehicle-ticks that solved.
-    pub solve_time_us: SolveTimes,
+    pub solve_time_us: Percentiles,
     /// Vehicle-ticks decided by the fallback.
     pub fallbacks: u64,
     /// Vehicle-ticks that applied a budget-exhausted incumbent.
@@ -194,12 +169,14 @@ pub struct Metrics {
     pub packets_rejected: u64,
     /// `AgentRestart` events.
     pub agent_restarts: u64,
+    /// `CommandRejected` events.
+    pub commands_rejected: u64,
     /// `Collision` events as logged (compare with `collisions`).
     pub collision_events: u64,
 }
 
 /// The sampling time to use: the header's if usable, else the config's.
-pub(crate) fn sampling_time(log: &RunLog, cfg: &ScenarioConfig) -> f64 {
+pub fn sampling_time(log: &RunLog, cfg: &ScenarioConfig) -> f64 {
     if log.header.ts.is_finite() && log.header.ts > 0.0 {
         log.header.ts
     } else {
@@ -254,23 +231,19 @@ impl Metrics {
             .collect::<Vec<_>>();
 
         // Per follower: safety and spacing error.
-        let mut collisions = Vec::new();
+        let collisions = collisions_of(&log.ticks);
         let mut followers: Vec<FollowerMetrics> = Vec::with_capacity(n.saturating_sub(1));
         for i in 1..n {
             let mut min_gap: Option<(f64, u64)> = None;
             let mut emergency_ticks = 0u64;
             let mut sum_sq = 0.0;
             let mut linf: Option<f64> = None;
-            let mut in_collision = false;
-            let mut count = 0u64;
             for r in &log.ticks {
                 let Some(v) = r.vehicles.get(i) else {
-                    in_collision = false;
                     continue;
                 };
                 emergency_ticks += u64::from(v.mode == 1);
                 let Some(gap) = v.gap else {
-                    in_collision = false;
                     continue;
                 };
                 if min_gap.is_none_or(|(g, _)| gap < g) {
@@ -279,21 +252,11 @@ impl Metrics {
                 let e = gap - (cfg.tau * v.speed + cfg.vehicle.d_standstill);
                 sum_sq += e * e;
                 linf = Some(linf.map_or(e.abs(), |m: f64| m.max(e.abs())));
-                if gap < 0.0 {
-                    if !in_collision {
-                        let pred_speed = r.vehicles.get(i - 1).map_or(0.0, |p| p.speed);
-                        collisions.push(Collision {
-                            tick: r.tick,
-                            follower: i as u32,
-                            rel_speed: v.speed - pred_speed,
-                        });
-                        count += 1;
-                    }
-                    in_collision = true;
-                } else {
-                    in_collision = false;
-                }
             }
+            let count = collisions
+                .iter()
+                .filter(|c| c.follower as usize == i)
+                .count() as u64;
             let l2 = linf.map(|_| (ts * sum_sq).sqrt());
             let (ratio_l2, ratio_linf) = match followers.last() {
                 Some(prev) => (
@@ -315,7 +278,6 @@ impl Metrics {
                 ratio_linf,
             });
         }
-        collisions.sort_by_key(|c| (c.tick, c.follower));
         let string_stability = StringStability {
             max_ratio_l2: max_defined(followers.iter().map(|f| f.ratio_l2)),
             max_ratio_linf: max_defined(followers.iter().map(|f| f.ratio_linf)),
@@ -327,6 +289,7 @@ impl Metrics {
         let (mut fallbacks, mut budget_exhausted, mut watchdog_ticks) = (0u64, 0u64, 0u64);
         let (mut deadline_misses, mut packets_rejected) = (0u64, 0u64);
         let (mut agent_restarts, mut collision_events) = (0u64, 0u64);
+        let mut commands_rejected = 0u64;
         for r in &log.ticks {
             scheduled += r.deliveries.len() as u64;
             delivered += r.deliveries.iter().filter(|d| d.delivered).count() as u64;
@@ -346,6 +309,7 @@ impl Metrics {
                     Event::DeadlineMiss { .. } => deadline_misses += 1,
                     Event::PacketRejected { .. } => packets_rejected += 1,
                     Event::AgentRestart { .. } => agent_restarts += 1,
+                    Event::CommandRejected { .. } => commands_rejected += 1,
                     Event::Note { .. } => {}
                 }
             }
@@ -382,13 +346,14 @@ impl Metrics {
             per_vehicle,
             string_stability,
             channel,
-            solve_time_us: SolveTimes::of(&solve_times),
+            solve_time_us: Percentiles::nearest_rank(&solve_times),
             fallbacks,
             budget_exhausted,
             watchdog_ticks,
             deadline_misses,
             packets_rejected,
             agent_restarts,
+            commands_rejected,
             collision_events,
         }
     }

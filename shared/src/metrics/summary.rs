@@ -3,57 +3,11 @@
 //! `platoon sim` and `platoon run` feed the same records to the same builder, so their
 //! summaries can only differ where the runs did.
 
-use platoon_shared::runlog::{Event, SolveStatus, TickRecord};
 use serde::Serialize;
 
-/// One collision episode.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Collision {
-    /// First tick of the episode.
-    pub tick: u64,
-    /// The vehicle behind (1-based follower index).
-    pub follower: u32,
-    /// Follower speed minus predecessor speed (m/s).
-    pub rel_speed: f64,
-}
-
-/// Solve-time percentiles (microseconds).
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Percentiles {
-    /// Median.
-    pub p50: f64,
-    /// 99th percentile.
-    pub p99: f64,
-    /// Maximum.
-    pub max: f64,
-}
-
-impl Percentiles {
-    /// Nearest-rank percentiles (the ceil(q n)-th smallest) of the finite `values`,
-    /// `None` when there are none.
-    pub fn nearest_rank(values: &[f64]) -> Option<Self> {
-        let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
-        if v.is_empty() {
-            return None;
-        }
-        v.sort_by(f64::total_cmp);
-        let at = |q: f64| v[((v.len() as f64 * q).ceil() as usize).clamp(1, v.len()) - 1];
-        Some(Self {
-            p50: at(0.5),
-            p99: at(0.99),
-            max: v[v.len() - 1],
-        })
-    }
-
-    /// [`Percentiles::nearest_rank`], all zero when there are no values.
-    pub fn of(values: &[f64]) -> Self {
-        Self::nearest_rank(values).unwrap_or(Self {
-            p50: 0.0,
-            p99: 0.0,
-            max: 0.0,
-        })
-    }
-}
+use super::episodes::{Collision, EpisodeTracker};
+use super::percentiles::Percentiles;
+use crate::runlog::{Event, SolveStatus, TickRecord};
 
 /// The run summary (the last stdout line with `--json`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -64,6 +18,8 @@ pub struct Summary {
     pub vehicles: u32,
     /// Control ticks executed.
     pub ticks: u64,
+    /// Whether every planned tick ran (false after a signal or a failure).
+    pub complete: bool,
     /// Collision episodes.
     pub collisions: Vec<Collision>,
     /// Smallest gap per follower over the recorded ticks (m).
@@ -82,6 +38,8 @@ pub struct Summary {
     pub packets_delivered: u64,
     /// Packets rejected by their receiver.
     pub packets_rejected: u64,
+    /// Commands not applied because they failed the tick's check.
+    pub commands_rejected: u64,
     /// Solve-time percentiles over every vehicle and tick (microseconds).
     pub solve_time_us: Percentiles,
     /// SHA-256 of the deterministic content.
@@ -104,6 +62,7 @@ pub struct Summary {
 #[derive(Clone, Debug, Default)]
 pub struct SummaryBuilder {
     ticks: u64,
+    episodes: EpisodeTracker,
     collisions: Vec<Collision>,
     min_gap: Vec<f64>,
     emergency_ticks: Vec<u64>,
@@ -113,6 +72,7 @@ pub struct SummaryBuilder {
     packets_scheduled: u64,
     packets_delivered: u64,
     packets_rejected: u64,
+    commands_rejected: u64,
     solve_times: Vec<f64>,
 }
 
@@ -121,6 +81,7 @@ impl SummaryBuilder {
     pub fn new(vehicles: usize) -> Self {
         let followers = vehicles.saturating_sub(1);
         Self {
+            episodes: EpisodeTracker::new(vehicles),
             min_gap: vec![f64::INFINITY; followers],
             emergency_ticks: vec![0; followers],
             ..Self::default()
@@ -150,20 +111,14 @@ impl SummaryBuilder {
             self.packets_scheduled += 1;
             self.packets_delivered += u64::from(d.delivered);
         }
+        self.collisions.extend(self.episodes.observe_record(record));
         for e in &record.events {
             match e {
-                Event::Collision {
-                    follower,
-                    rel_speed,
-                } => self.collisions.push(Collision {
-                    tick: record.tick,
-                    follower: *follower,
-                    rel_speed: *rel_speed,
-                }),
                 Event::DeadlineMiss { .. } => self.deadline_misses += 1,
                 Event::PacketRejected { .. } => self.packets_rejected += 1,
                 Event::AgentRestart { .. } => self.agent_restarts += 1,
-                Event::Note { .. } => {}
+                Event::CommandRejected { .. } => self.commands_rejected += 1,
+                Event::Collision { .. } | Event::Note { .. } => {}
             }
         }
     }
@@ -175,6 +130,7 @@ impl SummaryBuilder {
             run_id: identity.run_id,
             vehicles: identity.vehicles,
             ticks: self.ticks,
+            complete: self.ticks == identity.ticks_planned,
             collisions: self.collisions,
             min_gap: self.min_gap,
             emergency_ticks: self.emergency_ticks,
@@ -184,7 +140,8 @@ impl SummaryBuilder {
             packets_scheduled: self.packets_scheduled,
             packets_delivered: self.packets_delivered,
             packets_rejected: self.packets_rejected,
-            solve_time_us: Percentiles::of(&self.solve_times),
+            commands_rejected: self.commands_rejected,
+            solve_time_us: Percentiles::nearest_rank(&self.solve_times),
             trajectory_digest: identity.digest,
             seed: identity.seed,
             controller: identity.controller,
@@ -221,6 +178,8 @@ pub struct RunIdentity {
     pub wall_time_s: f64,
     /// Reproducible bit for bit.
     pub deterministic: bool,
+    /// Ticks the run was asked for.
+    pub ticks_planned: u64,
 }
 
 impl Summary {
@@ -250,10 +209,11 @@ impl Summary {
             "packets: {} scheduled, {} delivered, {} rejected\n",
             self.packets_scheduled, self.packets_delivered, self.packets_rejected
         ));
+        let us = |x: Option<f64>| x.map_or_else(|| "-".to_string(), |x| format!("{x:.0}"));
         out.push_str(&format!(
-            "solve time [us]: p50 {:.0}  p99 {:.0}  max {:.0}   fallbacks {}  deadline misses {}  restarts {}\n",
-            self.solve_time_us.p50, self.solve_time_us.p99, self.solve_time_us.max,
-            self.fallbacks, self.deadline_misses, self.agent_restarts
+            "solve time [us]: p50 {}  p99 {}  max {}   fallbacks {}  deadline misses {}  restarts {}  rejected commands {}\n",
+            us(self.solve_time_us.p50), us(self.solve_time_us.p99), us(self.solve_time_us.max),
+            self.fallbacks, self.deadline_misses, self.agent_restarts, self.commands_rejected
         ));
         out.push_str(&format!(
             "wall {:.1} s  real-time factor {:.2}  digest {}\n",

@@ -35,6 +35,30 @@ pub struct RunHeader {
     pub ticks_planned: u64,
 }
 
+impl RunHeader {
+    /// The header of a run of `loaded` with `seed` for `ticks_planned` ticks, written by
+    /// `source` (`sim`, `run`, `run --realtime`).
+    pub fn new(
+        run_id: &str,
+        source: &str,
+        loaded: &crate::config::LoadedConfig,
+        seed: u64,
+        ticks_planned: u64,
+    ) -> Self {
+        Self {
+            program_version: env!("CARGO_PKG_VERSION").to_string(),
+            run_id: run_id.to_string(),
+            source: source.to_string(),
+            config_path: loaded.path.display().to_string(),
+            config_text: loaded.text.clone(),
+            seed,
+            vehicles: loaded.config.vehicles as u32,
+            ts: loaded.config.ts,
+            ticks_planned,
+        }
+    }
+}
+
 /// How a vehicle's command for a tick came about.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum SolveStatus {
@@ -132,6 +156,14 @@ pub enum Event {
     Note {
         /// The text.
         text: String,
+    },
+    /// A vehicle's command was not applied (not a finite input within its bounds, or
+    /// unreadable); the watchdog drove the vehicle instead.
+    CommandRejected {
+        /// The vehicle.
+        vehicle: u32,
+        /// Why.
+        reason: String,
     },
 }
 

@@ -89,6 +89,11 @@ impl VehicleController {
         Self { setup, state }
     }
 
+    /// Replaces its memory with `state` (what a vehicle process reported it has).
+    pub fn set_state(&mut self, state: ControllerState) {
+        self.state = state;
+    }
+
     /// Its configuration.
     pub fn setup(&self) -> &VehicleSetup {
         &self.setup

@@ -13,14 +13,58 @@ pub mod kind {
     pub const COMMAND: u8 = 2;
 }
 
-/// Solve status codes of a command (mirror of the run log's).
+/// Solve status codes of a command: the run log's [`SolveStatus`] of a vehicle's own
+/// command, one byte on the wire (the watchdog's status is the clock's, never sent).
 pub mod status {
+    use platoon_shared::runlog::SolveStatus;
+
     /// Solved to optimality.
     pub const OPTIMAL: u8 = 0;
     /// Node budget exhausted, incumbent applied.
     pub const BUDGET_EXHAUSTED: u8 = 1;
     /// Fallback applied.
     pub const FALLBACK: u8 = 2;
+    /// What a vehicle cannot claim: the clock's watchdog drove it.
+    pub const WATCHDOG: u8 = 3;
+
+    /// The code of `status`.
+    pub fn encode(status: SolveStatus) -> u8 {
+        match status {
+            SolveStatus::Optimal => OPTIMAL,
+            SolveStatus::BudgetExhausted => BUDGET_EXHAUSTED,
+            SolveStatus::Fallback => FALLBACK,
+            SolveStatus::Watchdog => WATCHDOG,
+        }
+    }
+
+    /// The status of `code`; `None` for a code no writer of this format sends.
+    pub fn decode(code: u8) -> Option<SolveStatus> {
+        match code {
+            OPTIMAL => Some(SolveStatus::Optimal),
+            BUDGET_EXHAUSTED => Some(SolveStatus::BudgetExhausted),
+            FALLBACK => Some(SolveStatus::Fallback),
+            WATCHDOG => Some(SolveStatus::Watchdog),
+            _ => None,
+        }
+    }
+
+    #[cfg(test)]
+    mod tests {
+        use super::*;
+
+        #[test]
+        fn every_status_round_trips_and_other_codes_are_refused() {
+            for s in [
+                SolveStatus::Optimal,
+                SolveStatus::BudgetExhausted,
+                SolveStatus::Fallback,
+                SolveStatus::Watchdog,
+            ] {
+                assert_eq!(decode(encode(s)), Some(s));
+            }
+            assert!((4..=u8::MAX).all(|c| decode(c).is_none()));
+        }
+    }
 }
 
 /// A vehicle's message to the clock.

@@ -9,6 +9,10 @@
 
 use iceoryx2::config::Config;
 use iceoryx2::node::Node;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::{event as event_factory, publish_subscribe as ps_factory};
 
@@ -42,10 +46,13 @@ fn fail(what: impl Into<String>) -> impl FnOnce(String) -> IoxError {
     move |detail| IoxError { what, detail }
 }
 
-/// Turns an iceoryx2 error into a one-line description of what failed
+/// Turns an iceoryx2 error into an [`IoxError`] naming what failed
 /// (`map_err(failed("tick publisher"))`).
-pub fn failed<E: std::fmt::Debug>(what: &'static str) -> impl Fn(E) -> String {
-    move |err| format!("{what}: {err:?}")
+pub fn failed<E: std::fmt::Debug>(what: &'static str) -> impl Fn(E) -> IoxError {
+    move |err| IoxError {
+        what: what.to_string(),
+        detail: format!("{err:?}"),
+    }
 }
 
 /// The project's iceoryx2 config: fixed prefix, fixed root folder, defaults otherwise.
@@ -142,6 +149,44 @@ fn event(
         .open_or_create()
         .map_err(|e| format!("{e:?}"))
         .map_err(fail(names::service(run_id, channel)))
+}
+
+/// A publisher on `service`; `what` names it in errors.
+pub fn publisher<T: std::fmt::Debug + ZeroCopySend>(
+    service: &PubSub<T>,
+    what: &'static str,
+) -> Result<Publisher<ipc::Service, T, ()>, IoxError> {
+    service.publisher_builder().create().map_err(failed(what))
+}
+
+/// A subscriber on `service`; `what` names it in errors.
+pub fn subscriber<T: std::fmt::Debug + ZeroCopySend>(
+    service: &PubSub<T>,
+    what: &'static str,
+) -> Result<Subscriber<ipc::Service, T, ()>, IoxError> {
+    service.subscriber_builder().create().map_err(failed(what))
+}
+
+/// A notifier on `service`; `what` names it in errors.
+pub fn notifier(service: &Event, what: &'static str) -> Result<Notifier<ipc::Service>, IoxError> {
+    service.notifier_builder().create().map_err(failed(what))
+}
+
+/// A listener on `service`; `what` names it in errors.
+pub fn listener(service: &Event, what: &'static str) -> Result<Listener<ipc::Service>, IoxError> {
+    service.listener_builder().create().map_err(failed(what))
+}
+
+/// Sends `msg` on `publisher` (a loan, a copy into shared memory, a send); `what` names
+/// the port in errors.
+pub fn send<T: std::fmt::Debug + ZeroCopySend>(
+    publisher: &Publisher<ipc::Service, T, ()>,
+    msg: T,
+    what: &'static str,
+) -> Result<(), IoxError> {
+    let sample = publisher.loan_uninit().map_err(failed(what))?;
+    sample.write_payload(msg).send().map_err(failed(what))?;
+    Ok(())
 }
 
 /// Every service of a run, opened (or created) with the project's QoS.

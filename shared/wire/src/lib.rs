@@ -18,6 +18,7 @@ pub mod iox;
 pub mod memory;
 pub mod names;
 pub mod packet;
+pub mod process;
 pub mod state;
 pub mod telemetry;
 

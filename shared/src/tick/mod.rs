@@ -1,0 +1,311 @@
+//! # One tick of a platoon run, for every loop that runs one
+//!
+//! `platoon sim` (every controller in one process), the clock agent of `platoon run`
+//! (controllers in their own processes) and every later loop advance the platoon through
+//! this one type, so what a tick *is* exists once:
+//!
+//! 1. [`Platoon::begin`]: the channel decides the deliveries of the packets sent on the
+//!    previous tick; every vehicle's sensor reading and delivered packet are fixed.
+//! 2. The caller obtains one [`Reply`] per vehicle, however it likes: by calling the
+//!    controllers, or over shared memory from other processes.
+//! 3. [`Platoon::finish`]: every command is checked ([`command`]); a missing or rejected
+//!    one is replaced by the actuator watchdog's input; the plant advances with all
+//!    inputs at once; collisions are detected; the tick's record is produced.
+//!
+//! The platoon also keeps every vehicle's controller state as of the end of the last
+//! tick (the "shadow"): the state a command reported, or, for a tick the watchdog drove,
+//! the state the vehicle would have had. A restarted vehicle process is handed it, and
+//! the packet age and loss count of the record are read from it.
+//!
+//! Everything here is pure: no clock, no I/O. Timing-dependent decisions (a deadline, a
+//! hung process) are the caller's, and reach the tick only as a [`Reply::Missing`].
+
+pub mod command;
+
+pub use command::{Reply, VehicleCommand, INPUT_TOLERANCE};
+
+use crate::channel::Channel;
+use crate::config::ScenarioConfig;
+use crate::predictor::MbcPacket;
+use crate::runlog::{Delivery, Event, LinkEvent, SolveStatus, TickRecord, VehicleTick};
+use crate::vehicle::{SensorReading, VehicleController, VehicleSetup};
+use crate::watchdog::{watchdog, WatchdogInput};
+use crate::world::{World, WorldSetup};
+
+/// What every vehicle gets at the start of a tick.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TickStart {
+    /// The tick.
+    pub tick: u64,
+    /// Each vehicle's sensor reading, leader first.
+    pub readings: Vec<SensorReading>,
+    /// The packet delivered to each vehicle at the start of the tick.
+    pub inbox: Vec<Option<MbcPacket>>,
+    /// The channel's delivery decisions of this tick.
+    pub deliveries: Vec<Delivery>,
+}
+
+/// One vehicle as the tick keeps it between ticks.
+#[derive(Clone, Debug)]
+struct VehicleSlot {
+    /// Its controller state as of the end of the last tick.
+    shadow: VehicleController,
+    /// Input and mode applied on the last tick.
+    applied: (f64, u8),
+    /// Ticks in a row driven by the watchdog.
+    misses: u64,
+    /// The packet it sent on the last tick, for delivery at the start of this one.
+    outbox: Option<MbcPacket>,
+}
+
+/// A platoon between two ticks: the world, the channel, and each vehicle's slot.
+#[derive(Clone, Debug)]
+pub struct Platoon {
+    world: World,
+    channel: Channel,
+    hold_ticks: u64,
+    brake_decel: f64,
+    vehicles: Vec<VehicleSlot>,
+    next_tick: u64,
+}
+
+impl Platoon {
+    /// The platoon of `config` at tick 0, its channel seeded with `seed`.
+    pub fn new(config: &ScenarioConfig, seed: u64) -> Self {
+        let vehicles = (0..config.vehicles)
+            .map(|i| VehicleSlot {
+                shadow: VehicleController::new(VehicleSetup::from_config(config, i as u32)),
+                applied: (0.0, 0),
+                misses: 0,
+                outbox: None,
+            })
+            .collect();
+        Self {
+            world: World::new(WorldSetup::from_config(config)),
+            channel: Channel::from_config(config, seed),
+            hold_ticks: config.watchdog.hold_ticks,
+            brake_decel: config.watchdog.brake_decel,
+            vehicles,
+            next_tick: 0,
+        }
+    }
+
+    /// Vehicles, leader included.
+    pub fn len(&self) -> usize {
+        self.vehicles.len()
+    }
+
+    /// Whether the platoon has no vehicle (never, for a valid config).
+    pub fn is_empty(&self) -> bool {
+        self.vehicles.is_empty()
+    }
+
+    /// The tick [`Platoon::begin`] starts next.
+    pub fn next_tick(&self) -> u64 {
+        self.next_tick
+    }
+
+    /// The world (plant and radar).
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// Vehicle `i`'s controller as of the end of the last tick (what a restarted
+    /// process is handed). Panics if `i` is not a vehicle of the platoon.
+    pub fn controller(&self, i: usize) -> &VehicleController {
+        &self.vehicles[i].shadow
+    }
+
+    /// Starts the next tick: the deliveries decided, the readings taken.
+    pub fn begin(&mut self) -> TickStart {
+        let tick = self.next_tick;
+        let (deliveries, inbox) = self.deliver(tick);
+        let readings = (0..self.len())
+            .map(|i| self.world.reading(i, tick))
+            .collect();
+        TickStart {
+            tick,
+            readings,
+            inbox,
+            deliveries,
+        }
+    }
+
+    /// The channel's decisions at the start of `tick` on the packets sent at `tick - 1`;
+    /// every outbox is emptied (a packet is delivered at its one chance or never).
+    fn deliver(&mut self, tick: u64) -> (Vec<Delivery>, Vec<Option<MbcPacket>>) {
+        let n = self.len();
+        let mut deliveries = Vec::new();
+        let mut inbox: Vec<Option<MbcPacket>> = vec![None; n];
+        let mut sent: Vec<Option<MbcPacket>> =
+            self.vehicles.iter_mut().map(|v| v.outbox.take()).collect();
+        if tick >= 1 && self.channel.scheduled(tick - 1) {
+            for receiver in 1..n {
+                let packet = sent[receiver - 1].take();
+                let delivered =
+                    packet.is_some() && self.channel.delivers(tick - 1, receiver as u32);
+                deliveries.push(Delivery {
+                    sender: (receiver - 1) as u32,
+                    receiver: receiver as u32,
+                    tick_sent: tick - 1,
+                    delivered,
+                });
+                if delivered {
+                    inbox[receiver] = packet;
+                }
+            }
+        }
+        (deliveries, inbox)
+    }
+
+    /// Finishes the tick `start` began with one reply per vehicle (leader first): checks
+    /// and applies the commands, advances the plant, and returns the tick's record.
+    /// `events` are the caller's own for this tick (restarts, rejected packets, notes);
+    /// the tick appends its own (deadline misses, rejected commands, collisions).
+    ///
+    /// A reply list shorter than the platoon counts the absent vehicles as missing.
+    pub fn finish(
+        &mut self,
+        start: TickStart,
+        replies: Vec<Reply>,
+        mut events: Vec<Event>,
+    ) -> TickRecord {
+        let tick = start.tick;
+        let mut replies = replies.into_iter();
+        let mut rows = Vec::with_capacity(self.len());
+        for i in 0..self.len() {
+            let reply = replies.next().unwrap_or(Reply::Missing);
+            rows.push(self.apply(i, &start, reply, &mut events));
+        }
+        let inputs: Vec<f64> = self.vehicles.iter().map(|v| v.applied.0).collect();
+        events.extend(self.world.step(&inputs));
+        let vehicles = rows
+            .into_iter()
+            .enumerate()
+            .map(|(i, row)| self.vehicle_tick(i, tick, &start.deliveries, row))
+            .collect();
+        self.next_tick = tick + 1;
+        TickRecord {
+            tick,
+            vehicles,
+            deliveries: start.deliveries,
+            events,
+        }
+    }
+
+    /// Applies vehicle `i`'s reply: its command if it passes the check, the watchdog's
+    /// input otherwise.
+    fn apply(&mut self, i: usize, start: &TickStart, reply: Reply, events: &mut Vec<Event>) -> Row {
+        let vehicle = i as u32;
+        let command = match reply {
+            Reply::Command(command) => {
+                match command::rejection(&command, &self.vehicles[i].shadow.setup().params) {
+                    None => Ok(command),
+                    Some(reason) => Err(Some(reason)),
+                }
+            }
+            Reply::Unreadable(reason) => Err(Some(reason)),
+            Reply::Missing => Err(None),
+        };
+        match command {
+            Ok(command) => {
+                let slot = &mut self.vehicles[i];
+                slot.misses = 0;
+                slot.applied = (command.u, command.mode);
+                slot.outbox = command.packet;
+                slot.shadow.set_state(command.state);
+                Row {
+                    u: command.u,
+                    mode: command.mode,
+                    status: command.status,
+                    nodes: command.nodes,
+                    solve_time_us: command.solve_time_us,
+                }
+            }
+            Err(rejected) => {
+                match rejected {
+                    Some(reason) => events.push(Event::CommandRejected { vehicle, reason }),
+                    None => events.push(Event::DeadlineMiss { vehicle }),
+                }
+                let (u, mode) = self.watchdog(i, &start.readings[i]);
+                let slot = &mut self.vehicles[i];
+                slot.applied = (u, mode);
+                // The radio is silent while the watchdog drives.
+                slot.outbox = None;
+                slot.shadow
+                    .skip(&start.readings[i], start.inbox[i].clone(), (u, mode));
+                Row {
+                    u,
+                    mode,
+                    status: SolveStatus::Watchdog,
+                    nodes: 0,
+                    solve_time_us: 0.0,
+                }
+            }
+        }
+    }
+
+    /// The actuator watchdog's input and mode for vehicle `i` this tick.
+    fn watchdog(&mut self, i: usize, reading: &SensorReading) -> (f64, u8) {
+        let slot = &mut self.vehicles[i];
+        slot.misses += 1;
+        let params = &slot.shadow.setup().params;
+        watchdog(
+            params,
+            self.hold_ticks,
+            self.brake_decel,
+            WatchdogInput {
+                missing_ticks: slot.misses,
+                u_last: slot.applied.0,
+                spacing_error: reading
+                    .gap
+                    .map(|g| g - (params.tau * reading.v + params.d_standstill)),
+                v: reading.v,
+            },
+        )
+    }
+
+    /// Vehicle `i`'s line of the record, after the plant update.
+    fn vehicle_tick(&self, i: usize, tick: u64, deliveries: &[Delivery], row: Row) -> VehicleTick {
+        let body = self.world.bodies()[i];
+        let state = self.vehicles[i].shadow.state();
+        VehicleTick {
+            position: body.position,
+            speed: body.speed,
+            accel: body.accel,
+            input: row.u,
+            mode: row.mode,
+            gap: self.world.gap(i),
+            link: link_event(deliveries, i),
+            packet_age: state
+                .last_packet
+                .as_ref()
+                .map(|p| tick.saturating_sub(p.tick_sent)),
+            packets_lost: state.packets_lost,
+            status: row.status,
+            nodes: row.nodes,
+            solve_time_us: row.solve_time_us,
+        }
+    }
+}
+
+/// What was applied to one vehicle, before the plant update.
+struct Row {
+    u: f64,
+    mode: u8,
+    status: SolveStatus,
+    nodes: u64,
+    solve_time_us: f64,
+}
+
+/// What vehicle `i`'s link did, from the tick's delivery decisions.
+pub fn link_event(deliveries: &[Delivery], i: usize) -> LinkEvent {
+    match deliveries.iter().find(|d| d.receiver as usize == i) {
+        None => LinkEvent::Idle,
+        Some(d) if d.delivered => LinkEvent::Delivered,
+        Some(_) => LinkEvent::Lost,
+    }
+}
+
+#[cfg(test)]
+mod tests;
