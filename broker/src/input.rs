@@ -9,10 +9,11 @@ use std::path::Path;
 
 use serde::de::DeserializeOwned;
 
-/// An input that cannot be used, with the file and field it concerns.
+/// An input that cannot be used, with the file and field it concerns (or the flag, for a
+/// command-line value).
 #[derive(Debug, Clone, PartialEq)]
 pub struct InputError {
-    /// The file read.
+    /// The file read (empty for a flag).
     pub file: String,
     /// The field at fault (empty when the whole file is at fault).
     pub field: String,
@@ -24,6 +25,8 @@ impl fmt::Display for InputError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         if self.field.is_empty() {
             write!(f, "{}: {}", self.file, self.message)
+        } else if self.file.is_empty() {
+            write!(f, "{}: {}", self.field, self.message)
         } else {
             write!(f, "{}: {}: {}", self.file, self.field, self.message)
         }
@@ -33,6 +36,15 @@ impl fmt::Display for InputError {
 impl std::error::Error for InputError {}
 
 impl InputError {
+    /// An error about the command-line flag `flag` (`--duration: ...`).
+    pub fn flag(flag: &str, message: impl Into<String>) -> Self {
+        Self {
+            file: String::new(),
+            field: flag.to_string(),
+            message: message.into(),
+        }
+    }
+
     /// An error about `field` of `file`.
     pub fn new(file: &Path, field: impl Into<String>, message: impl Into<String>) -> Self {
         Self {

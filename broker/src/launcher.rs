@@ -31,6 +31,39 @@ pub struct LaunchOptions {
     pub trivial: bool,
 }
 
+/// Why a multi-process run could not be launched or did not finish.
+#[derive(Debug, thiserror::Error)]
+pub enum LaunchError {
+    /// The launcher cannot find its own executable (the agents are its subcommands).
+    #[error("cannot find the platoon executable: {0}")]
+    NoExecutable(std::io::Error),
+    /// A process could not be started.
+    #[error("cannot start {name} ({}): {source}", exe.display())]
+    Spawn {
+        /// Which process.
+        name: String,
+        /// The executable.
+        exe: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// A vehicle process kept failing: its restarts within the window are used up.
+    #[error("{name} exited with {status}: {restarts} restarts within {window} s, no more")]
+    GaveUp {
+        /// Which vehicle.
+        name: String,
+        /// Its last exit status.
+        status: ExitStatus,
+        /// Restarts allowed within the window.
+        restarts: u32,
+        /// The window (s).
+        window: f64,
+    },
+    /// The clock agent failed.
+    #[error("the clock agent exited with {}", .0.map_or("no status".to_string(), |s| s.to_string()))]
+    Clock(Option<ExitStatus>),
+}
+
 /// How a launched run ended.
 pub struct LaunchOutcome {
     /// The summary of what ran (from the log).
@@ -38,7 +71,15 @@ pub struct LaunchOutcome {
     /// Stopped by a signal.
     pub interrupted: bool,
     /// Why the run failed, if it did.
-    pub failure: Option<String>,
+    pub failure: Option<LaunchError>,
+}
+
+/// The run id in the launcher's first line on stderr, `platoon run: run ID, log PATH`
+/// (how the soak and scripts learn which run they started).
+pub fn run_id_of_banner(line: &str) -> Option<String> {
+    let rest = line.strip_prefix("platoon run: run ")?;
+    let id = rest.split(',').next()?.trim();
+    (!id.is_empty()).then(|| id.to_string())
 }
 
 /// A child process of the run.
@@ -49,13 +90,17 @@ struct Agent {
 }
 
 impl Agent {
-    fn spawn(name: String, exe: &Path, args: &[String]) -> Result<Self, String> {
-        let child = Command::new(exe)
+    fn spawn(name: String, exe: &Path, args: &[String]) -> Result<Self, LaunchError> {
+        let spawned = Command::new(exe)
             .args(args)
             .stdin(Stdio::null())
             .process_group(0)
-            .spawn()
-            .map_err(|e| format!("cannot start {name} ({}): {e}", exe.display()))?;
+            .spawn();
+        let child = spawned.map_err(|source| LaunchError::Spawn {
+            name: name.clone(),
+            exe: exe.to_path_buf(),
+            source,
+        })?;
         Ok(Self {
             name,
             child,
@@ -108,8 +153,8 @@ fn stop(agents: &mut [Agent], grace: Duration) {
 }
 
 /// The executable of this program (vehicle and clock agents are subcommands of it).
-pub fn own_executable() -> Result<PathBuf, String> {
-    std::env::current_exe().map_err(|e| format!("cannot find the platoon executable: {e}"))
+pub fn own_executable() -> Result<PathBuf, LaunchError> {
+    std::env::current_exe().map_err(LaunchError::NoExecutable)
 }
 
 /// The command line of vehicle `i`'s process of `incarnation` (the first one carries
@@ -236,10 +281,12 @@ pub fn launch(options: &LaunchOptions, terminate: Arc<AtomicBool>) -> LaunchOutc
                 eprintln!("platoon run: {} exited with {status}; restarting", v.name);
                 pending.push((i, now + backoff));
             } else if failure.is_none() {
-                failure = Some(format!(
-                    "{} exited with {status}: {} restarts within {} s, no more",
-                    v.name, runtime.max_restarts, runtime.restart_window
-                ));
+                failure = Some(LaunchError::GaveUp {
+                    name: v.name.clone(),
+                    status,
+                    restarts: runtime.max_restarts,
+                    window: runtime.restart_window,
+                });
             }
         }
         let now = Instant::now();
@@ -262,10 +309,7 @@ pub fn launch(options: &LaunchOptions, terminate: Arc<AtomicBool>) -> LaunchOutc
     let clock_status = clock.status;
     stop(&mut vehicles, Duration::from_secs(3));
     if failure.is_none() && !clock_status.is_some_and(|s| s.success()) && !interrupted {
-        failure = Some(format!(
-            "the clock agent exited with {}",
-            clock_status.map_or("no status".into(), |s| s.to_string())
-        ));
+        failure = Some(LaunchError::Clock(clock_status));
     }
     cleanup_stale_resources(&options.plan.run_id);
     let summary = summarise(options, started.elapsed().as_secs_f64());

@@ -74,11 +74,27 @@ fn kind_of(cmdline: &str) -> &'static str {
     }
 }
 
+/// Why a soak could not be carried out.
+#[derive(Debug, thiserror::Error)]
+pub enum SoakError {
+    /// The run could not be started.
+    #[error(transparent)]
+    Launch(#[from] crate::launcher::LaunchError),
+    /// The run's own output could not be read.
+    #[error("the run's output: {0}")]
+    Output(#[from] std::io::Error),
+    /// The findings could not be turned into JSON.
+    #[error("the soak's findings: {0}")]
+    Json(#[from] serde_json::Error),
+    /// The run did not say which run it is.
+    #[error("the run did not name itself (first line {0:?})")]
+    NoRunId(String),
+}
+
 /// Runs the soak; returns (run summary merged with the report, exit code).
-pub fn soak(options: &SoakOptions) -> Result<(Value, i32), String> {
-    let exe =
-        std::env::current_exe().map_err(|e| format!("cannot find the platoon executable: {e}"))?;
-    let mut command = Command::new(exe);
+pub fn soak(options: &SoakOptions) -> Result<(Value, i32), SoakError> {
+    let exe = crate::launcher::own_executable()?;
+    let mut command = Command::new(&exe);
     command
         .arg("run")
         .arg(&options.config)
@@ -91,7 +107,8 @@ pub fn soak(options: &SoakOptions) -> Result<(Value, i32), String> {
         .args(["--seed", &options.seed.to_string(), "--out"])
         .arg(&options.out)
         .stdin(Stdio::null())
-        .stdout(Stdio::piped());
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
     // The run must not outlive its soak: SIGTERM to the launcher if the soak dies.
     // SAFETY: the hook runs between fork and exec, where only async-signal-safe calls
     // are allowed; die_with_parent is one prctl(2) and allocates nothing.
@@ -103,20 +120,25 @@ pub fn soak(options: &SoakOptions) -> Result<(Value, i32), String> {
     }
     let mut child = command
         .spawn()
-        .map_err(|e| format!("cannot start the run: {e}"))?;
-    let mut lines = BufReader::new(child.stdout.take().ok_or("no stdout")?).lines();
-    let first = lines
-        .next()
-        .and_then(Result::ok)
-        .ok_or("the run printed nothing")?;
-    let run_id = first
-        .split_whitespace()
-        .nth(3)
-        .map(|s| s.trim_end_matches(',').to_string())
-        .ok_or_else(|| format!("no run id in {first:?}"))?;
+        .map_err(|source| crate::launcher::LaunchError::Spawn {
+            name: "the run".into(),
+            exe: exe.clone(),
+            source,
+        })?;
+    let (Some(stdout), Some(stderr)) = (child.stdout.take(), child.stderr.take()) else {
+        return Err(SoakError::NoRunId(String::new()));
+    };
+    let mut errors = BufReader::new(stderr).lines();
+    let first = errors.next().transpose()?.unwrap_or_default();
+    let Some(run_id) = crate::launcher::run_id_of_banner(&first) else {
+        return Err(SoakError::NoRunId(first));
+    };
     eprintln!("platoon soak: run {run_id}, log {}", options.out.display());
+    // The run's own messages go on to the soak's stderr.
+    std::thread::spawn(move || errors.map_while(Result::ok).for_each(|l| eprintln!("{l}")));
     let reader = std::thread::spawn(move || {
-        lines
+        BufReader::new(stdout)
+            .lines()
             .map_while(Result::ok)
             .filter(|l| !l.trim().is_empty())
             .last()
@@ -200,7 +222,7 @@ pub fn soak(options: &SoakOptions) -> Result<(Value, i32), String> {
     if let Some(bar) = bar {
         bar.finish_and_clear();
     }
-    let status = child.wait().map_err(|e| e.to_string())?;
+    let status = child.wait()?;
     let last = reader.join().ok().flatten().unwrap_or_default();
     let mut summary: Value = serde_json::from_str(&last).unwrap_or(Value::Null);
     let shm_files_after = files_with(&run_id).len();
@@ -217,17 +239,10 @@ pub fn soak(options: &SoakOptions) -> Result<(Value, i32), String> {
     let restarts = summary["agent_restarts"].as_u64().unwrap_or(0);
     let collisions = summary["collisions"].as_array().map_or(0, Vec::len);
     let ok = status.success() && collisions == 0 && restarts == kills && !summary.is_null();
-    if let Value::Object(map) = &mut summary {
-        for (k, v) in serde_json::to_value(&report)
-            .map_err(|e| e.to_string())?
-            .as_object()
-            .into_iter()
-            .flatten()
-        {
-            map.insert(k.clone(), v.clone());
-        }
-    } else {
-        summary = serde_json::to_value(&report).map_err(|e| e.to_string())?;
+    let findings = serde_json::to_value(&report)?;
+    match (&mut summary, findings) {
+        (Value::Object(map), Value::Object(findings)) => map.extend(findings),
+        (_, findings) => summary = findings,
     }
     Ok((summary, if ok { 0 } else { 1 }))
 }
@@ -239,4 +254,54 @@ pub fn default_log(config: &Path, seed: u64) -> PathBuf {
         .and_then(|s| s.to_str())
         .unwrap_or("soak");
     PathBuf::from("runs").join(format!("soak-{stem}-{seed}.log"))
+}
+
+/// The soak's findings for a person: one verdict line, memory, files, the run.
+pub fn human_summary(summary: &Value) -> String {
+    let int = |key: &str| summary[key].as_u64().unwrap_or(0);
+    let kills = int("kills");
+    let restarts = int("agent_restarts");
+    let collisions = summary["collisions"].as_array().map_or(0, Vec::len);
+    let verdict = if collisions == 0 && restarts == kills {
+        "pass"
+    } else {
+        "FAIL"
+    };
+    let mut out = format!(
+        "soak {verdict}: {} ticks, {kills} kills, {restarts} restarts, {collisions} collisions, {} deadline misses\n",
+        int("ticks"),
+        int("deadline_misses"),
+    );
+    let memory: Vec<String> = summary["rss_kib"]
+        .as_object()
+        .into_iter()
+        .flatten()
+        .map(|(kind, r)| {
+            format!(
+                "{kind} peak {} final {}",
+                r["peak"].as_u64().unwrap_or(0),
+                r["final"].as_u64().unwrap_or(0)
+            )
+        })
+        .collect();
+    let bounded = if summary["rss_bounded"].as_bool() == Some(true) {
+        "bounded"
+    } else {
+        "NOT bounded"
+    };
+    out.push_str(&format!(
+        "memory [KiB]: {} ({bounded})\n",
+        memory.join(", ")
+    ));
+    out.push_str(&format!(
+        "shared-memory files of the run: {} while running, {} after\n",
+        int("shm_files_before"),
+        int("shm_files_after")
+    ));
+    out.push_str(&format!(
+        "digest {}  log {}\n",
+        summary["trajectory_digest"].as_str().unwrap_or("-"),
+        summary["log"].as_str().unwrap_or("-")
+    ));
+    out
 }

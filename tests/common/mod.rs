@@ -33,24 +33,29 @@ pub struct Launched {
     pub run_id: String,
 }
 
-/// Starts `platoon run` and reads its first line, which names the run.
+/// Starts `platoon run` and reads its first line on stderr, which names the run (the
+/// rest of its stderr is passed on to the test's).
 pub fn launch(config: &str, out: &Path, extra: &[&str]) -> Launched {
     let mut child = platoon()
         .args(["run", config, "--json", "--out"])
         .arg(out)
         .args(extra)
         .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
+        .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let mut lines = BufReader::new(child.stdout.take().unwrap());
+    let lines = BufReader::new(child.stdout.take().unwrap());
+    let mut errors = BufReader::new(child.stderr.take().unwrap());
     let mut first = String::new();
-    lines.read_line(&mut first).unwrap();
-    let run_id = first
-        .split_whitespace()
-        .nth(3)
-        .map(|s| s.trim_end_matches(',').to_string())
+    errors.read_line(&mut first).unwrap();
+    let run_id = platoon_broker::launcher::run_id_of_banner(&first)
         .unwrap_or_else(|| panic!("no run id in {first:?}"));
+    std::thread::spawn(move || {
+        errors
+            .lines()
+            .map_while(Result::ok)
+            .for_each(|l| eprintln!("{l}"))
+    });
     Launched {
         child,
         lines,

@@ -1,10 +1,14 @@
 //! The `platoon` command line: one binary, one subcommand per job.
 //!
-//! Exit codes are the contract of `interfaces.md`: 0 success, 1 the run itself failed,
-//! 2 bad input (one line on stderr naming file and field), 130 after a signal. Nothing
-//! here panics on input: every failure is a [`CliError`].
+//! Exit codes are the contract of `docs/interfaces.md`: 0 success, 1 the run itself
+//! failed (or collided, with `--fail-on-collision`), 2 bad input (one line on stderr
+//! naming the file and field, or the flag), 130 after a signal. Nothing here panics on
+//! input: every failure is a [`CliError`], mapped to its code in one place.
 
+mod args;
 mod check;
+mod conclude;
+mod error;
 mod gp;
 mod report;
 mod run;
@@ -16,44 +20,7 @@ use std::path::PathBuf;
 
 use clap::Subcommand;
 
-use crate::input::InputError;
-
-/// A failure of a subcommand, with its exit code.
-#[derive(Debug)]
-pub enum CliError {
-    /// Bad input: exit 2.
-    Input(InputError),
-    /// Bad input already described in one line (file and field included): exit 2.
-    Invalid(String),
-    /// The job itself failed: exit 1.
-    Failed(String),
-}
-
-impl From<InputError> for CliError {
-    fn from(e: InputError) -> Self {
-        CliError::Input(e)
-    }
-}
-
-impl CliError {
-    /// The process exit code of this failure.
-    pub fn exit_code(&self) -> i32 {
-        match self {
-            CliError::Input(_) | CliError::Invalid(_) => 2,
-            CliError::Failed(_) => 1,
-        }
-    }
-}
-
-impl std::fmt::Display for CliError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            CliError::Input(e) => write!(f, "{e}"),
-            CliError::Invalid(m) => write!(f, "{m}"),
-            CliError::Failed(m) => write!(f, "{m}"),
-        }
-    }
-}
+pub use error::CliError;
 
 /// The broker's subcommands (the root binary adds the agents' ones).
 #[derive(Subcommand)]
@@ -101,7 +68,7 @@ pub enum Command {
     /// Simulate a scenario with every vehicle in this one process.
     Sim {
         #[command(flatten)]
-        run: sim::RunArgs,
+        run: args::RunArgs,
         /// Write every step problem solved as DIR/t<tick>-v<vehicle>.json.
         #[arg(long, value_name = "DIR")]
         dump_instances: Option<PathBuf>,
@@ -109,15 +76,15 @@ pub enum Command {
     /// Run the platoon with one OS process per vehicle under a clock agent.
     Run {
         #[command(flatten)]
-        run: sim::RunArgs,
+        run: args::RunArgs,
         #[command(flatten)]
-        realtime: run::RealtimeArgs,
+        realtime: args::RealtimeArgs,
     },
     /// A real-time run with random vehicle kills: restarts, collisions, memory, files.
     Soak(soak::SoakArgs),
     /// (internal) The clock agent of a run; started by `platoon run`.
     #[command(hide = true)]
-    Clock(run::ClockArgs),
+    Clock(args::ClockArgs),
 }
 
 /// Runs one broker subcommand and returns the process exit code.

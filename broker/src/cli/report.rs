@@ -22,14 +22,17 @@ pub fn run(log: &Path, svg: Option<&Path>, csv: Option<&Path>, json: bool) -> Re
         eprintln!("platoon: warning: {warning}");
     }
     if let Some(path) = svg {
-        figure::write_svg(&rep.log, &rep.config, path).map_err(|e| failed(path, "figure", e))?;
+        figure::write_svg(&rep.log, &rep.config, path)
+            .map_err(|e| output_error(path, "figure", e))?;
     }
     if let Some(path) = csv {
-        csv::write_csv(&rep.log, &rep.config, path).map_err(|e| failed(path, "table", e))?;
+        csv::write_csv(&rep.log, &rep.config, path).map_err(|e| output_error(path, "table", e))?;
     }
     if json {
-        let line = serde_json::to_string(&rep.metrics)
-            .map_err(|e| CliError::Failed(format!("cannot serialise the metrics: {e}")))?;
+        let line = serde_json::to_string(&rep.metrics).map_err(|e| CliError::Report {
+            path: log.to_path_buf(),
+            source: ReportError::Json(e),
+        })?;
         println!("{line}");
     } else {
         print!("{}", rep.metrics.table());
@@ -49,12 +52,16 @@ fn input_error(log: &Path, e: ReportError) -> CliError {
 }
 
 /// An output that cannot be written: exit 1, naming the file.
-fn failed(path: &Path, what: &str, e: ReportError) -> CliError {
+pub(super) fn output_error(path: &Path, what: &'static str, e: ReportError) -> CliError {
     match e {
-        ReportError::Write { source, .. } => CliError::Failed(format!(
-            "{}: cannot write the {what}: {source}",
-            path.display()
-        )),
-        other => CliError::Failed(format!("{}: {other}", path.display())),
+        ReportError::Write { source, .. } => CliError::Output {
+            path: path.to_path_buf(),
+            what,
+            source,
+        },
+        source => CliError::Report {
+            path: path.to_path_buf(),
+            source,
+        },
     }
 }

@@ -1,70 +1,19 @@
 //! `platoon run CONFIG` (the launcher) and `platoon clock` (the clock agent it starts).
 
-use std::path::PathBuf;
-
 use platoon_wire::{MAX_HORIZON, MAX_VEHICLES, MAX_WINDOW};
 
-use super::sim::{check_duration, load_config, new_run_id, write_figure, RunArgs};
+use super::args::{ClockArgs, RealtimeArgs, Resolved, RunArgs};
+use super::conclude::conclude;
 use super::CliError;
 use crate::clock::{self, ClockOptions};
 use crate::input::InputError;
 use crate::launcher::{self, LaunchOptions};
 use crate::plan::RunPlan;
 
-/// Options of `platoon run` beyond those it shares with `sim`.
-#[derive(clap::Args, Debug, Clone)]
-pub struct RealtimeArgs {
-    /// Pace ticks in wall time (ts per tick, divided by --rate).
-    #[arg(long)]
-    pub realtime: bool,
-    /// Speed-up of real time with --realtime (2 = twice as fast).
-    #[arg(long, default_value_t = 1.0)]
-    pub rate: f64,
-    /// (tests only) VEHICLE:FAULT — start that vehicle's first process misbehaving
-    /// (crash-after:N, hang-after:N, garbage-packets).
-    #[arg(long, hide = true)]
-    pub fault: Option<String>,
-    /// (benchmarks only) Vehicles answer at once without solving; the clock agent prints
-    /// the barrier time per tick on stderr.
-    #[arg(long, hide = true)]
-    pub trivial_controllers: bool,
-}
-
-/// Arguments of the internal `platoon clock` subcommand.
-#[derive(clap::Args, Debug, Clone)]
-pub struct ClockArgs {
-    /// The run id.
-    #[arg(long)]
-    pub run_id: String,
-    /// Scenario config.
-    #[arg(long)]
-    pub config: PathBuf,
-    /// Seed of the channel.
-    #[arg(long)]
-    pub seed: u64,
-    /// Ticks to run.
-    #[arg(long)]
-    pub ticks: u64,
-    /// Run log path.
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Pace in wall time.
-    #[arg(long)]
-    pub realtime: bool,
-    /// Speed-up of real time.
-    #[arg(long, default_value_t = 1.0)]
-    pub rate: f64,
-    /// Print barrier-time percentiles (publish to last command) on stderr at the end.
-    #[arg(long, hide = true)]
-    pub barrier_stats: bool,
-}
-
-/// Fields the wire cannot carry beyond its capacities.
-fn check_wire_limits(
-    args: &RunArgs,
-    loaded: &platoon_shared::config::LoadedConfig,
-) -> Result<(), CliError> {
-    let c = &loaded.config;
+/// Fields the wire cannot carry beyond its capacities (the config's validator has the
+/// same bounds; this keeps the launcher honest if they ever part).
+fn check_wire_limits(args: &RunArgs, resolved: &Resolved) -> Result<(), CliError> {
+    let c = &resolved.loaded.config;
     let limit = |field: &str, value: usize, max: usize| {
         if value > max {
             Err(CliError::Input(InputError::new(
@@ -81,67 +30,43 @@ fn check_wire_limits(
     limit("gp.window", c.gp.window, MAX_WINDOW)
 }
 
-/// Runs `platoon run`.
+/// Runs `platoon run`; returns the exit code.
 pub fn run(args: &RunArgs, realtime: &RealtimeArgs) -> Result<i32, CliError> {
-    let loaded = load_config(&args.config)?;
-    check_duration(&args.config, args.duration)?;
-    check_wire_limits(args, &loaded)?;
-    if !(realtime.rate.is_finite() && realtime.rate > 0.0) {
-        return Err(CliError::Input(InputError::new(
-            &args.config,
-            "--rate",
-            "must be a positive number",
-        )));
-    }
+    let rate = realtime.rate()?;
+    let fault = realtime.fault.as_deref().map(parse_fault).transpose()?;
+    let resolved = args.resolve()?;
+    check_wire_limits(args, &resolved)?;
     let terminate = platoon_wire::process::termination_flag();
-    let run_id = new_run_id(&args.config);
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("runs").join(format!("{run_id}.log")));
-    let ticks = loaded.config.ticks_for(args.duration);
     let options = LaunchOptions {
         plan: RunPlan {
-            run_id: run_id.clone(),
-            seed: args.seed.unwrap_or(loaded.config.seed),
-            loaded,
-            ticks,
-            out: out.clone(),
+            run_id: resolved.run_id.clone(),
+            seed: resolved.seed,
+            loaded: resolved.loaded,
+            ticks: resolved.ticks,
+            out: resolved.out.clone(),
             realtime: realtime.realtime,
-            rate: realtime.rate,
+            rate,
         },
         trivial: realtime.trivial_controllers,
-        fault: match &realtime.fault {
-            None => None,
-            Some(spec) => Some(parse_fault(&args.config, spec)?),
-        },
+        fault,
     };
-    println!("platoon run: run {run_id}, log {}", out.display());
+    eprintln!(
+        "platoon run: run {}, log {}",
+        resolved.run_id,
+        resolved.out.display()
+    );
     let outcome = launcher::launch(&options, terminate);
     if let Some(failure) = &outcome.failure {
         eprintln!("platoon run: {failure}");
     }
-    if let Some(summary) = &outcome.summary {
-        if let Some(svg) = &args.svg {
-            if let Err(e) = write_figure(&out, svg) {
-                eprintln!("platoon run: {e}");
-            }
-        }
-        if args.json {
-            println!(
-                "{}",
-                serde_json::to_string(summary).expect("summaries serialise")
-            );
-        } else {
-            print!("{}", summary.table());
-        }
-    }
-    Ok(if outcome.interrupted {
-        130
-    } else if outcome.failure.is_some() || outcome.summary.is_none() {
+    let Some(summary) = &outcome.summary else {
+        return Ok(if outcome.interrupted { 130 } else { 1 });
+    };
+    let code = conclude(args, &resolved.out, summary, outcome.interrupted);
+    Ok(if code == 0 && outcome.failure.is_some() {
         1
     } else {
-        0
+        code
     })
 }
 
@@ -150,7 +75,7 @@ pub fn clock(args: &ClockArgs) -> Result<i32, CliError> {
     // Orphan guard: if the launcher dies (even by SIGKILL) the kernel sends SIGTERM,
     // and the clock ends the run in order (log closed, vehicles told).
     platoon_wire::process::die_with_parent();
-    let loaded = load_config(&args.config)?;
+    let loaded = platoon_shared::config::load(&args.config)?;
     let terminate = platoon_wire::process::termination_flag();
     let options = ClockOptions {
         plan: RunPlan {
@@ -164,21 +89,13 @@ pub fn clock(args: &ClockArgs) -> Result<i32, CliError> {
         },
         barrier_stats: args.barrier_stats,
     };
-    match clock::run(&options, terminate) {
-        Ok(_) => Ok(0),
-        Err(e) => Err(CliError::Failed(format!("clock agent: {e}"))),
-    }
+    clock::run(&options, terminate)?;
+    Ok(0)
 }
 
 /// `VEHICLE:FAULT` of `--fault`.
-fn parse_fault(config: &std::path::Path, spec: &str) -> Result<(usize, String), CliError> {
-    let bad = || {
-        CliError::Input(InputError::new(
-            config,
-            "--fault",
-            format!("{spec}: expected VEHICLE:FAULT"),
-        ))
-    };
+fn parse_fault(spec: &str) -> Result<(usize, String), CliError> {
+    let bad = || InputError::flag("--fault", format!("{spec}: expected VEHICLE:FAULT"));
     let (vehicle, fault) = spec.split_once(':').ok_or_else(bad)?;
     Ok((vehicle.parse().map_err(|_| bad())?, fault.to_string()))
 }

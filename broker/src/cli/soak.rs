@@ -2,7 +2,6 @@
 
 use std::path::PathBuf;
 
-use super::sim::load_config;
 use super::CliError;
 use crate::input::InputError;
 use crate::soak::{self, SoakOptions};
@@ -31,17 +30,17 @@ pub struct SoakArgs {
 
 /// Runs `platoon soak`.
 pub fn run(args: &SoakArgs) -> Result<i32, CliError> {
-    load_config(&args.config)?;
+    platoon_shared::config::load(&args.config)?;
     for (field, value) in [
         ("--duration", args.duration),
         ("--kill-every", args.kill_every),
     ] {
         if !(value.is_finite() && value > 0.0) {
-            return Err(CliError::Input(InputError::new(
-                &args.config,
+            return Err(InputError::flag(
                 field,
-                "must be a positive number of seconds",
-            )));
+                format!("{value} is not a positive number of seconds"),
+            )
+            .into());
         }
     }
     let options = SoakOptions {
@@ -55,14 +54,11 @@ pub fn run(args: &SoakArgs) -> Result<i32, CliError> {
             .unwrap_or_else(|| soak::default_log(&args.config, args.seed)),
         progress: true,
     };
-    let (summary, code) = soak::soak(&options).map_err(CliError::Failed)?;
+    let (summary, code) = soak::soak(&options)?;
     if args.json {
         println!("{summary}");
     } else {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&summary).expect("JSON values serialise")
-        );
+        print!("{}", soak::human_summary(&summary));
     }
     Ok(code)
 }

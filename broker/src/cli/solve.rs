@@ -50,8 +50,10 @@ pub fn run(
             lp,
             problem.to_lp(&format!("platoon step problem {}", file.display())),
         )
-        .map_err(|e| {
-            CliError::Failed(format!("{}: cannot write the LP file: {e}", lp.display()))
+        .map_err(|source| CliError::Output {
+            path: lp.to_path_buf(),
+            what: "LP file",
+            source,
         })?;
     }
     let status = match out.status {

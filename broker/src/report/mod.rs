@@ -54,6 +54,9 @@ pub enum ReportError {
     /// The figure could not be drawn.
     #[error("cannot draw the figure: {0}")]
     Plot(String),
+    /// The metrics could not be written as JSON.
+    #[error("cannot write the metrics as JSON: {0}")]
+    Json(#[from] serde_json::Error),
 }
 
 /// A run log, its scenario and its metrics.

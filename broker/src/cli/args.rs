@@ -1,0 +1,253 @@
+//! The command-line options of `sim`, `run` and the clock agent, and the checks they pass
+//! before anything runs.
+//!
+//! A run can take minutes; a mistake in a flag or an output path must not surface only at
+//! its end. So every flag is checked against its documented range, and every output path
+//! is tried for writing, before the first tick. Errors about a flag name the flag
+//! (`--duration: ...`), not the config.
+
+use std::path::{Path, PathBuf};
+
+use platoon_shared::config::{self, LoadedConfig, MAX_TICKS};
+
+use super::CliError;
+use crate::input::InputError;
+
+/// Slowest and fastest `--rate` of a real-time run (times real time).
+pub const RATE_RANGE: (f64, f64) = (1e-3, 1e3);
+
+/// Relative tolerance of "a whole number of ticks".
+const WHOLE_TICKS: f64 = 1e-9;
+
+/// Command-line options of `sim` (and of `run`, which shares them).
+#[derive(clap::Args, Debug, Clone)]
+pub struct RunArgs {
+    /// Scenario config (TOML).
+    pub config: PathBuf,
+    /// Run log to write (default: runs/<run id>.log).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Seed of the channel (default: the config's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Simulated duration in seconds, a whole number of ticks (default: the config's).
+    #[arg(long, allow_negative_numbers = true)]
+    pub duration: Option<f64>,
+    /// Print the run summary as one JSON object on stdout (and nothing else there).
+    #[arg(long)]
+    pub json: bool,
+    /// Also write the four-panel figure of the run to this SVG file.
+    #[arg(long, value_name = "FILE")]
+    pub svg: Option<PathBuf>,
+    /// Also write one CSV row per tick and vehicle to this file.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// Exit 1 when the run had a collision (a collision is otherwise a result: exit 0).
+    #[arg(long)]
+    pub fail_on_collision: bool,
+}
+
+/// Options of `platoon run` beyond those it shares with `sim`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct RealtimeArgs {
+    /// Pace ticks in wall time (ts per tick, divided by --rate).
+    #[arg(long)]
+    pub realtime: bool,
+    /// Speed-up of real time with --realtime, from 0.001 to 1000 (2 = twice as fast).
+    #[arg(long, allow_negative_numbers = true)]
+    pub rate: Option<f64>,
+    /// (tests only) VEHICLE:FAULT — start that vehicle's first process misbehaving
+    /// (crash-after:N, hang-after:N, garbage-packets, bad-commands).
+    #[arg(long, hide = true)]
+    pub fault: Option<String>,
+    /// (benchmarks only) Vehicles answer at once without solving; the clock agent prints
+    /// the barrier time per tick on stderr.
+    #[arg(long, hide = true)]
+    pub trivial_controllers: bool,
+}
+
+/// Arguments of the internal `platoon clock` subcommand.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ClockArgs {
+    /// The run id.
+    #[arg(long)]
+    pub run_id: String,
+    /// Scenario config.
+    #[arg(long)]
+    pub config: PathBuf,
+    /// Seed of the channel.
+    #[arg(long)]
+    pub seed: u64,
+    /// Ticks to run.
+    #[arg(long)]
+    pub ticks: u64,
+    /// Run log path.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Pace in wall time.
+    #[arg(long)]
+    pub realtime: bool,
+    /// Speed-up of real time.
+    #[arg(long, default_value_t = 1.0)]
+    pub rate: f64,
+    /// Print barrier-time percentiles (publish to last command) on stderr at the end.
+    #[arg(long, hide = true)]
+    pub barrier_stats: bool,
+}
+
+/// A run, resolved from the command line and checked.
+#[derive(Clone, Debug)]
+pub struct Resolved {
+    /// The scenario.
+    pub loaded: LoadedConfig,
+    /// The run id.
+    pub run_id: String,
+    /// Seed of the channel.
+    pub seed: u64,
+    /// Ticks to run.
+    pub ticks: u64,
+    /// The run log.
+    pub out: PathBuf,
+}
+
+impl RunArgs {
+    /// Loads the config, checks every flag and output path, and names the run.
+    pub fn resolve(&self) -> Result<Resolved, CliError> {
+        let loaded = config::load(&self.config)?;
+        let ticks = ticks_of_duration(&loaded, self.duration)?;
+        let run_id = new_run_id(&self.config);
+        let out = self
+            .out
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("runs").join(format!("{run_id}.log")));
+        check_output("--out", &out)?;
+        if let Some(svg) = &self.svg {
+            check_extension("--svg", svg, "svg")?;
+            check_output("--svg", svg)?;
+        }
+        if let Some(csv) = &self.csv {
+            check_output("--csv", csv)?;
+        }
+        Ok(Resolved {
+            seed: self.seed.unwrap_or(loaded.config.seed),
+            loaded,
+            run_id,
+            ticks,
+            out,
+        })
+    }
+}
+
+impl RealtimeArgs {
+    /// The checked `--rate` (1 when not given).
+    pub fn rate(&self) -> Result<f64, CliError> {
+        let Some(rate) = self.rate else {
+            return Ok(1.0);
+        };
+        if !self.realtime {
+            return Err(InputError::flag("--rate", "applies only with --realtime").into());
+        }
+        let (lo, hi) = RATE_RANGE;
+        if !(rate.is_finite() && (lo..=hi).contains(&rate)) {
+            return Err(InputError::flag(
+                "--rate",
+                format!("{rate} is not a number from {lo} to {hi}"),
+            )
+            .into());
+        }
+        Ok(rate)
+    }
+}
+
+/// The ticks of `--duration` (the config's duration without it).
+fn ticks_of_duration(loaded: &LoadedConfig, duration: Option<f64>) -> Result<u64, CliError> {
+    let Some(d) = duration else {
+        return Ok(loaded.config.ticks());
+    };
+    let ts = loaded.config.ts;
+    let bad = |why: String| CliError::from(InputError::flag("--duration", why));
+    if !(d.is_finite() && d > 0.0) {
+        return Err(bad(format!("{d} is not a positive number of seconds")));
+    }
+    let ticks = d / ts;
+    if (ticks - ticks.round()).abs() > WHOLE_TICKS * ticks.max(1.0) {
+        return Err(bad(format!(
+            "{d} s is not a whole number of ticks (ts = {ts} s)"
+        )));
+    }
+    if ticks.round() > MAX_TICKS as f64 {
+        return Err(bad(format!("{d} s is more than {MAX_TICKS} ticks")));
+    }
+    Ok(loaded.config.ticks_for(Some(d)))
+}
+
+/// `path` ends in `.ext` (case-insensitive); the only format written for `flag`.
+fn check_extension(flag: &str, path: &Path, ext: &str) -> Result<(), CliError> {
+    let ok = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case(ext));
+    if ok {
+        return Ok(());
+    }
+    Err(InputError::flag(
+        flag,
+        format!(
+            "{}: only {} files are written (the name must end in .{ext})",
+            path.display(),
+            ext.to_uppercase()
+        ),
+    )
+    .into())
+}
+
+/// `path` can be written: its folder exists (or is created) and the file can be
+/// created there. A probe file that did not exist before is removed again.
+fn check_output(flag: &str, path: &Path) -> Result<(), CliError> {
+    let bad = |why: String| -> CliError {
+        InputError::flag(flag, format!("{}: {why}", path.display())).into()
+    };
+    if path.is_dir() {
+        return Err(bad("is a folder".into()));
+    }
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent)
+            .map_err(|e| bad(format!("cannot create its folder: {e}")))?;
+    }
+    let existed = path.exists();
+    std::fs::OpenOptions::new()
+        .append(true)
+        .create(true)
+        .open(path)
+        .map_err(|e| bad(format!("cannot be written: {e}")))?;
+    if !existed {
+        let _ = std::fs::remove_file(path);
+    }
+    Ok(())
+}
+
+/// A run id unique on this machine: the config's name and 32 bits from the clock and
+/// the process id. (Ids never enter the trajectory or its digest.)
+pub fn new_run_id(config: &Path) -> String {
+    let stem = config
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("run")
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '-'
+            }
+        })
+        .collect::<String>();
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos())
+        .unwrap_or(0);
+    let mut x = (nanos as u64) ^ (u64::from(std::process::id()) << 32);
+    x = (x ^ (x >> 33)).wrapping_mul(0xff51_afd7_ed55_8ccd);
+    x ^= x >> 33;
+    format!("{stem}-{:08x}", x as u32)
+}

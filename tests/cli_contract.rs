@@ -1,0 +1,274 @@
+//! The command line's contract, one test per rule, each against the real binary: flags
+//! are checked before a run starts and blamed by name, output paths are checked before
+//! the first tick, `--json` means JSON only on stdout, a signal ends a run with what ran,
+//! and collisions fail a run only when asked to.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use common::{config, one_platoon_at_a_time, platoon};
+use serde_json::Value;
+
+fn output(args: &[&str]) -> Output {
+    platoon().args(args).stdin(Stdio::null()).output().unwrap()
+}
+
+/// Exit code 2 and exactly one line on stderr, which contains every one of `words`.
+fn assert_bad_input(out: &Output, words: &[&str]) {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "one line: {stderr:?}");
+    for w in words {
+        assert!(stderr.contains(w), "{w:?} not in {stderr:?}");
+    }
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+fn path_str(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn bad_durations_blame_the_flag_not_the_config() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("x.log");
+    let case1 = config("case1-dhmpc");
+    for (value, why) in [
+        ("-3", "positive"),
+        ("0", "positive"),
+        ("nan", "positive"),
+        ("0.15", "whole number of ticks"),
+    ] {
+        for sub in ["sim", "run"] {
+            let out = output(&[sub, &case1, "--duration", value, "--out", path_str(&log)]);
+            assert_bad_input(&out, &["--duration", why]);
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            assert!(!stderr.contains("case1-dhmpc.toml"), "{stderr}");
+            assert!(!log.exists(), "{sub} --duration {value}: nothing may run");
+        }
+    }
+}
+
+#[test]
+fn rate_must_be_in_range_and_needs_realtime() {
+    let case1 = config("case1-dhmpc");
+    for rate in ["0", "-1", "1e-300", "1e9", "inf"] {
+        let out = output(&["run", &case1, "--realtime", "--rate", rate]);
+        assert_bad_input(&out, &["--rate", "0.001", "1000"]);
+    }
+    let out = output(&["run", &case1, "--rate", "2"]);
+    assert_bad_input(&out, &["--rate", "--realtime"]);
+}
+
+#[test]
+fn output_paths_are_checked_before_the_run_starts() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("x.log");
+    let a_file = dir.path().join("a-file");
+    std::fs::write(&a_file, "").unwrap();
+    let case2 = config("case2-dhsmpc");
+    let under_a_file = a_file.join("fig.svg");
+    let cases: [(&str, String, &str); 4] = [
+        (
+            "--svg",
+            path_str(&dir.path().join("fig.pdf")).to_string(),
+            "SVG",
+        ),
+        ("--svg", path_str(&under_a_file).to_string(), "--svg"),
+        (
+            "--csv",
+            path_str(&a_file.join("t.csv")).to_string(),
+            "--csv",
+        ),
+        ("--out", path_str(dir.path()).to_string(), "folder"),
+    ];
+    for sub in ["sim", "run"] {
+        for (flag, value, word) in &cases {
+            let started = Instant::now();
+            let mut args = vec![sub, case2.as_str(), flag, value.as_str()];
+            if *flag != "--out" {
+                args.extend(["--out", path_str(&log)]);
+            }
+            let out = output(&args);
+            assert_bad_input(&out, &[flag, word]);
+            // DHSMPC takes seconds; the refusal comes before any of it.
+            assert!(
+                started.elapsed() < Duration::from_secs(2),
+                "{sub} {flag} {value}"
+            );
+            assert!(!log.exists(), "{sub} {flag} {value}: no run");
+        }
+    }
+}
+
+#[test]
+fn with_json_stdout_holds_only_the_summary() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let case1 = config("case1-dhmpc");
+    for sub in ["sim", "run"] {
+        let log = dir.path().join(format!("{sub}.log"));
+        let out = output(&[
+            sub,
+            &case1,
+            "--duration",
+            "2",
+            "--json",
+            "--out",
+            path_str(&log),
+        ]);
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let stdout = String::from_utf8(out.stdout).unwrap();
+        assert_eq!(stdout.lines().count(), 1, "{sub}: {stdout:?}");
+        let summary: Value = serde_json::from_str(&stdout).unwrap();
+        assert_eq!(summary["ticks"], 20);
+        assert_eq!(summary["complete"], true);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            stderr.contains("run "),
+            "the banner is on stderr: {stderr:?}"
+        );
+    }
+}
+
+/// SIGTERM mid-run: exit 130, the summary of what ran with `"complete": false`, and a
+/// log that holds every tick the summary counts.
+fn stopped_by_sigterm(sub: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("stopped.log");
+    let child = platoon()
+        .args([
+            sub,
+            &config("case1-dhsmpc"),
+            "--json",
+            "--out",
+            path_str(&log),
+        ])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let ticking = common::eventually(Duration::from_secs(30), || {
+        platoon_shared::runlog::read(&log).is_ok_and(|l| l.ticks.len() >= 5)
+    });
+    assert!(ticking, "{sub} never logged 5 ticks");
+    // SAFETY: kill(2) on our own child.
+    unsafe {
+        libc::kill(child.id() as i32, libc::SIGTERM);
+    }
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(summary["complete"], false);
+    let ticks = summary["ticks"].as_u64().unwrap();
+    assert!((5..600).contains(&ticks), "{ticks}");
+    let recorded = platoon_shared::runlog::read(&log).unwrap();
+    assert_eq!(
+        recorded.ticks.len() as u64,
+        ticks,
+        "every counted tick is in the log"
+    );
+}
+
+#[test]
+fn sigterm_during_sim_keeps_the_log_prints_the_summary_and_exits_130() {
+    stopped_by_sigterm("sim");
+}
+
+#[test]
+fn sigterm_during_run_keeps_the_log_prints_the_summary_and_exits_130() {
+    let _one = one_platoon_at_a_time();
+    stopped_by_sigterm("run");
+}
+
+#[test]
+fn a_collision_is_a_result_unless_fail_on_collision_is_given() {
+    let dir = tempfile::tempdir().unwrap();
+    let case3 = config("case3-dhmpc");
+    let log = dir.path().join("c.log");
+    let plain = output(&["sim", &case3, "--json", "--out", path_str(&log)]);
+    assert_eq!(plain.status.code(), Some(0));
+    let summary: Value = serde_json::from_slice(&plain.stdout).unwrap();
+    assert!(
+        !summary["collisions"].as_array().unwrap().is_empty(),
+        "case 3 DHMPC collides"
+    );
+    let strict = output(&[
+        "sim",
+        &case3,
+        "--json",
+        "--fail-on-collision",
+        "--out",
+        path_str(&log),
+    ]);
+    assert_eq!(strict.status.code(), Some(1));
+    let again: Value = serde_json::from_slice(&strict.stdout).unwrap();
+    assert_eq!(
+        again["trajectory_digest"], summary["trajectory_digest"],
+        "same run, same summary"
+    );
+    assert!(String::from_utf8_lossy(&strict.stderr).contains("collision"));
+    let safe = output(&[
+        "sim",
+        &config("case1-dhmpc"),
+        "--duration",
+        "5",
+        "--fail-on-collision",
+        "--out",
+        path_str(&log),
+    ]);
+    assert_eq!(safe.status.code(), Some(0), "no collision, no failure");
+}
+
+#[test]
+fn soak_without_json_prints_a_human_summary() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_platoon"))
+        .args([
+            "soak",
+            &config("case1-dhmpc"),
+            "--duration",
+            "3",
+            "--kill-every",
+            "100",
+        ])
+        .arg("--out")
+        .arg(dir.path().join("soak.log"))
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.starts_with("soak pass: 30 ticks, 0 kills, 0 restarts, 0 collisions"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("memory [KiB]:") && stdout.contains("digest "),
+        "{stdout}"
+    );
+    assert!(
+        serde_json::from_str::<Value>(stdout.lines().last().unwrap()).is_err(),
+        "not JSON"
+    );
+}
