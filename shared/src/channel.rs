@@ -5,14 +5,52 @@
 //! alone through SplitMix64, so every implementation drops the same packets, and adding
 //! a vehicle reshuffles nothing for the others.
 
-/// The loss draw U(seed, t, r) in [0, 1).
+/// SplitMix64 (Steele, Lea and Flood; the generator of Java's `SplittableRandom`): a
+/// tiny, well-known generator, so every draw is the same on every machine. The one
+/// implementation of the project: the channel's loss draws, the seeded corpus and the
+/// tests' generators all take their bits from it.
+///
+/// The state is public so that a stream can be started from any seed, `SplitMix64(seed)`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SplitMix64(pub u64);
+
+impl SplitMix64 {
+    /// The stream seeded with `seed`.
+    pub fn new(seed: u64) -> Self {
+        Self(seed)
+    }
+
+    /// The next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// A double uniform in [0, 1): the top 53 bits of the next output, times 2^-53.
+    pub fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 * 2f64.powi(-53)
+    }
+
+    /// A double uniform in [lo, hi).
+    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.unit()
+    }
+
+    /// An integer uniform in [0, n) (n > 0; the plain remainder, so slightly biased
+    /// for an `n` that does not divide 2^64).
+    pub fn below(&mut self, n: u64) -> u64 {
+        self.next_u64() % n
+    }
+}
+
+/// The loss draw U(seed, t, r) in [0, 1): the first [`SplitMix64::unit`] of the stream
+/// seeded with `seed ^ (t * 65536 + r)`.
 pub fn loss_draw(seed: u64, tick: u64, receiver: u64) -> f64 {
     let x = seed ^ tick.wrapping_mul(65536).wrapping_add(receiver);
-    let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^= z >> 31;
-    (z >> 11) as f64 * 2f64.powi(-53)
+    SplitMix64(x).unit()
 }
 
 /// Rate and loss of the channel.
@@ -70,6 +108,22 @@ mod tests {
         };
         assert!(channel.delivers(0, 1));
         assert!(!channel.delivers(0, 2), "the spec's dropped example");
+    }
+
+    #[test]
+    fn splitmix64_reproduces_its_reference_stream() {
+        // The published outputs of SplitMix64 seeded with 1234567.
+        let mut rng = SplitMix64::new(1234567);
+        let want = [
+            6457827717110365317,
+            3203168211198807973,
+            9817491932198370423,
+            4593380528125082431,
+            16408922859458223821,
+        ];
+        for w in want {
+            assert_eq!(rng.next_u64(), w);
+        }
     }
 
     #[test]

@@ -9,27 +9,10 @@
 use crate::params::StepParams;
 use crate::step::StepInstance;
 
-/// SplitMix64: a tiny, well-known generator, so the corpus is the same on every machine.
-pub struct Rng(pub u64);
-
-impl Rng {
-    /// The next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// A double uniform in [lo, hi).
-    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * ((self.next_u64() >> 11) as f64 * 2f64.powi(-53))
-    }
-    /// An integer uniform in [0, n) (n > 0).
-    pub fn below(&mut self, n: u64) -> u64 {
-        self.next_u64() % n
-    }
-}
+/// The corpus's generator: the project's one SplitMix64
+/// ([`SplitMix64`](crate::channel::SplitMix64)), under the name the corpus and its users
+/// have always given it.
+pub use crate::channel::SplitMix64 as Rng;
 
 /// The kind of state a generated instance starts from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
