@@ -13,7 +13,7 @@ use serde_json::Value;
 fn sim(name: &str, seed: u64, extra: &[&str]) -> Value {
     let dir = tempfile::tempdir().unwrap();
     let mut args = vec!["--seed".to_string(), seed.to_string()];
-    args.extend(extra.iter().map(|s| s.to_string()));
+    args.extend(extra.iter().map(ToString::to_string));
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     common::sim(&common::config(name), &dir.path().join("run.log"), &args)
 }

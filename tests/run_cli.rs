@@ -132,7 +132,7 @@ fn ctrl_c_stops_everything_prints_what_ran_and_exits_130() {
     let (code, summary) = launched.finish();
     assert_eq!(code, 130);
     let ticks = summary["ticks"].as_u64().unwrap();
-    assert!(ticks >= 10 && ticks < 600, "{ticks}");
+    assert!((10..600).contains(&ticks), "{ticks}");
     let read = platoon_shared::runlog::read(&log).unwrap();
     assert!(!read.truncated, "the clock closes the log on a signal");
     assert_eq!(read.ticks.len() as u64, ticks);

@@ -64,7 +64,7 @@ fn field_of(path: &str, message: &str) -> String {
             rest.split('`').next()
         });
     match (path, named) {
-        (".", Some(name)) | ("", Some(name)) => name.to_string(),
+        ("." | "", Some(name)) => name.to_string(),
         (p, Some(name)) => format!("{p}.{name}"),
         (".", None) => String::new(),
         (p, None) => p.to_string(),

@@ -11,7 +11,6 @@ use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use platoon_shared::runlog;
@@ -183,7 +182,7 @@ fn vehicle_args(options: &LaunchOptions, config: &str, i: usize, incarnation: u6
 }
 
 /// Runs the platoon; `terminate` is set by the launcher's signal handler.
-pub fn launch(options: &LaunchOptions, terminate: Arc<AtomicBool>) -> LaunchOutcome {
+pub fn launch(options: &LaunchOptions, terminate: &AtomicBool) -> LaunchOutcome {
     let started = Instant::now();
     let exe = match own_executable() {
         Ok(exe) => exe,

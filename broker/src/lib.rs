@@ -1,7 +1,23 @@
-//! # platoon-broker: the `platoon` command line and the clock agent's side of a run
+//! # platoon-broker: the `platoon` command line, the clock agent and the launcher
 //!
-//! The control core (`platoon-shared`) is pure; everything that touches files, clocks
-//! and processes lives here. [`cli`] is the front end of every subcommand.
+//! What happens in a run is decided by `platoon-shared` (the model, pure); this crate is
+//! what runs it: it reads the clock, starts and supervises processes, and writes files.
+//!
+//! - [`cli`]: every subcommand's front end, its flags, and the one error type mapped to
+//!   exit codes.
+//! - [`sim`]: the in-process loop of `platoon sim` around the shared tick.
+//! - [`clock`]: the clock agent, transport (iceoryx2 ports, the lockstep barrier) and
+//!   supervision (liveness, hang detection, restart hand-over) around the same tick.
+//! - [`launcher`], [`plan`]: `platoon run`, one OS process per vehicle under a clock agent.
+//! - [`soak`]: a real-time run under random vehicle kills, watched from outside.
+//! - [`report`]: `platoon report`'s files (figure, CSV) from a run log.
+//! - [`input`], [`leftovers`]: reading JSON inputs with named fields; finding what a run
+//!   left behind.
+//!
+//! It talks to the vehicle agents only through `platoon-wire` and never links
+//! `platoon-agents`.
+
+#![deny(missing_docs)]
 
 pub mod cli;
 pub mod clock;

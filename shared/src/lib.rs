@@ -27,6 +27,8 @@
 //! - [`runlog`]: the run log's records, framing and digest (reads and writes files).
 //! - [`corpus`]: seeded step problems for tests and benchmarks.
 
+#![deny(missing_docs)]
+
 pub mod channel;
 pub mod config;
 pub mod corpus;

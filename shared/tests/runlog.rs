@@ -58,7 +58,7 @@ mod runlog_file {
         -0.0,
         0.0,
         5e-324,
-        -2.2250738585072009e-308, // largest subnormal, negated
+        -2.225_073_858_507_201e-308, // largest subnormal, negated
         f64::MIN_POSITIVE,
         f64::MAX,
         f64::MIN,
@@ -86,13 +86,13 @@ mod runlog_file {
                 accel: ODD_FLOATS[(k * 3 + i) % ODD_FLOATS.len()],
                 input: -(t as f64) * 1e-3,
                 mode: ((k + i) % 2) as u8,
-                gap: if i == 0 || (k + i) % 5 == 0 {
+                gap: if i == 0 || (k + i).is_multiple_of(5) {
                     None
                 } else {
                     Some(ODD_FLOATS[(k + 2 * i) % ODD_FLOATS.len()])
                 },
                 link: LINKS[(k + i) % LINKS.len()],
-                packet_age: if (k + i) % 4 == 0 {
+                packet_age: if (k + i).is_multiple_of(4) {
                     None
                 } else {
                     Some((t << (i % 40)) | 1)
@@ -104,12 +104,12 @@ mod runlog_file {
             })
             .collect::<Vec<_>>();
         let deliveries = (1..vehicles.len() as u32)
-            .filter(|r| (t + u64::from(*r)) % 3 != 0)
+            .filter(|r| !(t + u64::from(*r)).is_multiple_of(3))
             .map(|r| Delivery {
                 sender: r - 1,
                 receiver: r,
                 tick_sent: t.saturating_sub(u64::from(r % 3)),
-                delivered: (t + u64::from(r)) % 2 == 0,
+                delivered: (t + u64::from(r)).is_multiple_of(2),
             })
             .collect();
         let events = match t % 6 {

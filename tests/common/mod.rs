@@ -15,7 +15,9 @@ static PLATOONS: Mutex<()> = Mutex::new(());
 
 /// Takes the platoon lock (a failed test's poison does not stop the others).
 pub fn one_platoon_at_a_time() -> MutexGuard<'static, ()> {
-    PLATOONS.lock().unwrap_or_else(|p| p.into_inner())
+    PLATOONS
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
 pub fn config(name: &str) -> String {
@@ -54,7 +56,7 @@ pub fn launch(config: &str, out: &Path, extra: &[&str]) -> Launched {
         errors
             .lines()
             .map_while(Result::ok)
-            .for_each(|l| eprintln!("{l}"))
+            .for_each(|l| eprintln!("{l}"));
     });
     Launched {
         child,

@@ -153,7 +153,7 @@ impl View for TableView {
                     KeyCode::Char('c') if key.modifiers.contains(KeyModifiers::CONTROL) => {
                         return Ok(Some(130))
                     }
-                    KeyCode::Char('q') | KeyCode::Char('Q') | KeyCode::Esc => return Ok(Some(0)),
+                    KeyCode::Char('q' | 'Q') | KeyCode::Esc => return Ok(Some(0)),
                     _ => {}
                 },
                 Event::Resize(..) => self.dirty = true,
@@ -179,7 +179,11 @@ mod tests {
         terminal.draw(|f| draw(f, "c3-1a2b", latest)).unwrap();
         let buffer = terminal.backend().buffer();
         let width = buffer.area.width as usize;
-        let symbols: Vec<&str> = buffer.content().iter().map(|c| c.symbol()).collect();
+        let symbols: Vec<&str> = buffer
+            .content()
+            .iter()
+            .map(ratatui::buffer::Cell::symbol)
+            .collect();
         symbols.chunks(width).map(|l| l.concat() + "\n").collect()
     }
 

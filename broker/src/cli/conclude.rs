@@ -51,7 +51,7 @@ fn write_outputs(args: &RunArgs, log: &Path) -> Result<(), CliError> {
     }
     let rep = report::report(log).map_err(|source| CliError::Report {
         path: log.to_path_buf(),
-        source,
+        source: Box::new(source),
     })?;
     if let Some(path) = &args.svg {
         figure::write_svg(&rep.log, &rep.config, path)

@@ -25,7 +25,7 @@ pub enum CliError {
     Input(#[from] InputError),
     /// A scenario config is unusable (exit 2).
     #[error(transparent)]
-    Config(#[from] ConfigError),
+    Config(Box<ConfigError>),
     /// The in-process simulation failed (exit 1).
     #[error(transparent)]
     Sim(#[from] SimError),
@@ -54,8 +54,14 @@ pub enum CliError {
         /// The file it was for.
         path: PathBuf,
         /// The cause.
-        source: ReportError,
+        source: Box<ReportError>,
     },
+}
+
+impl From<ConfigError> for CliError {
+    fn from(e: ConfigError) -> Self {
+        CliError::Config(Box::new(e))
+    }
 }
 
 impl CliError {

@@ -67,6 +67,7 @@ pub enum Command {
     },
     /// Simulate a scenario with every vehicle in this one process.
     Sim {
+        /// What to run, and what to write.
         #[command(flatten)]
         run: args::RunArgs,
         /// Write every step problem solved as DIR/t<tick>-v<vehicle>.json.
@@ -75,8 +76,10 @@ pub enum Command {
     },
     /// Run the platoon with one OS process per vehicle under a clock agent.
     Run {
+        /// What to run, and what to write.
         #[command(flatten)]
         run: args::RunArgs,
+        /// Pacing, and the test and benchmark hooks.
         #[command(flatten)]
         realtime: args::RealtimeArgs,
     },

@@ -17,7 +17,7 @@ use crate::report::{self, csv, figure, ReportError};
 /// JSON object line of the metrics instead), writes the SVG figure to `svg` and the CSV
 /// table to `csv` if given.
 pub fn run(log: &Path, svg: Option<&Path>, csv: Option<&Path>, json: bool) -> Result<(), CliError> {
-    let rep = report::report(log).map_err(|e| input_error(log, e))?;
+    let rep = report::report(log).map_err(|e| input_error(log, &e))?;
     if let Some(warning) = rep.truncation_warning(log) {
         eprintln!("platoon: warning: {warning}");
     }
@@ -31,7 +31,7 @@ pub fn run(log: &Path, svg: Option<&Path>, csv: Option<&Path>, json: bool) -> Re
     if json {
         let line = serde_json::to_string(&rep.metrics).map_err(|e| CliError::Report {
             path: log.to_path_buf(),
-            source: ReportError::Json(e),
+            source: Box::new(ReportError::Json(e)),
         })?;
         println!("{line}");
     } else {
@@ -41,8 +41,8 @@ pub fn run(log: &Path, svg: Option<&Path>, csv: Option<&Path>, json: bool) -> Re
 }
 
 /// A log that cannot be reported: exit 2, one line naming the file.
-fn input_error(log: &Path, e: ReportError) -> CliError {
-    let message = match &e {
+fn input_error(log: &Path, e: &ReportError) -> CliError {
+    let message = match e {
         ReportError::Log(inner) => inner.to_string(),
         other => other.to_string(),
     };
@@ -61,7 +61,7 @@ pub(super) fn output_error(path: &Path, what: &'static str, e: ReportError) -> C
         },
         source => CliError::Report {
             path: path.to_path_buf(),
-            source,
+            source: Box::new(source),
         },
     }
 }

@@ -55,7 +55,7 @@ pub fn run(args: &RunArgs, realtime: &RealtimeArgs) -> Result<i32, CliError> {
         resolved.run_id,
         resolved.out.display()
     );
-    let outcome = launcher::launch(&options, terminate);
+    let outcome = launcher::launch(&options, &terminate);
     if let Some(failure) = &outcome.failure {
         eprintln!("platoon run: {failure}");
     }
@@ -89,7 +89,7 @@ pub fn clock(args: &ClockArgs) -> Result<i32, CliError> {
         },
         barrier_stats: args.barrier_stats,
     };
-    clock::run(&options, terminate)?;
+    clock::run(&options, &terminate)?;
     Ok(0)
 }
 

@@ -18,7 +18,6 @@ mod ports;
 mod supervise;
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use platoon_shared::metrics::Percentiles;
@@ -49,7 +48,7 @@ pub struct ClockReport {
 }
 
 /// Runs the clock agent until the last tick or a termination signal.
-pub fn run(options: &ClockOptions, terminate: Arc<AtomicBool>) -> Result<ClockReport, ClockError> {
+pub fn run(options: &ClockOptions, terminate: &AtomicBool) -> Result<ClockReport, ClockError> {
     let plan = &options.plan;
     let c = &plan.loaded.config;
     let ports = ClockPorts::open(&plan.run_id)?;
@@ -66,7 +65,7 @@ pub fn run(options: &ClockOptions, terminate: Arc<AtomicBool>) -> Result<ClockRe
     let mut log = runlog::create(&plan.out, &header).map_err(log_err)?;
     let mut slots: Vec<Slot> = (0..c.vehicles).map(|_| Slot::default()).collect();
     let start_timeout = Duration::from_secs_f64(c.runtime.start_timeout);
-    barrier::wait_ready(&ports, &mut slots, start_timeout, &terminate)?;
+    barrier::wait_ready(&ports, &mut slots, start_timeout, terminate)?;
 
     let mut platoon = Platoon::new(c, plan.seed);
     let pacing = Pacing::new(plan, c.ts);
@@ -94,7 +93,7 @@ pub fn run(options: &ClockOptions, terminate: Arc<AtomicBool>) -> Result<ClockRe
             &mut slots,
             tick,
             deadline,
-            &terminate,
+            terminate,
             &mut events,
         )?;
         barrier_us.push(published.elapsed().as_secs_f64() * 1e6);

@@ -371,7 +371,7 @@ mod tests {
     #[test]
     fn cut_inside_preamble_or_header_is_an_error() {
         let full = log_of(&[hdr()]);
-        assert_eq!(read_bytes(&[]).unwrap_err().to_string().is_empty(), false);
+        assert!(!read_bytes(&[]).unwrap_err().to_string().is_empty());
         for cut in 0..full.len() {
             assert!(read_bytes(&full[..cut]).is_err(), "cut {cut}");
         }

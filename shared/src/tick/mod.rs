@@ -182,7 +182,7 @@ impl Platoon {
         let vehicles = rows
             .into_iter()
             .enumerate()
-            .map(|(i, row)| self.vehicle_tick(i, tick, &start.deliveries, row))
+            .map(|(i, row)| self.vehicle_tick(i, tick, &start.deliveries, &row))
             .collect();
         self.next_tick = tick + 1;
         TickRecord {
@@ -266,7 +266,7 @@ impl Platoon {
     }
 
     /// Vehicle `i`'s line of the record, after the plant update.
-    fn vehicle_tick(&self, i: usize, tick: u64, deliveries: &[Delivery], row: Row) -> VehicleTick {
+    fn vehicle_tick(&self, i: usize, tick: u64, deliveries: &[Delivery], row: &Row) -> VehicleTick {
         let body = self.world.bodies()[i];
         let state = self.vehicles[i].shadow.state();
         VehicleTick {

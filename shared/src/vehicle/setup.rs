@@ -39,7 +39,7 @@ impl VehicleSetup {
 
     /// Whether a packet sent at `tick` is transmitted (scheduled for delivery).
     pub fn transmits_at(&self, tick: u64) -> bool {
-        tick % self.comm_period_ticks.max(1) == 0
+        tick.is_multiple_of(self.comm_period_ticks.max(1))
     }
 
     /// Whether a packet from the predecessor is due at the start of `tick`.

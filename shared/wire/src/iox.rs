@@ -111,7 +111,7 @@ fn pub_sub<T: std::fmt::Debug + ZeroCopySend>(
     node: &Node<ipc::Service>,
     run_id: &str,
     channel: Channel,
-    qos: PubSubQos,
+    qos: &PubSubQos,
 ) -> Result<PubSub<T>, IoxError> {
     let name = service_name(run_id, channel)?;
     node.service_builder(&name)
@@ -235,12 +235,12 @@ impl RunServices {
             history: 1,
         };
         Ok(Self {
-            tick: pub_sub(node, run_id, Channel::Tick, tick_qos)?,
+            tick: pub_sub(node, run_id, Channel::Tick, &tick_qos)?,
             tick_event: event(node, run_id, Channel::TickEvent, 2, MAX_AGENT_PORTS)?,
-            command: pub_sub(node, run_id, Channel::Command, command_qos)?,
+            command: pub_sub(node, run_id, Channel::Command, &command_qos)?,
             command_event: event(node, run_id, Channel::CommandEvent, MAX_AGENT_PORTS, 2)?,
-            handover: pub_sub(node, run_id, Channel::Handover, handover_qos)?,
-            telemetry: pub_sub(node, run_id, Channel::Telemetry, telemetry_qos)?,
+            handover: pub_sub(node, run_id, Channel::Handover, &handover_qos)?,
+            telemetry: pub_sub(node, run_id, Channel::Telemetry, &telemetry_qos)?,
             telemetry_event: event(node, run_id, Channel::TelemetryEvent, 2, MAX_MONITORS)?,
         })
     }

@@ -64,6 +64,16 @@ pub fn valid_run_id(id: &str) -> bool {
             .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-')
 }
 
+/// iceoryx2 node name of a run's clock agent (vehicles watch it to notice its death).
+pub fn clock_node(run_id: &str) -> String {
+    format!("platoon-clock-{run_id}")
+}
+
+/// iceoryx2 node name of vehicle `id` of a run.
+pub fn vehicle_node(run_id: &str, id: u32) -> String {
+    format!("platoon-vehicle-{run_id}-{id}")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -78,14 +88,4 @@ mod tests {
         assert!(!valid_run_id(""));
         assert!(!valid_run_id(&"a".repeat(65)));
     }
-}
-
-/// iceoryx2 node name of a run's clock agent (vehicles watch it to notice its death).
-pub fn clock_node(run_id: &str) -> String {
-    format!("platoon-clock-{run_id}")
-}
-
-/// iceoryx2 node name of vehicle `id` of a run.
-pub fn vehicle_node(run_id: &str, id: u32) -> String {
-    format!("platoon-vehicle-{run_id}-{id}")
 }
