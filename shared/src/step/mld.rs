@@ -92,6 +92,7 @@ pub struct MiqpProblem {
 /// Tolerance for rows that presolve evaluates on constants alone.
 const CONSTANT_ROW_TOLERANCE: f64 = 1e-9;
 
+/// The MIQP as it is written: variables, cost and rows, in the order they are made.
 struct Builder {
     n_vars: usize,
     quad: Vec<f64>,
@@ -99,15 +100,50 @@ struct Builder {
     constant: f64,
     eq: RowList,
     ineq: RowList,
+    /// The branched binaries, in the order they were made.
+    binaries: Vec<usize>,
     contradiction: bool,
 }
 
 impl Builder {
+    /// An empty problem with room for `inst`'s variables and rows.
+    fn for_instance(inst: &StepInstance) -> Self {
+        let n = inst.params.horizon;
+        // Inputs, states, emergency flags and scenario binaries: one per step each.
+        let vars = n * (8 + inst.levels.iter().map(Vec::len).max().unwrap_or(0));
+        Builder {
+            n_vars: 0,
+            quad: Vec::with_capacity(vars),
+            lin: Vec::with_capacity(vars),
+            constant: 0.0,
+            // About 5 rows of 4 terms per step for the dynamics and one-hot rows, 16 of
+            // 2-3 terms for the bounds and the emergency logic.
+            eq: RowList::with_capacity(5 * n, 20 * n),
+            ineq: RowList::with_capacity(16 * n + 4, 48 * n + 16),
+            binaries: Vec::with_capacity(n * (2 + inst.levels.first().map_or(0, Vec::len))),
+            contradiction: false,
+        }
+    }
+
     fn var(&mut self) -> Var {
         self.n_vars += 1;
         self.quad.push(0.0);
         self.lin.push(0.0);
         Var::Free(self.n_vars - 1)
+    }
+
+    /// A binary as presolve decided it: a constant, or a new branched variable.
+    fn flag(&mut self, d: Decision) -> Var {
+        match d {
+            Decision::Fixed(x) => Var::Const(f64::from(u8::from(x))),
+            Decision::Free => {
+                let v = self.var();
+                if let Var::Free(i) = v {
+                    self.binaries.push(i);
+                }
+                v
+            }
+        }
     }
 
     /// terms . x <= rhs
@@ -145,19 +181,6 @@ impl Builder {
     }
 }
 
-fn flag(d: Decision, b: &mut Builder, binaries: &mut Vec<usize>) -> Var {
-    match d {
-        Decision::Fixed(x) => Var::Const(f64::from(u8::from(x))),
-        Decision::Free => {
-            let v = b.var();
-            if let Var::Free(i) = v {
-                binaries.push(i);
-            }
-            v
-        }
-    }
-}
-
 /// Levels of step k that presolve may drop: a level equal to another one of higher
 /// probability (or equal probability and lower index) is dominated, since both give the
 /// same dynamics and the other costs less and weighs more in the chance constraint.
@@ -171,26 +194,56 @@ fn dominated(levels: &[f64], probs: &[f64], j: usize) -> bool {
 ///
 /// The instance must have passed [`StepInstance::validate`].
 pub fn build(inst: &StepInstance, policy: BigM) -> MiqpProblem {
-    let p = &inst.params;
-    let n = p.horizon;
     let reach = reach(inst);
     let logic = logic_bounds(inst, &reach, policy);
-    // Inputs, states, emergency flags and scenario binaries: one per step each.
-    let vars = n * (8 + inst.levels.iter().map(Vec::len).max().unwrap_or(0));
-    let mut b = Builder {
-        n_vars: 0,
-        quad: Vec::with_capacity(vars),
-        lin: Vec::with_capacity(vars),
-        constant: 0.0,
-        // About 5 rows of 4 terms per step for the dynamics and one-hot rows, 16 of 2-3
-        // terms for the bounds and the emergency logic.
-        eq: RowList::with_capacity(5 * n, 20 * n),
-        ineq: RowList::with_capacity(16 * n + 4, 48 * n + 16),
-        contradiction: false,
+    let mut b = Builder::for_instance(inst);
+    // The variables in index order: inputs, states, emergency flags, scenario binaries.
+    let u: Vec<Var> = (0..inst.params.horizon).map(|_| b.var()).collect();
+    let [dd, dv, a, v] = state_variables(inst, &mut b);
+    let [xi_e, xi_v, xi_big_e] = emergency_flags(inst, &logic, &mut b);
+    let w = scenario_binaries(inst, &mut b);
+    let layout = Layout {
+        u,
+        dd,
+        dv,
+        a,
+        v,
+        xi_e,
+        xi_v,
+        xi_big_e,
+        w,
     };
-    let mut binaries = Vec::with_capacity(n * (2 + inst.levels.first().map_or(0, Vec::len)));
+    // The rows, in this order: the file format and the solvers see them so.
+    let mut row = Vec::with_capacity(8);
+    dynamics(inst, &layout, &mut b, &mut row);
+    state_bounds(inst, &layout, &mut b);
+    input_rows(inst, &layout, &mut b);
+    if inst.emergency_enabled {
+        emergency_logic(inst, &layout, &logic, &mut b);
+    }
+    scenario_rows(inst, &layout, &mut b, &mut row);
+    objective(inst, &layout, &mut b);
 
-    let u: Vec<Var> = (0..n).map(|_| b.var()).collect();
+    let infeasible_by_presolve = b.contradiction || reach.is_empty() || logic.contradiction;
+    MiqpProblem {
+        n_vars: b.n_vars,
+        quad: b.quad,
+        lin: b.lin,
+        constant: b.constant,
+        eq: b.eq,
+        ineq: b.ineq,
+        binaries: b.binaries,
+        layout,
+        infeasible_by_presolve,
+        reach,
+        logic,
+    }
+}
+
+/// The states Dd, Dv, a, v at k = 0..=N: the measurement, then a variable per step
+/// (the four of a step made together).
+fn state_variables(inst: &StepInstance, b: &mut Builder) -> [Vec<Var>; 4] {
+    let n = inst.params.horizon;
     let start = |first: Var| super::trajectory(first, n);
     let mut dd = start(Var::Const(inst.x0[0]));
     let mut dv = start(Var::Const(inst.x0[1]));
@@ -202,8 +255,14 @@ pub fn build(inst: &StepInstance, policy: BigM) -> MiqpProblem {
         a.push(b.var());
         v.push(b.var());
     }
+    [dd, dv, a, v]
+}
 
-    // Emergency binaries: step 0 from the measurement, later steps free unless decided.
+/// The emergency binaries xi_e, xi_v and their conjunction xi_E: step 0 from the
+/// measurement, later steps free unless decided.
+fn emergency_flags(inst: &StepInstance, logic: &LogicBounds, b: &mut Builder) -> [Vec<Var>; 3] {
+    let n = inst.params.horizon;
+    let start = |first: Var| super::trajectory(first, n);
     let (e0, v0, big_e0) = inst.measured_modes();
     let bit = |x: bool| Var::Const(f64::from(u8::from(x)));
     let mut xi_e = start(bit(e0));
@@ -216,8 +275,8 @@ pub fn build(inst: &StepInstance, policy: BigM) -> MiqpProblem {
             xi_big_e.push(Var::Const(0.0));
             continue;
         }
-        let e = flag(logic.xi_e[k], &mut b, &mut binaries);
-        let s = flag(logic.xi_v[k], &mut b, &mut binaries);
+        let e = b.flag(logic.xi_e[k]);
+        let s = b.flag(logic.xi_v[k]);
         let is_zero = |x: Var| x == Var::Const(0.0);
         let conj = if is_zero(e) || is_zero(s) {
             Var::Const(0.0)
@@ -234,8 +293,13 @@ pub fn build(inst: &StepInstance, policy: BigM) -> MiqpProblem {
         xi_v.push(s);
         xi_big_e.push(conj);
     }
+    [xi_e, xi_v, xi_big_e]
+}
 
-    // Scenario binaries.
+/// The scenario binaries w_j(k): 0 for a dominated level, 1 for the only one left,
+/// else a branched binary.
+fn scenario_binaries(inst: &StepInstance, b: &mut Builder) -> Vec<Vec<Var>> {
+    let n = inst.params.horizon;
     let mut w: Vec<Vec<Var>> = Vec::with_capacity(n);
     for k in 0..n {
         let (levels, probs) = (&inst.levels[k], &inst.probs[k]);
@@ -249,16 +313,20 @@ pub fn build(inst: &StepInstance, policy: BigM) -> MiqpProblem {
                 } else if alive == 1 {
                     Var::Const(1.0)
                 } else {
-                    flag(Decision::Free, &mut b, &mut binaries)
+                    b.flag(Decision::Free)
                 }
             })
             .collect();
         w.push(step);
     }
+    w
+}
 
-    // Dynamics.
-    let mut row = Vec::with_capacity(8);
-    for k in 0..n {
+/// The dynamics, four equalities per step; `row` is scratch.
+fn dynamics(inst: &StepInstance, l: &Layout, b: &mut Builder, row: &mut Vec<(Var, f64)>) {
+    let p = &inst.params;
+    let (dd, dv, a, v, u) = (&l.dd, &l.dv, &l.a, &l.v, &l.u);
+    for k in 0..p.horizon {
         b.eq(
             &[
                 (dd[k + 1], 1.0),
@@ -270,8 +338,13 @@ pub fn build(inst: &StepInstance, policy: BigM) -> MiqpProblem {
         );
         row.clear();
         row.extend_from_slice(&[(dv[k + 1], 1.0), (dv[k], -1.0), (a[k], p.ts)]);
-        row.extend(w[k].iter().zip(&inst.levels[k]).map(|(&wj, &nj)| (wj, -nj)));
-        b.eq(&row, p.ts * inst.pred_accel[k]);
+        row.extend(
+            l.w[k]
+                .iter()
+                .zip(&inst.levels[k])
+                .map(|(&wj, &nj)| (wj, -nj)),
+        );
+        b.eq(row, p.ts * inst.pred_accel[k]);
         b.eq(
             &[
                 (a[k + 1], 1.0),
@@ -282,23 +355,30 @@ pub fn build(inst: &StepInstance, policy: BigM) -> MiqpProblem {
         );
         b.eq(&[(v[k + 1], 1.0), (v[k], -1.0), (a[k], -p.ts)], 0.0);
     }
+}
 
-    // State bounds, k = 1..N.
-    for k in 1..=n {
-        b.le(&[(a[k], 1.0)], p.a_max);
-        b.ge(&[(a[k], 1.0)], p.a_min);
-        b.le(&[(v[k], 1.0)], p.v_max);
-        b.ge(&[(v[k], 1.0)], 0.0);
+/// State bounds, k = 1..N.
+fn state_bounds(inst: &StepInstance, l: &Layout, b: &mut Builder) {
+    let p = &inst.params;
+    for k in 1..=p.horizon {
+        b.le(&[(l.a[k], 1.0)], p.a_max);
+        b.ge(&[(l.a[k], 1.0)], p.a_min);
+        b.le(&[(l.v[k], 1.0)], p.v_max);
+        b.ge(&[(l.v[k], 1.0)], 0.0);
         if inst.gap_enabled {
-            b.ge(&[(dd[k], 1.0), (v[k], p.tau)], -p.d_standstill);
+            b.ge(&[(l.dd[k], 1.0), (l.v[k], p.tau)], -p.d_standstill);
         }
     }
+}
 
-    // Inputs: bounds, emergency bound, relaxed rate constraint.
+/// Inputs: bounds, emergency bound, relaxed rate constraint.
+fn input_rows(inst: &StepInstance, l: &Layout, b: &mut Builder) {
+    let p = &inst.params;
+    let (u, xi_big_e) = (&l.u, &l.xi_big_e);
     let span = p.u_span();
     let u_prev = Var::Const(inst.u_prev);
     let xi_prev = Var::Const(f64::from(inst.xi_e_prev));
-    for k in 0..n {
+    for k in 0..p.horizon {
         let (u_before, xi_before) = if k == 0 {
             (u_prev, xi_prev)
         } else {
@@ -328,75 +408,58 @@ pub fn build(inst: &StepInstance, policy: BigM) -> MiqpProblem {
             p.ts * p.jerk_min(),
         );
     }
+}
 
-    // Emergency logic, k = 1..N-1, big-M from reachability.
-    if inst.emergency_enabled {
-        for k in 1..n {
-            let g = logic.gap_margin[k];
-            let s = logic.speed_margin[k];
-            // Dd + d_min <= g.hi (1 - xi_e)
-            b.le(&[(dd[k], 1.0), (xi_e[k], g.hi)], g.hi - p.d_min);
-            // Dd + d_min >= eps + xi_e (g.lo - eps)
-            b.ge(&[(dd[k], 1.0), (xi_e[k], -(g.lo - p.eps))], p.eps - p.d_min);
-            // v - v_low <= s.hi xi_v
-            b.le(&[(v[k], 1.0), (xi_v[k], -s.hi)], p.v_low);
-            // v - v_low >= eps + (1 - xi_v)(s.lo - eps)
-            b.ge(&[(v[k], 1.0), (xi_v[k], s.lo - p.eps)], p.v_low + s.lo);
-            // xi_E = xi_e AND xi_v
-            b.le(&[(xi_e[k], 1.0), (xi_v[k], 1.0), (xi_big_e[k], -1.0)], 1.0);
-            b.le(&[(xi_big_e[k], 1.0), (xi_e[k], -1.0)], 0.0);
-            b.le(&[(xi_big_e[k], 1.0), (xi_v[k], -1.0)], 0.0);
-            b.ge(&[(xi_big_e[k], 1.0)], 0.0);
-        }
+/// Emergency logic, k = 1..N-1, big-M from reachability.
+fn emergency_logic(inst: &StepInstance, l: &Layout, logic: &LogicBounds, b: &mut Builder) {
+    let p = &inst.params;
+    let (dd, v, xi_e, xi_v, xi_big_e) = (&l.dd, &l.v, &l.xi_e, &l.xi_v, &l.xi_big_e);
+    for k in 1..p.horizon {
+        let g = logic.gap_margin[k];
+        let s = logic.speed_margin[k];
+        // Dd + d_min <= g.hi (1 - xi_e)
+        b.le(&[(dd[k], 1.0), (xi_e[k], g.hi)], g.hi - p.d_min);
+        // Dd + d_min >= eps + xi_e (g.lo - eps)
+        b.ge(&[(dd[k], 1.0), (xi_e[k], -(g.lo - p.eps))], p.eps - p.d_min);
+        // v - v_low <= s.hi xi_v
+        b.le(&[(v[k], 1.0), (xi_v[k], -s.hi)], p.v_low);
+        // v - v_low >= eps + (1 - xi_v)(s.lo - eps)
+        b.ge(&[(v[k], 1.0), (xi_v[k], s.lo - p.eps)], p.v_low + s.lo);
+        // xi_E = xi_e AND xi_v
+        b.le(&[(xi_e[k], 1.0), (xi_v[k], 1.0), (xi_big_e[k], -1.0)], 1.0);
+        b.le(&[(xi_big_e[k], 1.0), (xi_e[k], -1.0)], 0.0);
+        b.le(&[(xi_big_e[k], 1.0), (xi_v[k], -1.0)], 0.0);
+        b.ge(&[(xi_big_e[k], 1.0)], 0.0);
     }
+}
 
-    // One-hot scenarios and the chance constraint.
+/// One-hot scenarios and the chance constraint; `row` is scratch.
+fn scenario_rows(inst: &StepInstance, l: &Layout, b: &mut Builder, row: &mut Vec<(Var, f64)>) {
+    let n = inst.params.horizon;
     let mut chance = Vec::with_capacity(n * inst.levels.first().map_or(0, Vec::len));
     for k in 0..n {
         row.clear();
-        row.extend(w[k].iter().map(|&wj| (wj, 1.0)));
-        b.eq(&row, 1.0);
-        for (&wj, &pj) in w[k].iter().zip(&inst.probs[k]) {
+        row.extend(l.w[k].iter().map(|&wj| (wj, 1.0)));
+        b.eq(row, 1.0);
+        for (&wj, &pj) in l.w[k].iter().zip(&inst.probs[k]) {
             chance.push((wj, pj.ln()));
         }
     }
-    b.ge(&chance, p.ln_p_hat);
+    b.ge(&chance, inst.params.ln_p_hat);
+}
 
-    // Objective: sum_{k=1..N} x' Q x - q sum w ln p.
-    for k in 1..=n {
-        b.cost(dd[k], p.q_diag[0], 0.0);
-        b.cost(dv[k], p.q_diag[1], 0.0);
-        b.cost(a[k], p.q_diag[2], 0.0);
+/// Objective: sum_{k=1..N} x' Q x - q sum w ln p.
+fn objective(inst: &StepInstance, l: &Layout, b: &mut Builder) {
+    let p = &inst.params;
+    for k in 1..=p.horizon {
+        b.cost(l.dd[k], p.q_diag[0], 0.0);
+        b.cost(l.dv[k], p.q_diag[1], 0.0);
+        b.cost(l.a[k], p.q_diag[2], 0.0);
     }
-    for k in 0..n {
-        for (&wj, &pj) in w[k].iter().zip(&inst.probs[k]) {
+    for k in 0..p.horizon {
+        for (&wj, &pj) in l.w[k].iter().zip(&inst.probs[k]) {
             b.cost(wj, 0.0, -p.q_prob * pj.ln());
         }
-    }
-
-    let infeasible_by_presolve = b.contradiction || reach.is_empty() || logic.contradiction;
-    MiqpProblem {
-        n_vars: b.n_vars,
-        quad: b.quad,
-        lin: b.lin,
-        constant: b.constant,
-        eq: b.eq,
-        ineq: b.ineq,
-        binaries,
-        layout: Layout {
-            u,
-            dd,
-            dv,
-            a,
-            v,
-            xi_e,
-            xi_v,
-            xi_big_e,
-            w,
-        },
-        infeasible_by_presolve,
-        reach,
-        logic,
     }
 }
 
