@@ -181,141 +181,198 @@ fn vehicle_args(options: &LaunchOptions, config: &str, i: usize, incarnation: u6
     args
 }
 
+/// The command line of the clock agent of `options`' run.
+fn clock_args(options: &LaunchOptions, config: &str) -> Vec<String> {
+    let plan = &options.plan;
+    let mut args: Vec<String> = vec![
+        "clock".into(),
+        "--run-id".into(),
+        plan.run_id.clone(),
+        "--config".into(),
+        config.to_string(),
+        "--seed".into(),
+        plan.seed.to_string(),
+        "--ticks".into(),
+        plan.ticks.to_string(),
+        "--out".into(),
+        plan.out.display().to_string(),
+        "--rate".into(),
+        plan.rate.to_string(),
+    ];
+    if plan.realtime {
+        args.push("--realtime".into());
+    }
+    if options.trivial {
+        args.push("--barrier-stats".into());
+    }
+    args
+}
+
+/// The restart policy: at most `max_restarts` restarts of one vehicle within a sliding
+/// `window`, each after `backoff`. A crash loop ends; a vehicle that fails now and then
+/// is restarted every time.
+struct Restarts {
+    backoff: Duration,
+    window: Duration,
+    max_restarts: u32,
+    /// Restarts so far, per vehicle (the next incarnation's number).
+    count: Vec<u32>,
+    /// When each vehicle was last restarted, within the window.
+    recent: Vec<Vec<Instant>>,
+    /// Restarts waiting for their backoff: (vehicle, when).
+    pending: Vec<(usize, Instant)>,
+}
+
+impl Restarts {
+    fn new(runtime: &platoon_shared::config::RuntimeConfig, vehicles: usize) -> Self {
+        let seconds = |s: f64| Duration::try_from_secs_f64(s).unwrap_or(Duration::MAX);
+        Self {
+            backoff: seconds(runtime.restart_backoff),
+            window: seconds(runtime.restart_window),
+            max_restarts: runtime.max_restarts,
+            count: vec![0; vehicles],
+            recent: vec![Vec::new(); vehicles],
+            pending: Vec::new(),
+        }
+    }
+
+    /// Vehicle `i` failed: schedules its restart, or says why there is none.
+    fn failed(&mut self, i: usize, agent: &Agent, status: ExitStatus) -> Option<LaunchError> {
+        let now = Instant::now();
+        let window = self.window;
+        self.recent[i].retain(|at| now.duration_since(*at) < window);
+        if (self.recent[i].len() as u32) < self.max_restarts {
+            self.recent[i].push(now);
+            eprintln!(
+                "platoon run: {} exited with {status}; restarting",
+                agent.name
+            );
+            self.pending
+                .push((i, now.checked_add(self.backoff).unwrap_or(now)));
+            return None;
+        }
+        Some(LaunchError::GaveUp {
+            name: agent.name.clone(),
+            status,
+            restarts: self.max_restarts,
+            window: self.window.as_secs_f64(),
+        })
+    }
+
+    /// The vehicles whose backoff is over, each with its new incarnation.
+    fn due(&mut self) -> Vec<(usize, u64)> {
+        let now = Instant::now();
+        let (due, waiting): (Vec<_>, Vec<_>) = self.pending.iter().partition(|(_, at)| *at <= now);
+        self.pending = waiting;
+        due.into_iter()
+            .map(|(i, _)| {
+                self.count[i] += 1;
+                (i, u64::from(self.count[i]))
+            })
+            .collect()
+    }
+}
+
 /// Runs the platoon; `terminate` is set by the launcher's signal handler.
 pub fn launch(options: &LaunchOptions, terminate: &AtomicBool) -> LaunchOutcome {
     let started = Instant::now();
+    let mut outcome = LaunchOutcome {
+        summary: None,
+        interrupted: false,
+        failure: None,
+    };
     let exe = match own_executable() {
         Ok(exe) => exe,
         Err(e) => {
-            return LaunchOutcome {
-                summary: None,
-                interrupted: false,
-                failure: Some(e),
-            }
+            outcome.failure = Some(e);
+            return outcome;
         }
     };
     let config = options.plan.loaded.path.display().to_string();
-    let mut clock_args = vec![
-        "clock".to_string(),
-        "--run-id".into(),
-        options.plan.run_id.clone(),
-        "--config".into(),
-        config.clone(),
-        "--seed".into(),
-        options.plan.seed.to_string(),
-        "--ticks".into(),
-        options.plan.ticks.to_string(),
-        "--out".into(),
-        options.plan.out.display().to_string(),
-        "--rate".into(),
-        options.plan.rate.to_string(),
-    ];
-    if options.plan.realtime {
-        clock_args.push("--realtime".into());
-    }
-    if options.trivial {
-        clock_args.push("--barrier-stats".into());
-    }
-    let mut clock = match Agent::spawn("clock agent".into(), &exe, &clock_args) {
+    let mut clock = match Agent::spawn("clock agent".into(), &exe, &clock_args(options, &config)) {
         Ok(a) => a,
         Err(e) => {
-            return LaunchOutcome {
-                summary: None,
-                interrupted: false,
-                failure: Some(e),
-            }
+            outcome.failure = Some(e);
+            return outcome;
         }
     };
     let mut vehicles = Vec::new();
-    let mut failure = None;
     for i in 0..options.plan.loaded.config.vehicles {
-        let args = vehicle_args(options, &config, i, 0);
-        match Agent::spawn(format!("vehicle {i}"), &exe, &args) {
+        match Agent::spawn(
+            format!("vehicle {i}"),
+            &exe,
+            &vehicle_args(options, &config, i, 0),
+        ) {
             Ok(a) => vehicles.push(a),
             Err(e) => {
-                failure = Some(e);
+                outcome.failure = Some(e);
+                clock.signal(libc::SIGTERM);
                 break;
             }
         }
     }
-    let mut interrupted = false;
-    if failure.is_some() {
-        clock.signal(libc::SIGTERM);
+    supervise(
+        options,
+        terminate,
+        (&exe, &config),
+        &mut clock,
+        &mut vehicles,
+        &mut outcome,
+    );
+    let clock_status = clock.status;
+    stop(&mut vehicles, Duration::from_secs(3));
+    if outcome.failure.is_none()
+        && !clock_status.is_some_and(|s| s.success())
+        && !outcome.interrupted
+    {
+        outcome.failure = Some(LaunchError::Clock(clock_status));
     }
-    // Supervise until the clock agent is done: a vehicle process that dies is restarted
-    // (on failure, at most max_restarts times per vehicle, after a backoff); its new
-    // incarnation takes its state over from the clock agent.
-    let runtime = &options.plan.loaded.config.runtime;
-    let backoff = Duration::from_secs_f64(runtime.restart_backoff);
-    let mut restarts = vec![0u32; vehicles.len()];
-    let mut recent: Vec<Vec<Instant>> = vec![Vec::new(); vehicles.len()];
-    let mut pending: Vec<(usize, Instant)> = Vec::new();
-    loop {
-        if clock.poll().is_some() {
-            break;
-        }
-        if terminate.load(Ordering::Relaxed) && !interrupted {
-            interrupted = true;
+    cleanup_stale_resources(&options.plan.run_id);
+    outcome.summary = summarise(options, started.elapsed().as_secs_f64());
+    outcome
+}
+
+/// Supervises until the clock agent is done: a vehicle process that fails is restarted
+/// under the restart policy, and its new incarnation takes its state over from the clock
+/// agent; a signal stops the run through the clock agent.
+fn supervise(
+    options: &LaunchOptions,
+    terminate: &AtomicBool,
+    (exe, config): (&Path, &str),
+    clock: &mut Agent,
+    vehicles: &mut [Agent],
+    outcome: &mut LaunchOutcome,
+) {
+    let mut restarts = Restarts::new(&options.plan.loaded.config.runtime, vehicles.len());
+    while clock.poll().is_none() {
+        if terminate.load(Ordering::Relaxed) && !outcome.interrupted {
+            outcome.interrupted = true;
             clock.signal(libc::SIGTERM);
         }
         for (i, v) in vehicles.iter_mut().enumerate() {
             if v.status.is_some() {
                 continue;
             }
-            let Some(status) = v.poll() else { continue };
-            if interrupted {
-                continue;
-            }
             // A clean exit is a vehicle that saw the end of the run.
-            if status.success() {
+            let Some(status) = v.poll().filter(|s| !s.success()) else {
                 continue;
-            }
-            // max_restarts within a sliding window: a crash loop ends, a vehicle that
-            // fails now and then is restarted every time.
-            let window = Duration::from_secs_f64(runtime.restart_window);
-            let now = Instant::now();
-            recent[i].retain(|at: &Instant| now.duration_since(*at) < window);
-            if (recent[i].len() as u32) < runtime.max_restarts {
-                recent[i].push(now);
-                eprintln!("platoon run: {} exited with {status}; restarting", v.name);
-                pending.push((i, now + backoff));
-            } else if failure.is_none() {
-                failure = Some(LaunchError::GaveUp {
-                    name: v.name.clone(),
-                    status,
-                    restarts: runtime.max_restarts,
-                    window: runtime.restart_window,
-                });
+            };
+            if !outcome.interrupted {
+                if let Some(gave_up) = restarts.failed(i, v, status) {
+                    outcome.failure.get_or_insert(gave_up);
+                }
             }
         }
-        let now = Instant::now();
-        let due: Vec<usize> = pending
-            .iter()
-            .filter(|(_, at)| *at <= now)
-            .map(|(i, _)| *i)
-            .collect();
-        pending.retain(|(_, at)| *at > now);
-        for i in due {
-            restarts[i] += 1;
-            let args = vehicle_args(options, &config, i, u64::from(restarts[i]));
-            match Agent::spawn(format!("vehicle {i}"), &exe, &args) {
+        for (i, incarnation) in restarts.due() {
+            let args = vehicle_args(options, config, i, incarnation);
+            match Agent::spawn(format!("vehicle {i}"), exe, &args) {
                 Ok(a) => vehicles[i] = a,
-                Err(e) => failure = failure.or(Some(e)),
+                Err(e) => {
+                    outcome.failure.get_or_insert(e);
+                }
             }
         }
         std::thread::sleep(Duration::from_millis(10));
-    }
-    let clock_status = clock.status;
-    stop(&mut vehicles, Duration::from_secs(3));
-    if failure.is_none() && !clock_status.is_some_and(|s| s.success()) && !interrupted {
-        failure = Some(LaunchError::Clock(clock_status));
-    }
-    cleanup_stale_resources(&options.plan.run_id);
-    let summary = summarise(options, started.elapsed().as_secs_f64());
-    LaunchOutcome {
-        summary,
-        interrupted,
-        failure,
     }
 }
 

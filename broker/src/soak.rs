@@ -7,10 +7,11 @@
 //! after it ends. It passes when nobody collided and every kill was followed by a
 //! restart.
 
+use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use serde::Serialize;
@@ -55,7 +56,7 @@ pub struct SoakReport {
     /// Vehicle processes killed.
     pub kills: u64,
     /// Resident memory per process kind.
-    pub rss_kib: std::collections::BTreeMap<String, Rss>,
+    pub rss_kib: BTreeMap<String, Rss>,
     /// Entries carrying the run id in /dev/shm and iceoryx2's root, while running.
     pub shm_files_before: usize,
     /// The same after the run.
@@ -93,6 +94,65 @@ pub enum SoakError {
 
 /// Runs the soak; returns (run summary merged with the report, exit code).
 pub fn soak(options: &SoakOptions) -> Result<(Value, i32), SoakError> {
+    let started_run = start_run(options)?;
+    let mut child = started_run.child;
+    let run_id = started_run.run_id;
+    eprintln!("platoon soak: run {run_id}, log {}", options.out.display());
+    let mut watch = Watch::new(options, child.id());
+    let bar = crate::sim::progress_bar(options.progress, (options.duration * 10.0) as u64);
+    let started = Instant::now();
+    while child.try_wait().ok().flatten().is_none() {
+        let elapsed = started.elapsed().as_secs_f64();
+        let procs = processes_with(&run_id);
+        // Once the clock agent is gone the run is over; what the launcher does then
+        // (reading the whole log for the summary) is not the run's memory.
+        if watch.attached && !procs.iter().any(|(_, _, c)| kind_of(c) == "clock") {
+            std::thread::sleep(Duration::from_millis(50));
+            continue;
+        }
+        watch.sample_memory(&procs, elapsed);
+        // Agents have attached once the first tick is logged; kills start only then.
+        if !watch.attached && crate::launcher::log_ticks(&options.out) > 0 {
+            watch.attached = true;
+            watch.shm_files_before = files_with(&run_id).len();
+        }
+        if watch.attached && elapsed >= watch.next_kill && elapsed < options.duration - 1.0 {
+            watch.kill_one(&procs, elapsed);
+        }
+        if let Some(bar) = &bar {
+            bar.set_position((elapsed * 10.0) as u64);
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    if let Some(bar) = bar {
+        bar.finish_and_clear();
+    }
+    let status = child.wait()?;
+    let last = started_run
+        .last_line
+        .join()
+        .ok()
+        .flatten()
+        .unwrap_or_default();
+    let summary: Value = serde_json::from_str(&last).unwrap_or(Value::Null);
+    let report = watch.report(files_with(&run_id).len());
+    let restarts = summary["agent_restarts"].as_u64().unwrap_or(0);
+    let collisions = summary["collisions"].as_array().map_or(0, Vec::len);
+    let ok = status.success() && collisions == 0 && restarts == report.kills && !summary.is_null();
+    Ok((merged(summary, &report)?, if ok { 0 } else { 1 }))
+}
+
+/// The run under soak, started.
+struct StartedRun {
+    child: Child,
+    run_id: String,
+    /// The last non-empty line of the run's stdout (its JSON summary), once it ends.
+    last_line: std::thread::JoinHandle<Option<String>>,
+}
+
+/// Starts `platoon run --realtime --json` and learns its run id from its first line on
+/// stderr (the rest of its stderr goes on to the soak's).
+fn start_run(options: &SoakOptions) -> Result<StartedRun, SoakError> {
     let exe = crate::launcher::own_executable()?;
     let mut command = Command::new(&exe);
     command
@@ -133,118 +193,124 @@ pub fn soak(options: &SoakOptions) -> Result<(Value, i32), SoakError> {
     let Some(run_id) = crate::launcher::run_id_of_banner(&first) else {
         return Err(SoakError::NoRunId(first));
     };
-    eprintln!("platoon soak: run {run_id}, log {}", options.out.display());
-    // The run's own messages go on to the soak's stderr.
     std::thread::spawn(move || errors.map_while(Result::ok).for_each(|l| eprintln!("{l}")));
-    let reader = std::thread::spawn(move || {
+    let last_line = std::thread::spawn(move || {
         BufReader::new(stdout)
             .lines()
             .map_while(Result::ok)
             .filter(|l| !l.trim().is_empty())
             .last()
     });
-    let launcher = child.id();
+    Ok(StartedRun {
+        child,
+        run_id,
+        last_line,
+    })
+}
 
-    let mut rng = Rng(options.seed ^ 0x5A5A_5A5A);
-    let jittered = |rng: &mut Rng| options.kill_every * (0.5 + rng.uniform(0.0, 1.0));
-    let started = Instant::now();
-    let mut next_kill = jittered(&mut rng);
-    let mut kills = 0u64;
-    let mut rss: std::collections::BTreeMap<String, Rss> = Default::default();
-    let mut shm_files_before = 0;
-    let warm_at = options.duration / 5.0;
-    let bar = crate::sim::progress_bar(options.progress, (options.duration * 10.0) as u64);
-    let mut attached = false;
-    loop {
-        if child.try_wait().ok().flatten().is_some() {
-            break;
-        }
-        let elapsed = started.elapsed().as_secs_f64();
-        let procs = processes_with(&run_id);
-        // Once the clock agent is gone the run is over; what the launcher does then
-        // (reading the whole log for the summary) is not the run's memory.
-        if !procs.iter().any(|(_, _, c)| kind_of(c) == "clock") && attached {
-            if child.try_wait().ok().flatten().is_some() {
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(50));
-            continue;
-        }
-        let mut now_by_kind: std::collections::BTreeMap<&str, u64> = Default::default();
-        for (pid, _, cmdline) in &procs {
-            let kind = if *pid == launcher {
+/// What the soak sees of the run while it runs.
+struct Watch {
+    launcher: u32,
+    kill_every: f64,
+    warm_at: f64,
+    rng: Rng,
+    next_kill: f64,
+    kills: u64,
+    attached: bool,
+    shm_files_before: usize,
+    rss: BTreeMap<String, Rss>,
+}
+
+impl Watch {
+    fn new(options: &SoakOptions, launcher: u32) -> Self {
+        let mut watch = Self {
+            launcher,
+            kill_every: options.kill_every,
+            warm_at: options.duration / 5.0,
+            rng: Rng(options.seed ^ 0x5A5A_5A5A),
+            next_kill: 0.0,
+            kills: 0,
+            attached: false,
+            shm_files_before: 0,
+            rss: BTreeMap::new(),
+        };
+        watch.next_kill = watch.jittered();
+        watch
+    }
+
+    /// The next gap between kills: kill_every, jittered by up to half of it.
+    fn jittered(&mut self) -> f64 {
+        self.kill_every * (0.5 + self.rng.uniform(0.0, 1.0))
+    }
+
+    /// One sample of the resident memory of every kind of process of the run.
+    fn sample_memory(&mut self, procs: &[(u32, u32, String)], elapsed: f64) {
+        let mut now_by_kind: BTreeMap<&str, u64> = BTreeMap::new();
+        for (pid, _, cmdline) in procs {
+            let kind = if *pid == self.launcher {
                 "launcher"
             } else {
                 kind_of(cmdline)
             };
-            let kib = rss_kib(*pid).unwrap_or(0);
             let slot = now_by_kind.entry(kind).or_default();
-            *slot = (*slot).max(kib);
+            *slot = (*slot).max(rss_kib(*pid).unwrap_or(0));
         }
-        if let Some(kib) = rss_kib(launcher) {
+        if let Some(kib) = rss_kib(self.launcher) {
             let slot = now_by_kind.entry("launcher").or_default();
             *slot = (*slot).max(kib);
         }
         for (kind, kib) in now_by_kind {
-            let entry = rss.entry(kind.to_string()).or_default();
+            let entry = self.rss.entry(kind.to_string()).or_default();
             entry.peak = entry.peak.max(kib);
             entry.final_ = kib;
-            if elapsed <= warm_at || entry.warm == 0 {
+            if elapsed <= self.warm_at || entry.warm == 0 {
                 entry.warm = kib;
             }
         }
-        // Agents have attached once the first tick is logged; kills start only then.
-        attached = attached || crate::launcher::log_ticks(&options.out) > 0;
-        if attached && shm_files_before == 0 {
-            shm_files_before = files_with(&run_id).len();
-        }
-        if attached && elapsed >= next_kill && elapsed < options.duration - 1.0 {
-            let vehicles: Vec<u32> = procs
-                .iter()
-                .filter(|(_, _, c)| c.contains("--vehicle-id"))
-                .map(|(pid, _, _)| *pid)
-                .collect();
-            if !vehicles.is_empty() {
-                let victim = vehicles[(rng.next_u64() % vehicles.len() as u64) as usize];
-                // SAFETY: kill(2) on a vehicle process of the run under test.
-                unsafe {
-                    libc::kill(victim as i32, libc::SIGKILL);
-                }
-                kills += 1;
+    }
+
+    /// SIGKILLs one random vehicle process and schedules the next kill.
+    fn kill_one(&mut self, procs: &[(u32, u32, String)], elapsed: f64) {
+        let vehicles: Vec<u32> = procs
+            .iter()
+            .filter(|(_, _, c)| c.contains("--vehicle-id"))
+            .map(|(pid, _, _)| *pid)
+            .collect();
+        if !vehicles.is_empty() {
+            let victim = vehicles[(self.rng.next_u64() % vehicles.len() as u64) as usize];
+            // SAFETY: kill(2) on a vehicle process of the run under test.
+            unsafe {
+                libc::kill(victim as i32, libc::SIGKILL);
             }
-            next_kill = elapsed + jittered(&mut rng);
+            self.kills += 1;
         }
-        if let Some(bar) = &bar {
-            bar.set_position((elapsed * 10.0) as u64);
+        self.next_kill = elapsed + self.jittered();
+    }
+
+    /// The findings, with the run's files counted after it ended.
+    fn report(self, shm_files_after: usize) -> SoakReport {
+        let rss_bounded = self
+            .rss
+            .values()
+            .all(|r| r.final_ as f64 <= 1.2 * r.warm as f64 + 5.0 * 1024.0);
+        SoakReport {
+            kills: self.kills,
+            rss_kib: self.rss,
+            shm_files_before: self.shm_files_before,
+            shm_files_after,
+            rss_bounded,
         }
-        std::thread::sleep(Duration::from_millis(200));
     }
-    if let Some(bar) = bar {
-        bar.finish_and_clear();
-    }
-    let status = child.wait()?;
-    let last = reader.join().ok().flatten().unwrap_or_default();
-    let mut summary: Value = serde_json::from_str(&last).unwrap_or(Value::Null);
-    let shm_files_after = files_with(&run_id).len();
-    let rss_bounded = rss
-        .values()
-        .all(|r| r.final_ as f64 <= 1.2 * r.warm as f64 + 5.0 * 1024.0);
-    let report = SoakReport {
-        kills,
-        rss_kib: rss,
-        shm_files_before,
-        shm_files_after,
-        rss_bounded,
-    };
-    let restarts = summary["agent_restarts"].as_u64().unwrap_or(0);
-    let collisions = summary["collisions"].as_array().map_or(0, Vec::len);
-    let ok = status.success() && collisions == 0 && restarts == kills && !summary.is_null();
-    let findings = serde_json::to_value(&report)?;
+}
+
+/// The run summary with the soak's findings added.
+fn merged(mut summary: Value, report: &SoakReport) -> Result<Value, SoakError> {
+    let findings = serde_json::to_value(report)?;
     match (&mut summary, findings) {
         (Value::Object(map), Value::Object(findings)) => map.extend(findings),
         (_, findings) => summary = findings,
     }
-    Ok((summary, if ok { 0 } else { 1 }))
+    Ok(summary)
 }
 
 /// Where the soak writes its log when not told.

@@ -160,7 +160,10 @@ impl RealtimeArgs {
 }
 
 /// The ticks of `--duration` (the config's duration without it).
-fn ticks_of_duration(loaded: &LoadedConfig, duration: Option<f64>) -> Result<u64, CliError> {
+pub(super) fn ticks_of_duration(
+    loaded: &LoadedConfig,
+    duration: Option<f64>,
+) -> Result<u64, CliError> {
     let Some(d) = duration else {
         return Ok(loaded.config.ticks());
     };

@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use super::args::ticks_of_duration;
 use super::CliError;
 use crate::input::InputError;
 use crate::soak::{self, SoakOptions};
@@ -30,18 +31,16 @@ pub struct SoakArgs {
 
 /// Runs `platoon soak`.
 pub fn run(args: &SoakArgs) -> Result<i32, CliError> {
-    platoon_shared::config::load(&args.config)?;
-    for (field, value) in [
-        ("--duration", args.duration),
-        ("--kill-every", args.kill_every),
-    ] {
-        if !(value.is_finite() && value > 0.0) {
-            return Err(InputError::flag(
-                field,
-                format!("{value} is not a positive number of seconds"),
-            )
-            .into());
-        }
+    let loaded = platoon_shared::config::load(&args.config)?;
+    // The soak's duration is its run's: a whole number of ticks, as for `run`.
+    ticks_of_duration(&loaded, Some(args.duration))?;
+    let k = args.kill_every;
+    if !(k.is_finite() && k > 0.0) {
+        return Err(InputError::flag(
+            "--kill-every",
+            format!("{k} is not a positive number of seconds"),
+        )
+        .into());
     }
     let options = SoakOptions {
         config: args.config.clone(),
