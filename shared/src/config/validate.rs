@@ -13,12 +13,14 @@ use super::ScenarioConfig;
 use crate::params::MAX_HORIZON;
 use crate::step::FieldError;
 
-/// The most vehicles a scenario may have (the leader included).
+/// The most vehicles a scenario may have (the leader included); the wire's
+/// `MAX_VEHICLES` is this constant.
 pub const MAX_VEHICLES: usize = 64;
 
-/// The longest GP training window (samples): the fit costs O(W^3) per start, 33 starts
-/// per transmitting tick and vehicle.
-pub const MAX_GP_WINDOW: usize = 64;
+/// The longest GP training window (samples): what a packet carries (the wire's
+/// `MAX_WINDOW` is this constant), so that `check`, `sim` and `run` accept the same
+/// windows.
+pub const MAX_GP_WINDOW: usize = 16;
 
 /// The most control ticks a run may have (10^9: about 3 years at ts = 0.1 s), so that
 /// per-tick bookkeeping can never overflow.

@@ -12,6 +12,8 @@
 //! (a vehicle's command and its outgoing packet), [`telemetry`] (the clock's per-tick
 //! picture for monitors). [`packet`] is the MBC packet both directions carry.
 
+#![deny(missing_docs)]
+
 pub mod agent_to_broker;
 pub mod broker_to_agent;
 pub mod iox;
@@ -26,9 +28,10 @@ pub use packet::{WireError, WirePacket};
 
 /// Version of the message layouts; every message carries it and receivers check it.
 pub const FORMAT_VERSION: u32 = 1;
-/// Most vehicles a run can have on the wire.
-pub const MAX_VEHICLES: usize = 64;
-/// Most horizon steps a message carries.
+/// Most vehicles a run can have on the wire: the config's bound, so every config that
+/// checks can run.
+pub const MAX_VEHICLES: usize = platoon_shared::config::MAX_VEHICLES;
+/// Most horizon steps a message carries: the step problem's (and the config's) bound.
 pub const MAX_HORIZON: usize = platoon_shared::params::MAX_HORIZON;
-/// Most GP window samples a packet carries.
-pub const MAX_WINDOW: usize = 16;
+/// Most GP window samples a packet carries: the config's bound on `gp.window`.
+pub const MAX_WINDOW: usize = platoon_shared::config::MAX_GP_WINDOW;
