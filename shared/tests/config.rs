@@ -184,9 +184,11 @@ fn config_defaults_are_the_spec_numbers() {
 #[test]
 fn config_derived_quantities_round_as_the_spec_says() {
     let with = |text: &str| config::parse(Path::new("d.toml"), text).unwrap();
-    assert_eq!(with("comm_period = 0.05").comm_period_ticks(), 1); // 0.5 rounds up
-    assert_eq!(with("comm_period = 0.25").comm_period_ticks(), 3);
+    assert_eq!(with("comm_period = 0.3").comm_period_ticks(), 3); // 2.9999999999999996
+    assert_eq!(with("comm_period = 0.7").comm_period_ticks(), 7); // 6.999999999999999
     assert_eq!(with("comm_period = 0.1").comm_period_ticks(), 1);
+    assert_eq!(with("ts = 0.03\ncomm_period = 0.09").comm_period_ticks(), 3);
+    assert_eq!(with("duration = 0.3").ticks(), 3);
     assert_eq!(with("duration = 30").ticks(), 300);
     assert_eq!(with("ts = 0.05\nduration = 30.0").ticks(), 600);
     assert_eq!(with("ts = 0.05").comm_period_ticks(), 20);
@@ -296,9 +298,191 @@ fn config_wrong_types_are_named() {
             "leader.profile[0].speed",
         ),
         ("[watchdog]\nhold_ticks = -1", "watchdog.hold_ticks"),
+        (
+            "[runtime]\nmax_restarts = 4294967296",
+            "runtime.max_restarts",
+        ),
+        ("horizon = 7.0", "horizon"),
+        ("vehicles = -1", "vehicles"),
+        ("vehicles = 99999999999999999999", "vehicles"),
+        ("tau = 1979-05-27", "tau"),
+        ("tau = [0.7]", "tau"),
+        ("controller = 3", "controller"),
+        // An array where a table belongs: serde would fill the keys positionally.
+        ("vehicle = [1.0, 2.0]", "vehicle"),
+        ("runtime = []", "runtime"),
+        ("[gp]\nlevels = [[0.0], [1.0]]", "gp.levels"),
+        ("[leader]\nprofile = [[3.0, 4.0]]", "leader.profile[0]"),
     ] {
         let e = assert_names(text, field);
         assert!(matches!(e, ConfigError::Type { .. }), "{e:?}");
+        assert_no_rust_words(&e.to_string());
+        assert!(
+            e.message().starts_with("expected ") || e.message().starts_with("missing"),
+            "{e}"
+        );
+    }
+}
+
+/// The words of `message` outside quotes (`...`, "..."), which hold what the user wrote.
+fn unquoted_words(message: &str) -> Vec<String> {
+    let mut words = Vec::new();
+    let mut word = String::new();
+    let mut quote: Option<char> = None;
+    for c in message.chars() {
+        match quote {
+            Some(q) if c == q => quote = None,
+            Some(_) => {}
+            None if c == '`' || c == '"' => {
+                quote = Some(c);
+                words.push(std::mem::take(&mut word));
+            }
+            None if c.is_alphanumeric() || c == '_' => word.push(c),
+            None => words.push(std::mem::take(&mut word)),
+        }
+    }
+    words.push(word);
+    words.retain(|w| !w.is_empty());
+    words
+}
+
+/// Rust's names of types and shapes, which a config error must not use.
+const RUST_WORDS: [&str; 17] = [
+    "u8", "u16", "u32", "u64", "u128", "usize", "i8", "i16", "i32", "i64", "i128", "isize", "f32",
+    "f64", "sequence", "struct", "enum",
+];
+
+fn assert_no_rust_words(message: &str) {
+    for word in unquoted_words(message) {
+        assert!(
+            !RUST_WORDS.contains(&word.as_str()) && word != "map" && word != "variant",
+            "{word:?} in {message:?}"
+        );
+    }
+}
+
+#[test]
+fn config_type_errors_are_in_the_users_words() {
+    let message = |text: &str| error_of(text).to_string();
+    assert_eq!(
+        message("horizon = 7.0"),
+        format!("{FILE}: horizon: expected an integer from 1 to 32 (steps), found 7.0 (line 1, column 11)")
+    );
+    assert_eq!(
+        message("tau = \"x\""),
+        format!(
+            "{FILE}: tau: expected a number in seconds, found the string \"x\" (line 1, column 7)"
+        )
+    );
+    assert_eq!(
+        message("vehicles = -1"),
+        format!("{FILE}: vehicles: expected an integer from 1 to 64 (vehicles, the leader included), found -1 (line 1, column 12)")
+    );
+    assert_eq!(
+        message("controller = \"pid\""),
+        format!("{FILE}: controller: expected one of \"dhmpc\", \"dhsmpc\", \"dh-dhsmpc\", found the string \"pid\" (line 1, column 14)")
+    );
+    assert_eq!(
+        message("[leader]\nprofile = [{ from = 0.0 }]"),
+        format!("{FILE}: leader.profile[0].speed: missing: expected a number in m/s (line 2, column 12)")
+    );
+    assert_eq!(
+        message("[mpc]\nq_follower = [1.0, 4.0, 1.0, 9.0]"),
+        format!("{FILE}: mpc.q_follower: expected an array of exactly 3 numbers, the diagonal of Q over (Dd, Dv, a), found an array of 4 entries (line 2, column 14)")
+    );
+    // The range error of the same field quotes the same bounds as its type error.
+    assert_eq!(
+        message("horizon = 33"),
+        format!("{FILE}: horizon: must be from 1 to 32 (steps)")
+    );
+    assert_eq!(
+        message("vehicles = 0"),
+        format!("{FILE}: vehicles: must be from 1 to 64 (vehicles, the leader included)")
+    );
+    // Unknown keys are called keys.
+    assert!(message("speed = 3").contains("unknown key `speed`, expected one of `vehicles`"));
+}
+
+#[test]
+fn config_ticks_drive_line_and_durations_are_explained() {
+    let message = |text: &str| error_of(text).to_string();
+    assert_eq!(
+        message("comm_period = 0.15"),
+        format!("{FILE}: comm_period: 0.15 s is not a whole number of ticks (ts = 0.1 s)")
+    );
+    assert_eq!(
+        message("comm_period = 0.05"),
+        format!("{FILE}: comm_period: must be at least one tick (ts = 0.1 s)")
+    );
+    assert_eq!(
+        message("duration = 60.05"),
+        format!("{FILE}: duration: 60.05 s is not a whole number of ticks (ts = 0.1 s)")
+    );
+    assert_eq!(
+        message("[vehicle]\nf = 15"),
+        format!("{FILE}: vehicle.f: must be at most 1 / ts = 10 per second (ts * f > 1 makes the drive line overshoot)")
+    );
+    assert_eq!(
+        message("[runtime]\nrestart_backoff = 1e300"),
+        format!("{FILE}: runtime.restart_backoff: must be at most 3600 s")
+    );
+    // At the bounds: one tick, ts f = 1, an hour, the widest window a packet carries.
+    let ok = |text: &str| {
+        config::parse(Path::new(FILE), text).unwrap_or_else(|e| panic!("{text:?}: {e}"))
+    };
+    ok("comm_period = 0.1\nduration = 0.1");
+    ok("ts = 0.05\n[vehicle]\nf = 20.0");
+    ok("ts = 0.3\ncomm_period = 0.9\nduration = 2.1\n[vehicle]\nf = 3.3333333333333335");
+    ok("[runtime]\nrestart_backoff = 3600\nrestart_window = 3600\nstart_timeout = 3600\nhang_timeout = 3600");
+    ok(&format!("[gp]\nwindow = {}", config::MAX_GP_WINDOW));
+    assert_eq!(config::MAX_GP_WINDOW, 16);
+    assert_eq!(config::MAX_VEHICLES, 64);
+}
+
+/// Every number of `configs/example-full.toml`, replaced in place by a string, a float
+/// (where an integer belongs) and a negative integer: a wrong type names the field in
+/// the config's words, and nothing is reported in Rust's.
+#[test]
+fn config_every_numeric_field_of_the_example_rejects_wrong_types_in_the_users_words() {
+    let text = example_full();
+    let numbers = config::locate::numbers(FILE, &text).unwrap();
+    assert!(numbers.len() > 40, "{}", numbers.len());
+    let fields: BTreeSet<&str> = numbers.iter().map(|n| n.field.as_str()).collect();
+    for field in [
+        "vehicles",
+        "vehicle.f",
+        "mpc.q_leader[2]",
+        "gp.levels.p[1]",
+        "leader.profile[2].from",
+        "runtime.restart_backoff",
+    ] {
+        assert!(fields.contains(field), "{field}");
+    }
+    for n in &numbers {
+        let integer = matches!(config::expected(&n.field), Some(config::Expect::Integer(_)));
+        let edit = |value: &str| format!("{}{value}{}", &text[..n.span.start], &text[n.span.end..]);
+        let mut wrong = vec!["\"x\"".to_string()];
+        if integer {
+            wrong.push("7.5".to_string());
+            wrong.push("-1".to_string());
+        }
+        for value in wrong {
+            let e = assert_names(&edit(&value), &n.field);
+            assert!(matches!(e, ConfigError::Type { .. }), "{}: {e:?}", n.field);
+            assert!(e.message().starts_with("expected "), "{e}");
+            assert_no_rust_words(&e.to_string());
+        }
+        if !integer {
+            // A negative integer is a number: valid, or a range error in plain words.
+            if let Err(e) = config::parse(Path::new(FILE), &edit("-1")) {
+                assert!(
+                    matches!(e, ConfigError::Invalid { .. }),
+                    "{}: {e:?}",
+                    n.field
+                );
+                assert_no_rust_words(&e.to_string());
+            }
+        }
     }
 }
 
@@ -319,7 +503,21 @@ fn config_invalid_values_are_named() {
         ("duration = 0.0", "duration"),
         ("duration = 0.04", "duration"),
         ("duration = 1e300", "duration"),
+        ("duration = 60.05", "duration"),
+        ("ts = 0.2\nduration = 0.3", "duration"),
         ("comm_period = 0.04", "comm_period"),
+        ("comm_period = 0.05", "comm_period"),
+        ("comm_period = 0.15", "comm_period"),
+        ("comm_period = 0.25", "comm_period"),
+        ("comm_period = 7200.0", "comm_period"),
+        ("comm_period = -1.0", "comm_period"),
+        ("ts = 1e300", "ts"),
+        ("ts = 4000", "ts"),
+        ("tau = 1e300", "tau"),
+        ("[vehicle]\nf = 15.0", "vehicle.f"),
+        ("ts = 0.2", "vehicle.f"), // f = 10 and ts = 0.2: ts f = 2
+        ("[gp]\nwindow = 17", "gp.window"),
+        ("[gp]\nwindow = 64", "gp.window"),
         ("initial_speed = 36.0", "initial_speed"),
         ("[vehicle]\nf = 0.0", "vehicle.f"),
         ("[vehicle]\nv_max = inf", "vehicle.v_max"),
@@ -354,10 +552,18 @@ fn config_invalid_values_are_named() {
             "leader.profile[1].speed",
         ),
         ("[leader]\nprofile = [{ from = 0.0, speed = -1.0 }]", "leader.profile[0].speed"),
+        ("[leader]\nprofile = [{ from = -1.0, speed = 1.0 }]", "leader.profile[0].from"),
+        ("[leader]\nprofile = [{ from = 1e300, speed = 1.0 }]", "leader.profile[0].from"),
+        ("[gp]\nlengthscale = [0.1, 1e300]", "gp.lengthscale[1]"),
         ("[watchdog]\nbrake_decel = -5.0", "watchdog.brake_decel"),
         ("[watchdog]\nbrake_decel = 0.5", "watchdog.brake_decel"),
         ("[runtime]\nhang_timeout = 0.0", "runtime.hang_timeout"),
         ("[runtime]\nrestart_backoff = -1.0", "runtime.restart_backoff"),
+        ("[runtime]\nrestart_backoff = 1e300", "runtime.restart_backoff"),
+        ("[runtime]\nrestart_window = 1e300", "runtime.restart_window"),
+        ("[runtime]\nstart_timeout = 0.0", "runtime.start_timeout"),
+        ("[runtime]\nstart_timeout = 3600.5", "runtime.start_timeout"),
+        ("[runtime]\nhang_timeout = 1e20", "runtime.hang_timeout"),
     ] {
         let e = assert_names(text, field);
         assert!(matches!(e, ConfigError::Invalid { .. }), "{text:?}: {e:?}");
@@ -366,8 +572,10 @@ fn config_invalid_values_are_named() {
 
 #[test]
 fn config_validate_after_changes_in_code() {
-    let mut c = ScenarioConfig::default();
-    c.duration = -1.0;
+    let c = ScenarioConfig {
+        duration: -1.0,
+        ..ScenarioConfig::default()
+    };
     let e = c.validate().unwrap_err();
     assert_eq!(e.field, "duration");
     let e = ConfigError::invalid(Path::new("configs/x.toml"), e);
@@ -416,6 +624,9 @@ fn check_total(text: &str) {
         let line = e.to_string();
         assert!(line.starts_with(&format!("{FILE}: ")), "{line:?}");
         assert!(!line.contains('\n'), "{line:?}");
+        if !matches!(e, ConfigError::Syntax { .. }) {
+            assert_no_rust_words(&e.message());
+        }
     }
 }
 

@@ -22,7 +22,7 @@ impl Default for LeaderConfig {
     /// 25 m/s from 30 s.
     fn default() -> Self {
         LeaderConfig {
-            profile: crate::predictor::SpeedProfile::default().segments,
+            profile: SpeedProfile::default().segments,
         }
     }
 }

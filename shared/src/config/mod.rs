@@ -26,11 +26,17 @@
 //!
 //! Layout: [`scenario`] (the top level and the derived quantities: step parameters,
 //! P, ticks, GP fit options), one file per section ([`vehicle`], [`mpc`], [`gp`],
-//! [`leader`], [`watchdog`], [`runtime`]), [`validate`] (the range checks), [`fixed_array`] (arrays of exactly N numbers), [`error`]
-//! and [`locate`] (turning `toml` errors into named fields). `docs/config.md` lists
-//! every field with its unit, default and range.
+//! [`leader`], [`watchdog`], [`runtime`]), [`fields`] (what every field holds, in the
+//! user's words, and the integer ranges), [`validate`] (the range checks),
+//! [`fixed_array`] (arrays of exactly N numbers), [`error`] and [`locate`] (turning
+//! `toml` errors into named fields in the config's words). `docs/config.md` lists every
+//! field with its unit, default and range.
+//! - **Type errors speak the config's language**, not Rust's: `horizon = 7.0` is
+//!   "horizon: expected an integer from 1 to 32 (steps), found 7.0", never "expected
+//!   usize".
 
 pub mod error;
+pub mod fields;
 pub mod fixed_array;
 pub mod gp;
 pub mod leader;
@@ -47,12 +53,13 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 pub use error::{ConfigError, Location};
+pub use fields::{expected, Expect};
 pub use gp::GpConfig;
 pub use leader::LeaderConfig;
 pub use mpc::MpcConfig;
 pub use runtime::RuntimeConfig;
 pub use scenario::ScenarioConfig;
-pub use validate::{MAX_GP_WINDOW, MAX_TICKS, MAX_VEHICLES};
+pub use validate::{MAX_GP_WINDOW, MAX_SECONDS, MAX_TICKS, MAX_VEHICLES};
 pub use vehicle::VehicleConfig;
 pub use watchdog::WatchdogConfig;
 
@@ -87,12 +94,15 @@ pub fn load(path: &Path) -> Result<LoadedConfig, ConfigError> {
 /// Parses and validates `text`, the contents of the file `path` (used in errors only).
 ///
 /// Never panics, whatever the text. Errors: [`ConfigError::Syntax`] (not TOML),
-/// [`ConfigError::Type`] (a value of the wrong type or shape, an unknown controller, an
-/// entry missing a required key), [`ConfigError::UnknownField`] and
+/// [`ConfigError::Type`] (a value of the wrong type or shape, an array where a table
+/// belongs, an unknown controller, an entry missing a required key), [`ConfigError::UnknownField`] and
 /// [`ConfigError::Invalid`] (a value out of range, from [`ScenarioConfig::validate`]).
 pub fn parse(path: &Path, text: &str) -> Result<ScenarioConfig, ConfigError> {
     let file = path.display().to_string();
     let tree = toml::de::DeTable::parse(text).map_err(|e| locate::syntax_error(&file, text, &e))?;
+    if let Some(e) = locate::shape_error(&file, text, tree.get_ref()) {
+        return Err(e);
+    }
     let config = ScenarioConfig::deserialize(toml::de::Deserializer::from(tree.clone()))
         .map_err(|e| locate::deserialize_error(&file, text, tree.get_ref(), &e))?;
     config

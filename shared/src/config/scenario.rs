@@ -32,13 +32,14 @@ pub struct ScenarioConfig {
     pub horizon: usize,
     /// Sampling time ts (s): one control tick.
     pub ts: f64,
-    /// Length of the run (s); ticks = round(duration / ts).
+    /// Length of the run (s), a whole number of ticks: ticks = round(duration / ts).
     pub duration: f64,
     /// Seed of the loss draws (formulation section 5).
     pub seed: u64,
     /// Probability that a scheduled delivery is dropped, i.i.d. per (tick, receiver).
     pub loss: f64,
-    /// Communication period t_c (s); packets every P = round(comm_period / ts) ticks.
+    /// Communication period t_c (s), a whole number of ticks: packets every
+    /// P = round(comm_period / ts) ticks.
     pub comm_period: f64,
     /// Speed of every vehicle at tick 0 (m/s), each at its desired gap.
     pub initial_speed: f64,
@@ -99,13 +100,15 @@ impl ScenarioConfig {
     }
 
     /// The communication period in ticks, P = round(comm_period / ts); at least 1 (a
-    /// validated config has comm_period >= ts / 2).
+    /// validated config's comm_period is a whole number >= 1 of ticks, so the rounding
+    /// only removes floating-point error).
     pub fn comm_period_ticks(&self) -> u64 {
         // `as` saturates and maps NaN to 0, so no input panics here.
         ((self.comm_period / self.ts).round() as u64).max(1)
     }
 
-    /// Control ticks of a complete run, round(duration / ts).
+    /// Control ticks of a complete run, round(duration / ts) (a validated config's
+    /// duration is a whole number of ticks).
     pub fn ticks(&self) -> u64 {
         self.ticks_for(None)
     }

@@ -2,29 +2,65 @@
 //!
 //! Deserialisation checks types; this checks meaning. Every float must be finite (TOML
 //! allows `nan` and `inf`), every bound pair ordered, every probability a probability,
-//! and the derived quantities usable (P >= 1, at least one tick). The checks run top
-//! level first, then section by section in file order, so the first error reported is
-//! the first a reader meets. Finally the derived [`StepParams`](crate::params::StepParams)
-//! of the leader and the followers go through their own
-//! [`validate`](crate::params::StepParams::validate), as a safety net whose field names
-//! are mapped back to config paths.
+//! every time in seconds within a finite range (code converts them with
+//! `Duration::from_secs_f64`, which panics on 1e300), `duration` and `comm_period` whole
+//! numbers of ticks, and the derived quantities usable (P >= 1, at least one tick, a drive
+//! line that does not overshoot). The integer ranges are those of the field table
+//! ([`fields`](super::fields)), so type and range errors quote the same bounds. The checks
+//! run top level first, then section by section in file order, so the first error
+//! reported is the first a reader meets. Finally the derived
+//! [`StepParams`](crate::params::StepParams) of the leader and the followers go through
+//! their own [`validate`](crate::params::StepParams::validate), as a safety net whose
+//! field names are mapped back to config paths.
+//!
+//! The bounds on `vehicles`, `horizon` and `gp.window` are what a multi-process run's
+//! messages carry (`platoon_wire` defines its capacities as these constants), so
+//! `platoon check`, `platoon sim` and `platoon run` accept exactly the same configs.
 
+use super::fields::{GP_MAX_ITERATIONS, GP_WINDOW, HORIZON, MAX_RESTARTS, NODE_BUDGET, VEHICLES};
 use super::ScenarioConfig;
-use crate::params::MAX_HORIZON;
 use crate::step::FieldError;
 
 /// The most vehicles a scenario may have (the leader included); the wire's
 /// `MAX_VEHICLES` is this constant.
 pub const MAX_VEHICLES: usize = 64;
 
-/// The longest GP training window (samples): what a packet carries (the wire's
-/// `MAX_WINDOW` is this constant), so that `check`, `sim` and `run` accept the same
-/// windows.
+/// The longest GP training window (samples); the wire's `MAX_WINDOW` is this constant:
+/// a packet carries the whole window.
 pub const MAX_GP_WINDOW: usize = 16;
 
 /// The most control ticks a run may have (10^9: about 3 years at ts = 0.1 s), so that
 /// per-tick bookkeeping can never overflow.
 pub const MAX_TICKS: u64 = 1_000_000_000;
+
+/// The longest time any seconds field other than `duration` may hold (one hour): `ts`,
+/// `tau`, `comm_period` and the `[runtime]` timeouts. Finite, so that converting one to a
+/// `Duration` can never panic.
+pub const MAX_SECONDS: f64 = 3600.0;
+
+/// Relative tolerance of "a whole number of ticks": x is one when
+/// |x / ts - round(x / ts)| <= this * max(1, x / ts).
+pub const WHOLE_TICKS_TOLERANCE: f64 = 1e-9;
+
+/// `round(seconds / ts)` when `seconds` is a whole number of ticks of `ts` (within
+/// [`WHOLE_TICKS_TOLERANCE`]), `None` otherwise (also for non-finite quotients).
+pub fn whole_ticks(seconds: f64, ts: f64) -> Option<f64> {
+    let ticks = seconds / ts;
+    let rounded = ticks.round();
+    let ok = ticks.is_finite()
+        && (ticks - rounded).abs() <= WHOLE_TICKS_TOLERANCE * ticks.abs().max(1.0);
+    ok.then_some(rounded)
+}
+
+/// A number for a message: plain decimal when short, scientific when huge or tiny (so
+/// that `1e300` is not printed with 300 digits).
+pub fn show(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-4..1e9).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
 
 /// `Err` naming `field` unless `ok`.
 fn require(ok: bool, field: &str, message: impl Into<String>) -> Result<(), FieldError> {
@@ -52,6 +88,22 @@ fn positive_bounds(field: &str, [lo, hi]: [f64; 2]) -> Result<(), FieldError> {
     )
 }
 
+/// `Err` naming `field` unless `x` is a finite time in seconds, at most [`MAX_SECONDS`]
+/// and above `min` (or at `min` when `min_ok`).
+fn seconds(field: &str, x: f64, min: f64, min_ok: bool) -> Result<(), FieldError> {
+    let (above, sign) = if min_ok {
+        (x >= min, ">=")
+    } else {
+        (x > min, ">")
+    };
+    number(field, x, above, &format!("must be {sign} {}", show(min)))?;
+    require(
+        x <= MAX_SECONDS,
+        field,
+        format!("must be at most {} s", show(MAX_SECONDS)),
+    )
+}
+
 impl ScenarioConfig {
     /// Checks every field; the error names the field by its dotted path (`tau`,
     /// `vehicle.f`, `leader.profile[1].speed`, `gp.levels.p`). The ranges are those of
@@ -76,34 +128,19 @@ impl ScenarioConfig {
     }
 
     fn validate_top_level(&self) -> Result<(), FieldError> {
-        require(
-            (1..=MAX_VEHICLES).contains(&self.vehicles),
-            "vehicles",
-            format!("must be between 1 and {MAX_VEHICLES} (the leader included)"),
-        )?;
-        number("tau", self.tau, self.tau >= 0.0, "must be >= 0")?;
-        require(
-            (1..=MAX_HORIZON).contains(&self.horizon),
-            "horizon",
-            format!("must be between 1 and {MAX_HORIZON}"),
-        )?;
-        number("ts", self.ts, self.ts > 0.0, "must be > 0")?;
-        number(
-            "duration",
-            self.duration,
-            self.duration > 0.0,
-            "must be > 0",
-        )?;
-        let ticks = (self.duration / self.ts).round();
-        require(
-            ticks >= 1.0,
-            "duration",
-            "must be at least ts / 2 (round(duration / ts) >= 1 tick)",
-        )?;
+        VEHICLES.check("vehicles", self.vehicles as u64)?;
+        seconds("tau", self.tau, 0.0, true)?;
+        HORIZON.check("horizon", self.horizon as u64)?;
+        seconds("ts", self.ts, 0.0, false)?;
+        let ticks = self.whole_ticks("duration", self.duration)?;
         require(
             ticks <= MAX_TICKS as f64,
             "duration",
-            format!("must give at most {MAX_TICKS} ticks of ts"),
+            format!(
+                "must be at most {MAX_TICKS} ticks ({} s at ts = {} s)",
+                show(MAX_TICKS as f64 * self.ts),
+                show(self.ts)
+            ),
         )?;
         number(
             "loss",
@@ -111,18 +148,32 @@ impl ScenarioConfig {
             (0.0..1.0).contains(&self.loss),
             "must be in [0, 1)",
         )?;
-        number(
-            "comm_period",
-            self.comm_period,
-            (self.comm_period / self.ts).round() >= 1.0,
-            "must be >= ts / 2 (P = round(comm_period / ts) must be >= 1)",
-        )?;
+        self.whole_ticks("comm_period", self.comm_period)?;
+        seconds("comm_period", self.comm_period, 0.0, false)?;
         number(
             "initial_speed",
             self.initial_speed,
             self.initial_speed >= 0.0 && self.initial_speed <= self.vehicle.v_max,
             "must be in [0, vehicle.v_max]",
         )
+    }
+
+    /// Checks that `x` (the value of `field`, in seconds) is positive, at least one tick
+    /// and a whole number of ticks; returns the ticks. `ts` must be valid.
+    fn whole_ticks(&self, field: &str, x: f64) -> Result<f64, FieldError> {
+        let ts = show(self.ts);
+        number(field, x, x > 0.0, "must be > 0")?;
+        require(
+            x / self.ts >= 1.0 - WHOLE_TICKS_TOLERANCE,
+            field,
+            format!("must be at least one tick (ts = {ts} s)"),
+        )?;
+        whole_ticks(x, self.ts).ok_or_else(|| {
+            FieldError::new(
+                field,
+                format!("{} s is not a whole number of ticks (ts = {ts} s)", show(x)),
+            )
+        })
     }
 
     fn validate_vehicle(&self) -> Result<(), FieldError> {
@@ -135,6 +186,16 @@ impl ScenarioConfig {
             "must be >= 0",
         )?;
         number("vehicle.f", v.f, v.f > 0.0, "must be > 0")?;
+        // a+ = (1 - ts f) a + ts f u is a convex combination of a and u only when
+        // ts f <= 1; beyond it a+ overshoots u (f = 15, a = 3, u = -4: a+ = -7.5).
+        require(
+            self.ts * v.f <= 1.0 + WHOLE_TICKS_TOLERANCE,
+            "vehicle.f",
+            format!(
+                "must be at most 1 / ts = {} per second (ts * f > 1 makes the drive line overshoot)",
+                show(1.0 / self.ts)
+            ),
+        )?;
         // The vehicles start with a = 0 and u_prev = 0 (formulation section 6), so 0 must
         // lie within both pairs of bounds.
         number(
@@ -206,17 +267,14 @@ impl ScenarioConfig {
             m.eps > 0.0 && m.eps < 1.0,
             "must be in (0, 1)",
         )?;
-        require(m.node_budget >= 1, "mpc.node_budget", "must be >= 1")
+        NODE_BUDGET.check("mpc.node_budget", m.node_budget)
     }
 
     fn validate_gp(&self) -> Result<(), FieldError> {
         let g = &self.gp;
-        require(
-            (1..=MAX_GP_WINDOW).contains(&g.window),
-            "gp.window",
-            format!("must be between 1 and {MAX_GP_WINDOW} samples"),
-        )?;
+        GP_WINDOW.check("gp.window", g.window as u64)?;
         positive_bounds("gp.lengthscale", g.lengthscale)?;
+        seconds("gp.lengthscale[1]", g.lengthscale[1], 0.0, false)?;
         positive_bounds("gp.signal_var", g.signal_var)?;
         positive_bounds("gp.noise_var", g.noise_var)?;
         number(
@@ -225,7 +283,7 @@ impl ScenarioConfig {
             g.gradient_tolerance >= 0.0,
             "must be >= 0",
         )?;
-        require(g.max_iterations >= 1, "gp.max_iterations", "must be >= 1")?;
+        GP_MAX_ITERATIONS.check("gp.max_iterations", g.max_iterations as u64)?;
         g.levels.validate("gp.levels.")
     }
 
@@ -236,10 +294,22 @@ impl ScenarioConfig {
             "leader.profile",
             "needs at least one { from, speed } entry",
         )?;
-        let mut previous = f64::NEG_INFINITY;
+        // No run is longer than MAX_TICKS ticks: a later `from` is a mistake.
+        let longest = MAX_TICKS as f64 * self.ts;
+        let mut previous = 0.0;
         for (i, s) in profile.iter().enumerate() {
+            let field = format!("leader.profile[{i}].from");
             number(
-                &format!("leader.profile[{i}].from"),
+                &field,
+                s.from,
+                s.from >= 0.0 && s.from <= longest,
+                &format!(
+                    "must be in [0, {} s] (a time of the longest run, {MAX_TICKS} ticks)",
+                    show(longest)
+                ),
+            )?;
+            number(
+                &field,
                 s.from,
                 s.from >= previous,
                 "must not be before the previous entry's from",
@@ -267,15 +337,11 @@ impl ScenarioConfig {
 
     fn validate_runtime(&self) -> Result<(), FieldError> {
         let r = &self.runtime;
-        for (name, x) in [
-            ("runtime.hang_timeout", r.hang_timeout),
-            ("runtime.start_timeout", r.start_timeout),
-            ("runtime.restart_backoff", r.restart_backoff),
-            ("runtime.restart_window", r.restart_window),
-        ] {
-            number(name, x, x > 0.0, "must be > 0")?;
-        }
-        Ok(())
+        seconds("runtime.hang_timeout", r.hang_timeout, 0.0, false)?;
+        seconds("runtime.start_timeout", r.start_timeout, 0.0, false)?;
+        MAX_RESTARTS.check("runtime.max_restarts", u64::from(r.max_restarts))?;
+        seconds("runtime.restart_window", r.restart_window, 0.0, false)?;
+        seconds("runtime.restart_backoff", r.restart_backoff, 0.0, false)
     }
 }
 
@@ -293,4 +359,28 @@ fn step_field(field: &str, q_name: &str) -> String {
         _ => "",
     };
     format!("{section}{field}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn config_whole_ticks_allow_rounding_error_only() {
+        assert_eq!(whole_ticks(0.3, 0.1), Some(3.0)); // 2.9999999999999996
+        assert_eq!(whole_ticks(60.0, 0.1), Some(600.0));
+        assert_eq!(whole_ticks(0.15, 0.1), None);
+        assert_eq!(whole_ticks(0.05, 0.1), None);
+        assert_eq!(whole_ticks(1e300, 1e-300), None); // not finite
+        assert_eq!(whole_ticks(f64::NAN, 0.1), None);
+    }
+
+    #[test]
+    fn config_show_keeps_messages_short() {
+        assert_eq!(show(0.1), "0.1");
+        assert_eq!(show(10.0), "10");
+        assert_eq!(show(1e300), "1e300");
+        assert_eq!(show(1e-7), "1e-7");
+        assert_eq!(show(0.0), "0");
+    }
 }

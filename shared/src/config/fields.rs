@@ -1,0 +1,417 @@
+//! What every field of a scenario config holds, in the user's words.
+//!
+//! One table ([`FIELDS`]) says, for every dotted path of the config (array indices
+//! written `[]`), what a value there must be: "an integer from 1 to 32 (steps)", "a
+//! number in seconds", "one of "dhmpc", ...". Type errors are reported with it
+//! ([`locate`](super::locate) turns serde's "expected usize" into "expected an integer
+//! from 1 to 32"), and the integer fields' ranges in it are the ones
+//! [`validate`](super::validate) checks, so a bound is written once: the type error of
+//! `horizon = -1` and the range error of `horizon = 33` quote the same numbers.
+
+use std::fmt;
+
+use super::validate::{MAX_GP_WINDOW, MAX_VEHICLES};
+use crate::params::MAX_HORIZON;
+use crate::step::FieldError;
+
+/// The largest integer a TOML file can hold (2^63 - 1): the upper end of integer fields
+/// that have no bound of their own.
+pub const TOML_MAX_INTEGER: u64 = i64::MAX as u64;
+
+/// The config spellings of the controllers, in the order the docs list them
+/// ([`ControllerKind::name`](crate::predictor::ControllerKind::name) of each).
+pub const CONTROLLER_NAMES: [&str; 3] = ["dhmpc", "dhsmpc", "dh-dhsmpc"];
+
+/// The range of an integer field, and what it counts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct IntRange {
+    /// Smallest valid value.
+    pub min: u64,
+    /// Largest valid value ([`TOML_MAX_INTEGER`] when only the file format bounds it).
+    pub max: u64,
+    /// What the integer counts (`"steps"`), shown in parentheses; may be empty.
+    pub what: &'static str,
+}
+
+impl IntRange {
+    /// `from MIN to MAX (WHAT)`, or `>= MIN (WHAT)` when only TOML bounds it above.
+    pub fn describe(&self) -> String {
+        let range = if self.max >= TOML_MAX_INTEGER {
+            format!(">= {}", self.min)
+        } else {
+            format!("from {} to {}", self.min, self.max)
+        };
+        if self.what.is_empty() {
+            range
+        } else {
+            format!("{range} ({})", self.what)
+        }
+    }
+
+    /// `Err` naming `field` unless `value` is in the range ("must be from 1 to 32
+    /// (steps)").
+    pub fn check(&self, field: &str, value: u64) -> Result<(), FieldError> {
+        if (self.min..=self.max).contains(&value) {
+            Ok(())
+        } else {
+            Err(FieldError::new(
+                field,
+                format!("must be {}", self.describe()),
+            ))
+        }
+    }
+}
+
+/// What a value of a config field must be.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Expect {
+    /// An integer in a range.
+    Integer(IntRange),
+    /// A number; `unit` completes "a number" (`"in seconds"`, `"per second"`, empty).
+    Number {
+        /// The unit phrase, e.g. `"in m/s"`; empty for dimensionless numbers.
+        unit: &'static str,
+    },
+    /// An array of exactly `len` numbers.
+    Numbers {
+        /// The number of entries.
+        len: usize,
+        /// The unit phrase of every entry, e.g. `"in seconds"`; may be empty.
+        unit: &'static str,
+        /// What the entries are, e.g. `"[lower, upper]"`.
+        what: &'static str,
+    },
+    /// An array of numbers, as many as another field says.
+    List {
+        /// What the entries are.
+        what: &'static str,
+    },
+    /// One of a fixed set of names (strings).
+    OneOf(&'static [&'static str]),
+    /// A table; the text shows how it is written.
+    Table(&'static str),
+    /// An array of tables; the text shows how an entry is written.
+    Tables(&'static str),
+}
+
+impl fmt::Display for Expect {
+    /// The expectation as the continuation of "expected ": `an integer from 1 to 32
+    /// (steps)`, `a number in seconds`, `one of "dhmpc", "dhsmpc", "dh-dhsmpc"`.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Expect::Integer(range) => write!(f, "an integer {}", range.describe()),
+            Expect::Number { unit: "" } => write!(f, "a number"),
+            Expect::Number { unit } => write!(f, "a number {unit}"),
+            Expect::Numbers { len, unit, what } => {
+                write!(f, "an array of exactly {len} numbers")?;
+                if !unit.is_empty() {
+                    write!(f, " {unit}")?;
+                }
+                if !what.is_empty() {
+                    write!(f, ", {what}")?;
+                }
+                Ok(())
+            }
+            Expect::List { what } => write!(f, "an array of numbers ({what})"),
+            Expect::OneOf(names) => {
+                let quoted: Vec<String> = names.iter().map(|n| format!("{n:?}")).collect();
+                write!(f, "one of {}", quoted.join(", "))
+            }
+            Expect::Table(how) => write!(f, "a table ({how})"),
+            Expect::Tables(how) => write!(f, "an array of tables ({how} each)"),
+        }
+    }
+}
+
+/// `vehicles`: the leader included; at most what the wire carries.
+pub const VEHICLES: IntRange = IntRange {
+    min: 1,
+    max: MAX_VEHICLES as u64,
+    what: "vehicles, the leader included",
+};
+/// `horizon`: steps N, at most what the step problem and the wire carry.
+pub const HORIZON: IntRange = IntRange {
+    min: 1,
+    max: MAX_HORIZON as u64,
+    what: "steps",
+};
+/// `seed`: any integer a TOML file can hold that is not negative.
+pub const SEED: IntRange = IntRange {
+    min: 0,
+    max: TOML_MAX_INTEGER,
+    what: "",
+};
+/// `mpc.node_budget`.
+pub const NODE_BUDGET: IntRange = IntRange {
+    min: 1,
+    max: TOML_MAX_INTEGER,
+    what: "branch-and-bound nodes",
+};
+/// `gp.window`: samples, at most what a packet carries.
+pub const GP_WINDOW: IntRange = IntRange {
+    min: 1,
+    max: MAX_GP_WINDOW as u64,
+    what: "samples",
+};
+/// `gp.max_iterations`.
+pub const GP_MAX_ITERATIONS: IntRange = IntRange {
+    min: 1,
+    max: TOML_MAX_INTEGER,
+    what: "steps per start",
+};
+/// `watchdog.hold_ticks`.
+pub const HOLD_TICKS: IntRange = IntRange {
+    min: 0,
+    max: TOML_MAX_INTEGER,
+    what: "ticks",
+};
+/// `runtime.max_restarts` (a `u32` in the launcher).
+pub const MAX_RESTARTS: IntRange = IntRange {
+    min: 0,
+    max: u32::MAX as u64,
+    what: "restarts",
+};
+
+const SECONDS: Expect = Expect::Number { unit: "in seconds" };
+const METRES: Expect = Expect::Number { unit: "in metres" };
+const SPEED: Expect = Expect::Number { unit: "in m/s" };
+const ACCELERATION: Expect = Expect::Number { unit: "in m/s^2" };
+const JERK: Expect = Expect::Number { unit: "in m/s^3" };
+const PLAIN: Expect = Expect::Number { unit: "" };
+const WEIGHTS: Expect = Expect::Numbers {
+    len: 3,
+    unit: "",
+    what: "the diagonal of Q over (Dd, Dv, a)",
+};
+const PROFILE_ENTRY: &str = "{ from = seconds, speed = m/s }";
+
+/// Every field of a scenario config: its dotted path (array entries as `[]`) and what it
+/// holds, in file order (`docs/config.md` has the same rows).
+pub const FIELDS: &[(&str, Expect)] = &[
+    ("vehicles", Expect::Integer(VEHICLES)),
+    ("controller", Expect::OneOf(&CONTROLLER_NAMES)),
+    ("tau", SECONDS),
+    ("horizon", Expect::Integer(HORIZON)),
+    ("ts", SECONDS),
+    ("duration", SECONDS),
+    ("seed", Expect::Integer(SEED)),
+    (
+        "loss",
+        Expect::Number {
+            unit: "(a probability)",
+        },
+    ),
+    ("comm_period", SECONDS),
+    ("initial_speed", SPEED),
+    ("vehicle", Expect::Table("[vehicle]")),
+    ("vehicle.length", METRES),
+    ("vehicle.d_standstill", METRES),
+    ("vehicle.f", Expect::Number { unit: "per second" }),
+    ("vehicle.a_min", ACCELERATION),
+    ("vehicle.a_max", ACCELERATION),
+    ("vehicle.u_min", ACCELERATION),
+    ("vehicle.u_max", ACCELERATION),
+    ("vehicle.jerk_min", JERK),
+    ("vehicle.jerk_max", JERK),
+    ("vehicle.v_max", SPEED),
+    ("mpc", Expect::Table("[mpc]")),
+    ("mpc.d_min", METRES),
+    ("mpc.v_low", SPEED),
+    ("mpc.q_follower", WEIGHTS),
+    ("mpc.q_follower[]", PLAIN),
+    ("mpc.q_leader", WEIGHTS),
+    ("mpc.q_leader[]", PLAIN),
+    ("mpc.q_prob", PLAIN),
+    (
+        "mpc.p_hat_per_step",
+        Expect::Number {
+            unit: "(a probability)",
+        },
+    ),
+    ("mpc.eps", PLAIN),
+    ("mpc.node_budget", Expect::Integer(NODE_BUDGET)),
+    ("gp", Expect::Table("[gp]")),
+    ("gp.window", Expect::Integer(GP_WINDOW)),
+    (
+        "gp.lengthscale",
+        Expect::Numbers {
+            len: 2,
+            unit: "in seconds",
+            what: "[lower, upper]",
+        },
+    ),
+    ("gp.lengthscale[]", SECONDS),
+    (
+        "gp.signal_var",
+        Expect::Numbers {
+            len: 2,
+            unit: "in (m/s)^2",
+            what: "[lower, upper]",
+        },
+    ),
+    ("gp.signal_var[]", Expect::Number { unit: "in (m/s)^2" }),
+    (
+        "gp.noise_var",
+        Expect::Numbers {
+            len: 2,
+            unit: "in (m/s)^2",
+            what: "[lower, upper]",
+        },
+    ),
+    ("gp.noise_var[]", Expect::Number { unit: "in (m/s)^2" }),
+    ("gp.gradient_tolerance", PLAIN),
+    ("gp.max_iterations", Expect::Integer(GP_MAX_ITERATIONS)),
+    ("gp.levels", Expect::Table("{ z = [...], p = [...] }")),
+    (
+        "gp.levels.z",
+        Expect::List {
+            what: "levels in GP standard deviations",
+        },
+    ),
+    ("gp.levels.z[]", PLAIN),
+    (
+        "gp.levels.p",
+        Expect::List {
+            what: "one probability per level",
+        },
+    ),
+    (
+        "gp.levels.p[]",
+        Expect::Number {
+            unit: "(a probability)",
+        },
+    ),
+    ("leader", Expect::Table("[leader]")),
+    ("leader.profile", Expect::Tables(PROFILE_ENTRY)),
+    ("leader.profile[]", Expect::Table(PROFILE_ENTRY)),
+    ("leader.profile[].from", SECONDS),
+    ("leader.profile[].speed", SPEED),
+    ("watchdog", Expect::Table("[watchdog]")),
+    ("watchdog.hold_ticks", Expect::Integer(HOLD_TICKS)),
+    ("watchdog.brake_decel", ACCELERATION),
+    ("runtime", Expect::Table("[runtime]")),
+    ("runtime.hang_timeout", SECONDS),
+    ("runtime.start_timeout", SECONDS),
+    ("runtime.max_restarts", Expect::Integer(MAX_RESTARTS)),
+    ("runtime.restart_window", SECONDS),
+    ("runtime.restart_backoff", SECONDS),
+];
+
+/// `path` with every array index written `[]` (`leader.profile[1].speed` ->
+/// `leader.profile[].speed`), the form [`FIELDS`] uses.
+pub fn generic_path(path: &str) -> String {
+    let mut out = String::with_capacity(path.len());
+    let mut in_index = false;
+    for c in path.chars() {
+        match c {
+            '[' => {
+                in_index = true;
+                out.push(c);
+            }
+            ']' => {
+                in_index = false;
+                out.push(c);
+            }
+            _ if in_index && c.is_ascii_digit() => {}
+            _ => out.push(c),
+        }
+    }
+    out
+}
+
+/// What the field at dotted `path` holds (`leader.profile[1].speed`: a number in m/s),
+/// or `None` for a path the config does not have.
+pub fn expected(path: &str) -> Option<Expect> {
+    let path = generic_path(path);
+    FIELDS
+        .iter()
+        .find(|(name, _)| *name == path)
+        .map(|(_, expect)| *expect)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::predictor::ControllerKind;
+
+    #[test]
+    fn config_fields_generic_paths_and_lookup() {
+        assert_eq!(
+            generic_path("leader.profile[12].speed"),
+            "leader.profile[].speed"
+        );
+        assert_eq!(generic_path("mpc.q_leader[0]"), "mpc.q_leader[]");
+        assert_eq!(generic_path("tau"), "tau");
+        assert_eq!(expected("horizon"), Some(Expect::Integer(HORIZON)));
+        assert_eq!(expected("leader.profile[3].from"), Some(SECONDS));
+        assert_eq!(expected("plant"), None);
+    }
+
+    #[test]
+    fn config_fields_describe_in_the_users_words() {
+        assert_eq!(
+            Expect::Integer(HORIZON).to_string(),
+            "an integer from 1 to 32 (steps)"
+        );
+        assert_eq!(
+            Expect::Integer(VEHICLES).to_string(),
+            "an integer from 1 to 64 (vehicles, the leader included)"
+        );
+        assert_eq!(Expect::Integer(SEED).to_string(), "an integer >= 0");
+        assert_eq!(SECONDS.to_string(), "a number in seconds");
+        assert_eq!(PLAIN.to_string(), "a number");
+        assert_eq!(
+            Expect::OneOf(&CONTROLLER_NAMES).to_string(),
+            r#"one of "dhmpc", "dhsmpc", "dh-dhsmpc""#
+        );
+        assert_eq!(
+            HORIZON.check("horizon", 33).unwrap_err().message,
+            "must be from 1 to 32 (steps)"
+        );
+        assert_eq!(HORIZON.check("horizon", 32), Ok(()));
+    }
+
+    #[test]
+    fn config_fields_controller_names_are_the_enums() {
+        let kinds = [
+            ControllerKind::Dhmpc,
+            ControllerKind::Dhsmpc,
+            ControllerKind::DhDhsmpc,
+        ];
+        assert_eq!(kinds.map(ControllerKind::name), CONTROLLER_NAMES);
+    }
+
+    #[test]
+    fn config_fields_cover_every_key_of_the_default() {
+        fn walk(value: &toml::Value, path: &str, out: &mut Vec<String>) {
+            out.push(path.to_string());
+            match value {
+                toml::Value::Table(t) => {
+                    for (k, v) in t {
+                        let p = if path.is_empty() {
+                            k.clone()
+                        } else {
+                            format!("{path}.{k}")
+                        };
+                        walk(v, &p, out);
+                    }
+                }
+                toml::Value::Array(items) => {
+                    for item in items {
+                        walk(item, &format!("{path}[]"), out);
+                    }
+                }
+                _ => {}
+            }
+        }
+        let default = toml::Value::try_from(super::super::ScenarioConfig::default()).unwrap();
+        let mut paths = Vec::new();
+        walk(&default, "", &mut paths);
+        let mut paths: Vec<String> = paths.into_iter().filter(|p| !p.is_empty()).collect();
+        paths.sort();
+        paths.dedup();
+        let mut table: Vec<String> = FIELDS.iter().map(|(p, _)| p.to_string()).collect();
+        table.sort();
+        assert_eq!(paths, table, "FIELDS lists exactly the config's keys");
+    }
+}
