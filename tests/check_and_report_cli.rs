@@ -52,6 +52,21 @@ fn bad_configs_exit_2_with_one_line_naming_file_and_field() {
             "[gp.levels]\nz = [-1.0, 1.0]\np = [0.3, 0.3]\n",
             "gp.levels.p",
         ),
+        ("horizon-float", "horizon = 7.0\n", "horizon"),
+        ("vehicles-negative", "vehicles = -1\n", "vehicles"),
+        ("window-beyond-the-wire", "[gp]\nwindow = 20\n", "gp.window"),
+        (
+            "comm-period-fraction",
+            "comm_period = 0.15\n",
+            "comm_period",
+        ),
+        ("duration-fraction", "duration = 60.05\n", "duration"),
+        ("drive-line", "[vehicle]\nf = 15.0\n", "vehicle.f"),
+        (
+            "backoff-huge",
+            "[runtime]\nrestart_backoff = 1e300\n",
+            "runtime.restart_backoff",
+        ),
     ];
     for (name, text, field) in cases {
         let path = dir.path().join(format!("{name}.toml"));
@@ -62,6 +77,14 @@ fn bad_configs_exit_2_with_one_line_naming_file_and_field() {
         assert!(stderr.contains(&format!("{name}.toml")), "{name}: {stderr}");
         assert!(stderr.contains(field), "{name}: {field} in {stderr}");
         assert!(!stderr.contains("panicked"), "{name}");
+        // In the config's words: no Rust type names (`expected usize`).
+        let rust = ["usize", "u32", "u64", "i64", "f64"];
+        assert!(
+            !stderr
+                .split(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+                .any(|w| rust.contains(&w)),
+            "{name}: {stderr}"
+        );
     }
 }
 
