@@ -198,10 +198,47 @@ impl Condensed {
 /// Condenses `problem`, or `None` if its equality rows do not define the states
 /// one by one (never the case for problems built by [`crate::step::mld::build`]).
 pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
+    let state_step = state_steps(problem);
+    // Equality rows over independent variables only (the one-hot rows of the scenario
+    // binaries) are solved for their last variable, which is substituted like a state.
+    let (eliminated_by, eliminated) = equalities_to_eliminate(problem, &state_step);
+    let (column, nz) = columns(&state_step, &eliminated);
+    if nz == 0 {
+        return None;
+    }
+    let (expand, other_eq) = expansion(problem, &state_step, &eliminated_by, &column, nz)?;
+    let (mut h, mut g, constant) = objective(problem, &expand, nz);
+    let g_cost = g.clone();
+    let regularised_columns = regularise(problem, &eliminated, &column, nz, &mut h, &mut g)?;
+    let rows = condensed_rows(problem, &expand, nz, &other_eq);
+    let (rows, rhs, bound_start) = drop_redundant_rows(
+        rows.rows,
+        rows.rhs,
+        nz,
+        rows.n_eq,
+        rows.bound_start,
+        &regularised_columns,
+    );
+    Some(Condensed {
+        nz,
+        h,
+        g,
+        g_cost,
+        constant,
+        rows,
+        rhs,
+        n_eq: other_eq.len(),
+        bound_start,
+        bound_offset: bound_offsets(problem, &expand, nz),
+        expand,
+        regularised_columns,
+    })
+}
+
+/// Step of every state variable (k >= 1); None for the independent variables.
+fn state_steps(problem: &MiqpProblem) -> Vec<Option<usize>> {
     let l = &problem.layout;
-    let nv = problem.n_vars;
-    // Step of every state variable (k >= 1); None for the independent variables.
-    let mut state_step: Vec<Option<usize>> = vec![None; nv];
+    let mut state_step: Vec<Option<usize>> = vec![None; problem.n_vars];
     for states in [&l.dd, &l.dv, &l.a, &l.v] {
         for (k, var) in states.iter().enumerate().skip(1) {
             if let Var::Free(j) = var {
@@ -209,10 +246,13 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
             }
         }
     }
-    // Equality rows over independent variables only (the one-hot rows of the scenario
-    // binaries) are solved for their last variable, which is substituted like a state.
-    let (eliminated_by, eliminated) = equalities_to_eliminate(problem, &state_step);
-    // The other independent variables get the condensed columns, in index order.
+    state_step
+}
+
+/// The condensed column of every variable that is neither a state nor eliminated, in
+/// index order; and their number.
+fn columns(state_step: &[Option<usize>], eliminated: &[bool]) -> (Vec<Option<usize>>, usize) {
+    let nv = state_step.len();
     let mut column: Vec<Option<usize>> = vec![None; nv];
     let mut nz = 0;
     for j in 0..nv {
@@ -221,9 +261,20 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
             nz += 1;
         }
     }
-    if nz == 0 {
-        return None;
-    }
+    (column, nz)
+}
+
+/// Every variable as an affine function of the columns (row-major, `nz + 1` wide:
+/// see [`Condensed::expand`]), and the equality rows that define no variable (to be
+/// kept as rows); `None` if the equalities do not define the states one by one.
+fn expansion(
+    problem: &MiqpProblem,
+    state_step: &[Option<usize>],
+    eliminated_by: &[(usize, usize)],
+    column: &[Option<usize>],
+    nz: usize,
+) -> Option<(Vec<f64>, Vec<usize>)> {
+    let nv = problem.n_vars;
     let width = nz + 1;
     let mut expand = vec![0.0; nv * width];
     let mut known = vec![false; nv];
@@ -234,12 +285,42 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
         }
     }
     // The eliminated variables first: every other variable of their rows is a column.
-    for &(r, target) in &eliminated_by {
+    for &(r, target) in eliminated_by {
         let row = problem.eq.row(r);
         let coef = row.terms.iter().find(|t| t.0 == target)?.1;
         substitute(&mut expand, width, row, target, coef);
         known[target] = true;
     }
+    let (defining, other_eq) = defining_rows(problem, state_step, eliminated_by);
+    for &(k, r) in &defining {
+        let row = problem.eq.row(r);
+        let (target, coef) = row
+            .terms
+            .iter()
+            .copied()
+            .find(|&(j, _)| state_step[j] == Some(k))?;
+        if known[target] || coef == 0.0 {
+            return None;
+        }
+        if row.terms.iter().any(|&(j, _)| j != target && !known[j]) {
+            return None;
+        }
+        substitute(&mut expand, width, row, target, coef);
+        known[target] = true;
+    }
+    if known.iter().any(|k| !k) {
+        return None;
+    }
+    Some((expand, other_eq))
+}
+
+/// The equality rows not eliminated: those that define a state, as `(step of their
+/// newest state, row)` in step order, and the others.
+fn defining_rows(
+    problem: &MiqpProblem,
+    state_step: &[Option<usize>],
+    eliminated_by: &[(usize, usize)],
+) -> (Vec<(usize, usize)>, Vec<usize>) {
     // Each dynamics row defines its newest state; rows are taken in step order.
     let mut defining: Vec<(usize, usize)> = Vec::with_capacity(problem.eq.len()); // (step, row)
     let mut other_eq: Vec<usize> = Vec::with_capacity(problem.eq.len());
@@ -262,28 +343,13 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
     if !defining.is_sorted() {
         defining.sort();
     }
-    for &(k, r) in &defining {
-        let row = problem.eq.row(r);
-        let (target, coef) = row
-            .terms
-            .iter()
-            .copied()
-            .find(|&(j, _)| state_step[j] == Some(k))?;
-        if known[target] || coef == 0.0 {
-            return None;
-        }
-        if row.terms.iter().any(|&(j, _)| j != target && !known[j]) {
-            return None;
-        }
-        substitute(&mut expand, width, row, target, coef);
-        known[target] = true;
-    }
-    if known.iter().any(|k| !k) {
-        return None;
-    }
-    let expr = |j: usize| &expand[j * width..(j + 1) * width];
+    (defining, other_eq)
+}
 
-    // Objective: sum_j quad_j x_j^2 + lin_j x_j, x_j = e_j . z + c_j.
+/// The objective `sum_j quad_j x_j^2 + lin_j x_j` with `x_j = e_j . z + c_j`: the
+/// Hessian (row-major `nz x nz`, of `0.5 z'Hz`), the linear term and the constant.
+fn objective(problem: &MiqpProblem, expand: &[f64], nz: usize) -> (Vec<f64>, Vec<f64>, f64) {
+    let width = nz + 1;
     let mut h = vec![0.0; nz * nz];
     let mut g = vec![0.0; nz];
     let mut constant = problem.constant;
@@ -292,12 +358,12 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
     // Gathered without a branch per entry: every index is written at the cursor, which
     // advances past the non-zeros only (one slot beyond them is enough).
     let mut support = vec![0; nz + 1];
-    for j in 0..nv {
+    for j in 0..problem.n_vars {
         let (q, lin) = (problem.quad[j], problem.lin[j]);
         if q == 0.0 && lin == 0.0 {
             continue;
         }
-        let e = expr(j);
+        let e = &expand[j * width..(j + 1) * width];
         let c = e[nz];
         let mut count = 0;
         for (a, &x) in e[..nz].iter().enumerate() {
@@ -319,7 +385,20 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
         }
         constant += q * c * c + lin * c;
     }
-    // delta (b^2 - b) on every binary and on every continuous xi_E.
+    (h, g, constant)
+}
+
+/// Adds `delta (b^2 - b)` on every binary and on every continuous xi_E to `h` and `g`;
+/// returns the regularised columns (`None` if one of them is not a column).
+fn regularise(
+    problem: &MiqpProblem,
+    eliminated: &[bool],
+    column: &[Option<usize>],
+    nz: usize,
+    h: &mut [f64],
+    g: &mut [f64],
+) -> Option<Vec<RegularisedColumn>> {
+    let l = &problem.layout;
     // An eliminated binary is an affine function of regularised columns: its own
     // regularisation is not needed for a positive definite Hessian.
     let mut regularised = Vec::with_capacity(problem.binaries.len() + l.xi_big_e.len());
@@ -329,7 +408,6 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
         _ => None,
     }));
     // Every regularised column takes part in the bound correction (see `RegularisedColumn`).
-    let g_cost = g.clone();
     let mut regularised_columns = Vec::with_capacity(regularised.len());
     for j in regularised {
         let c = column[j]?;
@@ -340,8 +418,31 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
         h[c * nz + c] += 2.0 * BINARY_REGULARISATION;
         g[c] -= BINARY_REGULARISATION;
     }
+    Some(regularised_columns)
+}
 
-    // Rows, `>=` form, written straight into the row matrix.
+/// The condensed rows before the redundant ones are dropped.
+struct CondensedRows {
+    /// Row-major, `m x nz`.
+    rows: Vec<f64>,
+    /// Right-hand sides (zero for the bound rows: they are filled per node).
+    rhs: Vec<f64>,
+    /// Number of equality rows (the first ones).
+    n_eq: usize,
+    /// First bound row (see [`Condensed::bound_start`]).
+    bound_start: usize,
+}
+
+/// The rows in `>=` form, written straight into the row matrix: the equalities kept,
+/// the inequalities, then the binaries' lower and upper bound rows.
+fn condensed_rows(
+    problem: &MiqpProblem,
+    expand: &[f64],
+    nz: usize,
+    other_eq: &[usize],
+) -> CondensedRows {
+    let width = nz + 1;
+    let expr = |j: usize| &expand[j * width..(j + 1) * width];
     let nb = problem.binaries.len();
     let m = other_eq.len() + problem.ineq.len() + 2 * nb;
     let mut rows = vec![0.0; m * nz];
@@ -360,7 +461,7 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
         sign * b - offset
     };
     let mut chunks = rows.chunks_exact_mut(nz);
-    for &r in &other_eq {
+    for &r in other_eq {
         let out = chunks.next().expect("one chunk per row");
         let row = problem.eq.row(r);
         rhs.push(push(row.terms, row.rhs, 1.0, out));
@@ -374,7 +475,6 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
     let bound_start = rhs.len();
     // Binary i is `e_i . z + c_i`: `b >= lo` is `e_i . z >= lo - c_i` (a unit row unless
     // the binary was eliminated), `-b >= -hi` is `-e_i . z >= c_i - hi`.
-    let bound_offset: Vec<f64> = problem.binaries.iter().map(|&j| expr(j)[nz]).collect();
     for sign in [1.0, -1.0] {
         for &j in &problem.binaries {
             let out = chunks.next().expect("one chunk per row");
@@ -385,22 +485,22 @@ pub fn condense(problem: &MiqpProblem) -> Option<Condensed> {
         }
     }
     debug_assert_eq!(rhs.len(), bound_start + 2 * nb);
-    let (rows, rhs, bound_start) =
-        drop_redundant_rows(rows, rhs, nz, n_eq, bound_start, &regularised_columns);
-    Some(Condensed {
-        nz,
-        h,
-        g,
-        g_cost,
-        constant,
+    CondensedRows {
         rows,
         rhs,
         n_eq,
         bound_start,
-        bound_offset,
-        expand,
-        regularised_columns,
-    })
+    }
+}
+
+/// The constant part of each binary's expression (see [`Condensed::bound_start`]).
+fn bound_offsets(problem: &MiqpProblem, expand: &[f64], nz: usize) -> Vec<f64> {
+    let width = nz + 1;
+    problem
+        .binaries
+        .iter()
+        .map(|&j| expand[j * width + nz])
+        .collect()
 }
 
 /// Writes `target`'s expression from its defining row, `coef x_target + sum others =
@@ -501,32 +601,12 @@ fn drop_redundant_rows(
             row.iter().map(|v| usize::from(*v != 0.0)).sum()
         })
         .collect();
-    // The row that sets each column's bound (None: the box of a binary, or no bound).
-    let (mut lo_row, mut hi_row) = (vec![None; nz], vec![None; nz]);
-    let mut unit_rows = Vec::with_capacity(bound_start - n_eq);
-    for (i, &count) in (n_eq..bound_start).zip(&nonzeros) {
-        if count != 1 {
-            continue;
-        }
-        unit_rows.push(i);
-        let row = &rows[i * nz..(i + 1) * nz];
-        let k = row.iter().position(|v| *v != 0.0).expect("one non-zero");
-        // a z_k >= r
-        let (a, r) = (row[k], rhs[i]);
-        let limit = r / a;
-        if a > 0.0 {
-            if limit > lo[k] {
-                (lo[k], lo_row[k]) = (limit, Some(i));
-            }
-        } else if limit < hi[k] {
-            (hi[k], hi_row[k]) = (limit, Some(i));
-        }
-    }
+    let unit = UnitRows::read(&rows, &rhs, nz, n_eq, &nonzeros, &mut lo, &mut hi);
     let mut redundant = vec![false; bound_start];
-    for &i in &unit_rows {
+    for &i in &unit.rows {
         redundant[i] = true;
     }
-    for &i in lo_row.iter().chain(&hi_row).flatten() {
+    for &i in unit.lo_row.iter().chain(&unit.hi_row).flatten() {
         redundant[i] = false;
     }
     // A row with no non-zero left (a limit on a state the measurement already decides,
@@ -537,10 +617,9 @@ fn drop_redundant_rows(
             redundant[i] = rhs[i] <= 0.0;
         }
     }
-    // min over the box of a'z, summed over k in order from 0. Infinite bounds are
-    // clamped to the largest finite value, so a zero entry adds a zero (never 0 * inf)
-    // and selects need no test for zero; a row with a non-zero entry on such a bound
-    // still gets a sum far below any right-hand side, and is kept.
+    // Infinite bounds are clamped to the largest finite value, so a zero entry adds a
+    // zero (never 0 * inf) and selects need no test for zero; a row with a non-zero
+    // entry on such a bound still gets a sum far below any right-hand side, and is kept.
     for (l, h) in lo.iter_mut().zip(hi.iter_mut()) {
         (*l, *h) = (l.max(-f64::MAX), h.min(f64::MAX));
     }
@@ -550,10 +629,78 @@ fn drop_redundant_rows(
             .zip(&nonzeros)
             .filter_map(|(i, &count)| (count > 1).then_some(i)),
     );
-    // Four rows at a time: four independent chains of additions instead of one. Each
-    // term is `a l` for a > 0 and `a h` otherwise, which (l <= h) is the smaller of the
-    // two: a select without a branch. A last group of fewer than four reads the first
-    // row in the missing places; those sums are not used.
+    mark_rows_holding_on_box(&rows, &rhs, nz, &several, &lo, &hi, &mut redundant);
+    compact(rows, rhs, nz, bound_start, &redundant)
+}
+
+/// The rows with one non-zero among the inequalities (before the bound rows), and the
+/// tightest of them per column and direction.
+struct UnitRows {
+    /// Every row with one non-zero.
+    rows: Vec<usize>,
+    /// The row that sets each column's lower bound (None: a binary's box, or none).
+    lo_row: Vec<Option<usize>>,
+    /// The row that sets each column's upper bound (None: a binary's box, or none).
+    hi_row: Vec<Option<usize>>,
+}
+
+impl UnitRows {
+    /// Reads the rows with one non-zero (`nonzeros` counts them from row `n_eq`) into
+    /// the box `lo`/`hi`: each tightens a bound if it is tighter than the box (the
+    /// first of equal ones sets it).
+    fn read(
+        rows: &[f64],
+        rhs: &[f64],
+        nz: usize,
+        n_eq: usize,
+        nonzeros: &[usize],
+        lo: &mut [f64],
+        hi: &mut [f64],
+    ) -> Self {
+        let (mut lo_row, mut hi_row) = (vec![None; nz], vec![None; nz]);
+        let mut unit_rows = Vec::with_capacity(nonzeros.len());
+        for (i, &count) in (n_eq..).zip(nonzeros) {
+            if count != 1 {
+                continue;
+            }
+            unit_rows.push(i);
+            let row = &rows[i * nz..(i + 1) * nz];
+            let k = row.iter().position(|v| *v != 0.0).expect("one non-zero");
+            // a z_k >= r
+            let (a, r) = (row[k], rhs[i]);
+            let limit = r / a;
+            if a > 0.0 {
+                if limit > lo[k] {
+                    (lo[k], lo_row[k]) = (limit, Some(i));
+                }
+            } else if limit < hi[k] {
+                (hi[k], hi_row[k]) = (limit, Some(i));
+            }
+        }
+        Self {
+            rows: unit_rows,
+            lo_row,
+            hi_row,
+        }
+    }
+}
+
+/// Marks each of the rows `several` redundant when the minimum of `a'z` over the box
+/// `lo`/`hi` (finite) meets its right-hand side; the sum runs over k in order from 0.
+///
+/// Four rows at a time: four independent chains of additions instead of one. Each
+/// term is `a l` for a > 0 and `a h` otherwise, which (l <= h) is the smaller of the
+/// two: a select without a branch. A last group of fewer than four reads the first
+/// row in the missing places; those sums are not used.
+fn mark_rows_holding_on_box(
+    rows: &[f64],
+    rhs: &[f64],
+    nz: usize,
+    several: &[usize],
+    lo: &[f64],
+    hi: &[f64],
+    redundant: &mut [bool],
+) {
     for group in several.chunks(4) {
         let mut least = [0.0; 4];
         let row = |r: usize| {
@@ -572,8 +719,18 @@ fn drop_redundant_rows(
             redundant[i] = *sum >= rhs[i];
         }
     }
-    // Compacted in place: row `i` moves to slot `kept` (never after it).
-    let (mut rows, mut rhs) = (rows, rhs);
+}
+
+/// Drops the rows before `bound_start` marked `redundant`, compacted in place: row `i`
+/// moves to slot `kept` (never after it). Returns the rows, the right-hand sides and
+/// the new first bound row.
+fn compact(
+    mut rows: Vec<f64>,
+    mut rhs: Vec<f64>,
+    nz: usize,
+    bound_start: usize,
+    redundant: &[bool],
+) -> (Vec<f64>, Vec<f64>, usize) {
     let mut kept = 0;
     for i in 0..rhs.len() {
         let r = rhs[i];
