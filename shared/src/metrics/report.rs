@@ -197,6 +197,162 @@ fn max_defined(values: impl Iterator<Item = Option<f64>>) -> Option<f64> {
         .fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.max(x))))
 }
 
+/// `sqrt(mean x^2)`, `None` without samples.
+fn rms(xs: &[f64]) -> Option<f64> {
+    (!xs.is_empty()).then(|| (xs.iter().map(|x| x * x).sum::<f64>() / xs.len() as f64).sqrt())
+}
+
+/// Comfort of each of the `n` vehicles.
+fn per_vehicle_metrics(log: &RunLog, n: usize, ts: f64) -> Vec<VehicleMetrics> {
+    (0..n)
+        .map(|i| {
+            let accel: Vec<f64> = log
+                .ticks
+                .iter()
+                .filter_map(|r| r.vehicles.get(i).map(|v| v.accel))
+                .collect();
+            let jerk: Vec<f64> = accel.windows(2).map(|w| (w[1] - w[0]) / ts).collect();
+            VehicleMetrics {
+                vehicle: i as u32,
+                rms_accel: rms(&accel),
+                rms_jerk: rms(&jerk),
+            }
+        })
+        .collect::<Vec<_>>()
+}
+
+/// Safety and spacing error of followers 1..n, each ratio against the follower before.
+fn follower_metrics(
+    log: &RunLog,
+    cfg: &ScenarioConfig,
+    n: usize,
+    ts: f64,
+    collisions: &[Collision],
+) -> Vec<FollowerMetrics> {
+    let ticks = log.ticks.len() as u64;
+    let mut followers: Vec<FollowerMetrics> = Vec::with_capacity(n.saturating_sub(1));
+    for i in 1..n {
+        let mut min_gap: Option<(f64, u64)> = None;
+        let mut emergency_ticks = 0u64;
+        let mut sum_sq = 0.0;
+        let mut linf: Option<f64> = None;
+        for r in &log.ticks {
+            let Some(v) = r.vehicles.get(i) else {
+                continue;
+            };
+            emergency_ticks += u64::from(v.mode == 1);
+            let Some(gap) = v.gap else {
+                continue;
+            };
+            if min_gap.is_none_or(|(g, _)| gap < g) {
+                min_gap = Some((gap, r.tick));
+            }
+            let e = gap - (cfg.tau * v.speed + cfg.vehicle.d_standstill);
+            sum_sq += e * e;
+            linf = Some(linf.map_or(e.abs(), |m: f64| m.max(e.abs())));
+        }
+        let count = collisions
+            .iter()
+            .filter(|c| c.follower as usize == i)
+            .count() as u64;
+        let l2 = linf.map(|_| (ts * sum_sq).sqrt());
+        let (ratio_l2, ratio_linf) = match followers.last() {
+            Some(prev) => (
+                ratio(l2, prev.spacing_error_l2),
+                ratio(linf, prev.spacing_error_linf),
+            ),
+            None => (None, None),
+        };
+        followers.push(FollowerMetrics {
+            follower: i as u32,
+            min_gap: min_gap.map(|(g, _)| g),
+            min_gap_tick: min_gap.map(|(_, t)| t),
+            collisions: count,
+            emergency_ticks,
+            emergency_fraction: (ticks > 0).then(|| emergency_ticks as f64 / ticks as f64),
+            spacing_error_l2: l2,
+            spacing_error_linf: linf,
+            ratio_l2,
+            ratio_linf,
+        });
+    }
+    followers
+}
+
+/// What the records count: deliveries, solves and their outcomes, events.
+#[derive(Default)]
+struct Counts {
+    scheduled: u64,
+    delivered: u64,
+    solve_times: Vec<f64>,
+    fallbacks: u64,
+    budget_exhausted: u64,
+    watchdog_ticks: u64,
+    deadline_misses: u64,
+    packets_rejected: u64,
+    agent_restarts: u64,
+    collision_events: u64,
+    commands_rejected: u64,
+}
+
+impl Counts {
+    /// Counts over every record of `log`.
+    fn of(log: &RunLog) -> Self {
+        let mut c = Counts::default();
+        for r in &log.ticks {
+            c.scheduled += r.deliveries.len() as u64;
+            c.delivered += r.deliveries.iter().filter(|d| d.delivered).count() as u64;
+            for v in &r.vehicles {
+                match v.status {
+                    SolveStatus::Watchdog => c.watchdog_ticks += 1,
+                    status => {
+                        c.solve_times.push(v.solve_time_us);
+                        c.fallbacks += u64::from(status == SolveStatus::Fallback);
+                        c.budget_exhausted += u64::from(status == SolveStatus::BudgetExhausted);
+                    }
+                }
+            }
+            for e in &r.events {
+                match e {
+                    Event::Collision { .. } => c.collision_events += 1,
+                    Event::DeadlineMiss { .. } => c.deadline_misses += 1,
+                    Event::PacketRejected { .. } => c.packets_rejected += 1,
+                    Event::AgentRestart { .. } => c.agent_restarts += 1,
+                    Event::CommandRejected { .. } => c.commands_rejected += 1,
+                    Event::Note { .. } => {}
+                }
+            }
+        }
+        c
+    }
+
+    /// The channel's load over `duration_s` simulated seconds.
+    fn channel(&self, cfg: &ScenarioConfig, duration_s: f64) -> ChannelMetrics {
+        let (scheduled, delivered) = (self.scheduled, self.delivered);
+        let packet_bytes = mbc_packet_bytes(cfg.horizon, cfg.gp.window);
+        let packets_per_s = (duration_s > 0.0).then(|| delivered as f64 / duration_s);
+        ChannelMetrics {
+            packets_scheduled: scheduled,
+            packets_delivered: delivered,
+            loss_rate: (scheduled > 0).then(|| 1.0 - delivered as f64 / scheduled as f64),
+            packets_per_s,
+            packet_bytes,
+            bytes_per_s: packets_per_s.map(|p| p * packet_bytes as f64),
+        }
+    }
+}
+
+/// `x` with `decimals` decimals, `-` for a value without samples.
+fn opt(x: Option<f64>, decimals: usize) -> String {
+    x.map_or_else(|| "-".to_string(), |x| format!("{x:.decimals$}"))
+}
+
+/// Appends `line` and a newline.
+fn push(out: &mut String, line: String) {
+    out.push_str(&line);
+    out.push('\n');
+}
+
 impl Metrics {
     /// Computes the metrics of `log`, whose header's config text parsed to `cfg`.
     ///
@@ -209,121 +365,15 @@ impl Metrics {
         let ticks = log.ticks.len() as u64;
         let duration_s = ticks as f64 * ts;
 
-        // Per vehicle: comfort.
-        let per_vehicle = (0..n)
-            .map(|i| {
-                let accel: Vec<f64> = log
-                    .ticks
-                    .iter()
-                    .filter_map(|r| r.vehicles.get(i).map(|v| v.accel))
-                    .collect();
-                let rms = |xs: &[f64]| -> Option<f64> {
-                    (!xs.is_empty())
-                        .then(|| (xs.iter().map(|x| x * x).sum::<f64>() / xs.len() as f64).sqrt())
-                };
-                let jerk: Vec<f64> = accel.windows(2).map(|w| (w[1] - w[0]) / ts).collect();
-                VehicleMetrics {
-                    vehicle: i as u32,
-                    rms_accel: rms(&accel),
-                    rms_jerk: rms(&jerk),
-                }
-            })
-            .collect::<Vec<_>>();
-
-        // Per follower: safety and spacing error.
+        let per_vehicle = per_vehicle_metrics(log, n, ts);
         let collisions = collisions_of(&log.ticks);
-        let mut followers: Vec<FollowerMetrics> = Vec::with_capacity(n.saturating_sub(1));
-        for i in 1..n {
-            let mut min_gap: Option<(f64, u64)> = None;
-            let mut emergency_ticks = 0u64;
-            let mut sum_sq = 0.0;
-            let mut linf: Option<f64> = None;
-            for r in &log.ticks {
-                let Some(v) = r.vehicles.get(i) else {
-                    continue;
-                };
-                emergency_ticks += u64::from(v.mode == 1);
-                let Some(gap) = v.gap else {
-                    continue;
-                };
-                if min_gap.is_none_or(|(g, _)| gap < g) {
-                    min_gap = Some((gap, r.tick));
-                }
-                let e = gap - (cfg.tau * v.speed + cfg.vehicle.d_standstill);
-                sum_sq += e * e;
-                linf = Some(linf.map_or(e.abs(), |m: f64| m.max(e.abs())));
-            }
-            let count = collisions
-                .iter()
-                .filter(|c| c.follower as usize == i)
-                .count() as u64;
-            let l2 = linf.map(|_| (ts * sum_sq).sqrt());
-            let (ratio_l2, ratio_linf) = match followers.last() {
-                Some(prev) => (
-                    ratio(l2, prev.spacing_error_l2),
-                    ratio(linf, prev.spacing_error_linf),
-                ),
-                None => (None, None),
-            };
-            followers.push(FollowerMetrics {
-                follower: i as u32,
-                min_gap: min_gap.map(|(g, _)| g),
-                min_gap_tick: min_gap.map(|(_, t)| t),
-                collisions: count,
-                emergency_ticks,
-                emergency_fraction: (ticks > 0).then(|| emergency_ticks as f64 / ticks as f64),
-                spacing_error_l2: l2,
-                spacing_error_linf: linf,
-                ratio_l2,
-                ratio_linf,
-            });
-        }
+        let followers = follower_metrics(log, cfg, n, ts, &collisions);
         let string_stability = StringStability {
             max_ratio_l2: max_defined(followers.iter().map(|f| f.ratio_l2)),
             max_ratio_linf: max_defined(followers.iter().map(|f| f.ratio_linf)),
         };
-
-        // Channel, solver, events.
-        let (mut scheduled, mut delivered) = (0u64, 0u64);
-        let mut solve_times = Vec::new();
-        let (mut fallbacks, mut budget_exhausted, mut watchdog_ticks) = (0u64, 0u64, 0u64);
-        let (mut deadline_misses, mut packets_rejected) = (0u64, 0u64);
-        let (mut agent_restarts, mut collision_events) = (0u64, 0u64);
-        let mut commands_rejected = 0u64;
-        for r in &log.ticks {
-            scheduled += r.deliveries.len() as u64;
-            delivered += r.deliveries.iter().filter(|d| d.delivered).count() as u64;
-            for v in &r.vehicles {
-                match v.status {
-                    SolveStatus::Watchdog => watchdog_ticks += 1,
-                    status => {
-                        solve_times.push(v.solve_time_us);
-                        fallbacks += u64::from(status == SolveStatus::Fallback);
-                        budget_exhausted += u64::from(status == SolveStatus::BudgetExhausted);
-                    }
-                }
-            }
-            for e in &r.events {
-                match e {
-                    Event::Collision { .. } => collision_events += 1,
-                    Event::DeadlineMiss { .. } => deadline_misses += 1,
-                    Event::PacketRejected { .. } => packets_rejected += 1,
-                    Event::AgentRestart { .. } => agent_restarts += 1,
-                    Event::CommandRejected { .. } => commands_rejected += 1,
-                    Event::Note { .. } => {}
-                }
-            }
-        }
-        let packet_bytes = mbc_packet_bytes(cfg.horizon, cfg.gp.window);
-        let packets_per_s = (duration_s > 0.0).then(|| delivered as f64 / duration_s);
-        let channel = ChannelMetrics {
-            packets_scheduled: scheduled,
-            packets_delivered: delivered,
-            loss_rate: (scheduled > 0).then(|| 1.0 - delivered as f64 / scheduled as f64),
-            packets_per_s,
-            packet_bytes,
-            bytes_per_s: packets_per_s.map(|p| p * packet_bytes as f64),
-        };
+        let counts = Counts::of(log);
+        let channel = counts.channel(cfg, duration_s);
 
         Metrics {
             run_id: header.run_id.clone(),
@@ -346,31 +396,48 @@ impl Metrics {
             per_vehicle,
             string_stability,
             channel,
-            solve_time_us: Percentiles::nearest_rank(&solve_times),
-            fallbacks,
-            budget_exhausted,
-            watchdog_ticks,
-            deadline_misses,
-            packets_rejected,
-            agent_restarts,
-            commands_rejected,
-            collision_events,
+            solve_time_us: Percentiles::nearest_rank(&counts.solve_times),
+            fallbacks: counts.fallbacks,
+            budget_exhausted: counts.budget_exhausted,
+            watchdog_ticks: counts.watchdog_ticks,
+            deadline_misses: counts.deadline_misses,
+            packets_rejected: counts.packets_rejected,
+            agent_restarts: counts.agent_restarts,
+            commands_rejected: counts.commands_rejected,
+            collision_events: counts.collision_events,
         }
     }
 
     /// The human-readable report: a scenario line, a per-vehicle table, then the string,
     /// channel and solver lines. `-` marks a value without samples.
     pub fn table(&self) -> String {
-        fn opt(x: Option<f64>, decimals: usize) -> String {
-            x.map_or_else(|| "-".to_string(), |x| format!("{x:.decimals$}"))
-        }
         let mut out = String::new();
-        let push = |out: &mut String, line: String| {
-            out.push_str(&line);
-            out.push('\n');
-        };
+        self.push_scenario(&mut out);
+        self.push_vehicle_table(&mut out);
         push(
             &mut out,
+            format!(
+                "string stability (spacing error e = d - (tau v + d_s), ratio |e_i|/|e_i-1|, <= 1 attenuates): max ratio L2 {}  Linf {}",
+                opt(self.string_stability.max_ratio_l2, 3),
+                opt(self.string_stability.max_ratio_linf, 3)
+            ),
+        );
+        self.push_collisions(&mut out);
+        self.push_load(&mut out);
+        push(
+            &mut out,
+            format!(
+                "trajectory digest {}",
+                self.trajectory_digest.as_deref().unwrap_or("- (no footer)")
+            ),
+        );
+        out
+    }
+
+    /// The scenario line and the ticks line.
+    fn push_scenario(&self, out: &mut String) {
+        push(
+            out,
             format!(
                 "run {} ({})  controller {}  {} vehicles  tau {} s  ts {} s  comm period {} s (P = {})  loss {}  seed {}",
                 self.run_id,
@@ -386,7 +453,7 @@ impl Metrics {
             ),
         );
         push(
-            &mut out,
+            out,
             format!(
                 "{} ticks ({:.1} s simulated) of {} planned{}",
                 self.ticks,
@@ -399,8 +466,12 @@ impl Metrics {
                 }
             ),
         );
+    }
+
+    /// The per-vehicle table: two header lines, then a row per vehicle.
+    fn push_vehicle_table(&self, out: &mut String) {
         push(
-            &mut out,
+            out,
             format!(
                 "{:>7}  {:>11}  {:>9}  {:>10}  {:>9}  {:>10}  {:>10}  {:>8}  {:>10}  {:>10}",
                 "vehicle",
@@ -418,7 +489,7 @@ impl Metrics {
             .to_string(),
         );
         push(
-            &mut out,
+            out,
             format!(
                 "{:>7}  {:>11}  {:>9}  {:>10}  {:>9}  {:>10}  {:>10}  {:>8}",
                 "", "", "episodes", "fraction", "[m/s^2]", "[m/s^3]", "[m s^0.5]", "[m]"
@@ -427,39 +498,39 @@ impl Metrics {
             .to_string(),
         );
         for v in &self.per_vehicle {
-            let f = (v.vehicle as usize)
-                .checked_sub(1)
-                .and_then(|k| self.followers.get(k));
-            let name = if v.vehicle == 0 {
-                "0 lead".to_string()
-            } else {
-                v.vehicle.to_string()
-            };
-            let line = format!(
-                "{:>7}  {:>11}  {:>9}  {:>10}  {:>9}  {:>10}  {:>10}  {:>8}  {:>10}  {:>10}",
-                name,
-                f.map_or("-".into(), |f| opt(f.min_gap, 3)),
-                f.map_or("-".into(), |f| f.collisions.to_string()),
-                f.map_or("-".into(), |f| opt(f.emergency_fraction, 3)),
-                opt(v.rms_accel, 3),
-                opt(v.rms_jerk, 3),
-                f.map_or("-".into(), |f| opt(f.spacing_error_l2, 3)),
-                f.map_or("-".into(), |f| opt(f.spacing_error_linf, 3)),
-                f.map_or("-".into(), |f| opt(f.ratio_l2, 3)),
-                f.map_or("-".into(), |f| opt(f.ratio_linf, 3)),
-            );
-            push(&mut out, line);
+            push(out, self.vehicle_row(v));
         }
-        push(
-            &mut out,
-            format!(
-                "string stability (spacing error e = d - (tau v + d_s), ratio |e_i|/|e_i-1|, <= 1 attenuates): max ratio L2 {}  Linf {}",
-                opt(self.string_stability.max_ratio_l2, 3),
-                opt(self.string_stability.max_ratio_linf, 3)
-            ),
-        );
+    }
+
+    /// The table row of vehicle `v` (`-` in the follower columns of the leader).
+    fn vehicle_row(&self, v: &VehicleMetrics) -> String {
+        let f = (v.vehicle as usize)
+            .checked_sub(1)
+            .and_then(|k| self.followers.get(k));
+        let name = if v.vehicle == 0 {
+            "0 lead".to_string()
+        } else {
+            v.vehicle.to_string()
+        };
+        format!(
+            "{:>7}  {:>11}  {:>9}  {:>10}  {:>9}  {:>10}  {:>10}  {:>8}  {:>10}  {:>10}",
+            name,
+            f.map_or("-".into(), |f| opt(f.min_gap, 3)),
+            f.map_or("-".into(), |f| f.collisions.to_string()),
+            f.map_or("-".into(), |f| opt(f.emergency_fraction, 3)),
+            opt(v.rms_accel, 3),
+            opt(v.rms_jerk, 3),
+            f.map_or("-".into(), |f| opt(f.spacing_error_l2, 3)),
+            f.map_or("-".into(), |f| opt(f.spacing_error_linf, 3)),
+            f.map_or("-".into(), |f| opt(f.ratio_l2, 3)),
+            f.map_or("-".into(), |f| opt(f.ratio_linf, 3)),
+        )
+    }
+
+    /// The collision episodes.
+    fn push_collisions(&self, out: &mut String) {
         if self.collisions.is_empty() {
-            push(&mut out, "collisions: none".to_string());
+            push(out, "collisions: none".to_string());
         } else {
             let list: Vec<String> = self
                 .collisions
@@ -472,7 +543,7 @@ impl Metrics {
                 })
                 .collect();
             push(
-                &mut out,
+                out,
                 format!(
                     "collisions ({}): {}",
                     self.collisions.len(),
@@ -480,9 +551,14 @@ impl Metrics {
                 ),
             );
         }
+    }
+
+    /// The channel, solve-time and event lines (and a note if the log's collision events
+    /// disagree with the gaps).
+    fn push_load(&self, out: &mut String) {
         let c = &self.channel;
         push(
-            &mut out,
+            out,
             format!(
                 "channel: {} scheduled, {} delivered, loss rate {}, {} packets/s, {} B/s ({} B per packet)",
                 c.packets_scheduled,
@@ -495,7 +571,7 @@ impl Metrics {
         );
         let s = &self.solve_time_us;
         push(
-            &mut out,
+            out,
             format!(
                 "solve time [us] over {} solves: p50 {}  p99 {}  max {}",
                 s.samples,
@@ -505,7 +581,7 @@ impl Metrics {
             ),
         );
         push(
-            &mut out,
+            out,
             format!(
                 "fallbacks {}  budget exhausted {}  watchdog ticks {}  deadline misses {}  packets rejected {}  agent restarts {}",
                 self.fallbacks,
@@ -518,7 +594,7 @@ impl Metrics {
         );
         if self.collision_events != self.collisions.len() as u64 {
             push(
-                &mut out,
+                out,
                 format!(
                     "note: the log records {} collision events, the gaps show {} episodes",
                     self.collision_events,
@@ -526,13 +602,5 @@ impl Metrics {
                 ),
             );
         }
-        push(
-            &mut out,
-            format!(
-                "trajectory digest {}",
-                self.trajectory_digest.as_deref().unwrap_or("- (no footer)")
-            ),
-        );
-        out
     }
 }
