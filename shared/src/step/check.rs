@@ -49,8 +49,28 @@ fn at_most(
 /// objective.
 pub fn verify(inst: &StepInstance, sol: &StepSolution, tol: f64) -> Result<f64, Violation> {
     let p = &inst.params;
-    let n = p.horizon;
-    let lengths_ok = sol.u.len() == n
+    if !shape_ok(inst, sol) {
+        return Err(Violation {
+            constraint: "shape",
+            step: 0,
+            amount: f64::NAN,
+        });
+    }
+    let (objective, ln_pi) = check_dynamics(inst, sol, tol)?;
+    check_state_bounds(inst, sol, tol)?;
+    for k in 0..p.horizon {
+        check_modes(inst, sol, k, tol)?;
+        check_input(inst, sol, k, tol)?;
+    }
+    at_most("chance", 0, p.ln_p_hat, ln_pi, tol)?;
+    at_most("objective", 0, (objective - sol.objective).abs(), 0.0, tol)?;
+    Ok(objective)
+}
+
+/// Whether every trajectory of `sol` has the horizon's length and every level exists.
+fn shape_ok(inst: &StepInstance, sol: &StepSolution) -> bool {
+    let n = inst.params.horizon;
+    sol.u.len() == n
         && [&sol.a, &sol.v, &sol.dd, &sol.dv]
             .iter()
             .all(|s| s.len() == n + 1)
@@ -62,19 +82,21 @@ pub fn verify(inst: &StepInstance, sol: &StepSolution, tol: f64) -> Result<f64, 
             .level
             .iter()
             .zip(&inst.levels)
-            .all(|(&j, l)| j < l.len());
-    if !lengths_ok {
-        return Err(Violation {
-            constraint: "shape",
-            step: 0,
-            amount: f64::NAN,
-        });
-    }
-    // Dynamics: re-simulate from the measurement.
+            .all(|(&j, l)| j < l.len())
+}
+
+/// Dynamics: re-simulates from the measurement and compares step by step. Returns the
+/// objective of the re-simulated trajectory and the log-probability of the levels.
+fn check_dynamics(
+    inst: &StepInstance,
+    sol: &StepSolution,
+    tol: f64,
+) -> Result<(f64, f64), Violation> {
+    let p = &inst.params;
     let (mut dd, mut dv, mut a, mut v) = (inst.x0[0], inst.x0[1], inst.x0[2], inst.v0);
     let mut objective = 0.0;
     let mut ln_pi = 0.0;
-    for k in 0..n {
+    for k in 0..p.horizon {
         let noise = inst.levels[k][sol.level[k]];
         let next_dd = dd + p.ts * dv - p.tau * p.ts * a;
         let next_dv = dv - p.ts * a + p.ts * inst.pred_accel[k] + noise;
@@ -94,7 +116,13 @@ pub fn verify(inst: &StepInstance, sol: &StepSolution, tol: f64) -> Result<f64, 
         objective -= p.q_prob * pj.ln();
         ln_pi += pj.ln();
     }
-    for k in 1..=n {
+    Ok((objective, ln_pi))
+}
+
+/// State bounds and the gap, k = 1..N.
+fn check_state_bounds(inst: &StepInstance, sol: &StepSolution, tol: f64) -> Result<(), Violation> {
+    let p = &inst.params;
+    for k in 1..=p.horizon {
         at_most("a <= a_max", k, sol.a[k], p.a_max, tol)?;
         at_most("a >= a_min", k, p.a_min, sol.a[k], tol)?;
         at_most("v <= v_max", k, sol.v[k], p.v_max, tol)?;
@@ -104,73 +132,87 @@ pub fn verify(inst: &StepInstance, sol: &StepSolution, tol: f64) -> Result<f64, 
             at_most("gap >= 0", k, 0.0, gap, tol)?;
         }
     }
-    let (e0, v0, _) = inst.measured_modes();
-    for k in 0..n {
-        let (xe, xv, xbig) = (sol.xi_e[k], sol.xi_v[k], sol.xi_big_e[k]);
-        if xe > 1 || xv > 1 || xbig != (xe & xv) {
-            return Err(Violation {
-                constraint: "xi_E = xi_e AND xi_v",
-                step: k,
-                amount: f64::NAN,
-            });
-        }
-        if !inst.emergency_enabled && (xe | xv) != 0 {
-            return Err(Violation {
-                constraint: "emergency logic disabled",
-                step: k,
-                amount: f64::NAN,
-            });
-        }
-        if inst.emergency_enabled {
-            if k == 0 {
-                if (xe == 1) != e0 || (xv == 1) != v0 {
-                    return Err(Violation {
-                        constraint: "step-0 modes from the measurement",
-                        step: 0,
-                        amount: f64::NAN,
-                    });
-                }
-            } else {
-                let margin = sol.dd[k] + p.d_min;
-                if xe == 1 {
-                    at_most("xi_e = 1 => Dd + d_min <= 0", k, margin, 0.0, tol)?;
-                } else {
-                    at_most("xi_e = 0 => Dd + d_min >= eps", k, p.eps, margin, tol)?;
-                }
-                let speed = sol.v[k] - p.v_low;
-                if xv == 1 {
-                    at_most("xi_v = 1 => v - v_low >= eps", k, p.eps, speed, tol)?;
-                } else {
-                    at_most("xi_v = 0 => v <= v_low", k, speed, 0.0, tol)?;
-                }
-            }
-        }
-        let u = sol.u[k];
-        at_most("u >= u_min", k, p.u_min, u, tol)?;
-        let u_cap = if xbig == 1 { p.u_min } else { p.u_max };
-        at_most("u <= xi_E u_min + (1 - xi_E) u_max", k, u, u_cap, tol)?;
-        let (u_before, xi_before) = if k == 0 {
-            (inst.u_prev, inst.xi_e_prev)
-        } else {
-            (sol.u[k - 1], sol.xi_big_e[k - 1])
-        };
-        let relax = p.u_span() * f64::from(xbig + xi_before);
-        at_most(
-            "rate upper",
-            k,
-            u - u_before,
-            p.ts * p.jerk_max() + relax,
-            tol,
-        )?;
-        at_most(
-            "rate lower",
-            k,
-            p.ts * p.jerk_min() - relax,
-            u - u_before,
-            tol,
-        )?;
+    Ok(())
+}
+
+/// The modes of step `k`: the conjunction, the emergency logic off when disabled, the
+/// step-0 modes from the measurement, and the iff logic outside the epsilon band.
+fn check_modes(
+    inst: &StepInstance,
+    sol: &StepSolution,
+    k: usize,
+    tol: f64,
+) -> Result<(), Violation> {
+    let p = &inst.params;
+    let (xe, xv, xbig) = (sol.xi_e[k], sol.xi_v[k], sol.xi_big_e[k]);
+    let logic = |constraint: &'static str, step: usize| Violation {
+        constraint,
+        step,
+        amount: f64::NAN,
+    };
+    if xe > 1 || xv > 1 || xbig != (xe & xv) {
+        return Err(logic("xi_E = xi_e AND xi_v", k));
     }
-    at_most("chance", 0, p.ln_p_hat, ln_pi, tol)?;
-    at_most("objective", 0, (objective - sol.objective).abs(), 0.0, tol)?;
-    Ok(objective)
+    if !inst.emergency_enabled && (xe | xv) != 0 {
+        return Err(logic("emergency logic disabled", k));
+    }
+    if !inst.emergency_enabled {
+        return Ok(());
+    }
+    if k == 0 {
+        let (e0, v0, _) = inst.measured_modes();
+        if (xe == 1) != e0 || (xv == 1) != v0 {
+            return Err(logic("step-0 modes from the measurement", 0));
+        }
+        return Ok(());
+    }
+    let margin = sol.dd[k] + p.d_min;
+    if xe == 1 {
+        at_most("xi_e = 1 => Dd + d_min <= 0", k, margin, 0.0, tol)?;
+    } else {
+        at_most("xi_e = 0 => Dd + d_min >= eps", k, p.eps, margin, tol)?;
+    }
+    let speed = sol.v[k] - p.v_low;
+    if xv == 1 {
+        at_most("xi_v = 1 => v - v_low >= eps", k, p.eps, speed, tol)?;
+    } else {
+        at_most("xi_v = 0 => v <= v_low", k, speed, 0.0, tol)?;
+    }
+    Ok(())
+}
+
+/// The input of step `k`: its bounds, the emergency bound and the relaxed rate.
+fn check_input(
+    inst: &StepInstance,
+    sol: &StepSolution,
+    k: usize,
+    tol: f64,
+) -> Result<(), Violation> {
+    let p = &inst.params;
+    let xbig = sol.xi_big_e[k];
+    let u = sol.u[k];
+    at_most("u >= u_min", k, p.u_min, u, tol)?;
+    let u_cap = if xbig == 1 { p.u_min } else { p.u_max };
+    at_most("u <= xi_E u_min + (1 - xi_E) u_max", k, u, u_cap, tol)?;
+    let (u_before, xi_before) = if k == 0 {
+        (inst.u_prev, inst.xi_e_prev)
+    } else {
+        (sol.u[k - 1], sol.xi_big_e[k - 1])
+    };
+    let relax = p.u_span() * f64::from(xbig + xi_before);
+    at_most(
+        "rate upper",
+        k,
+        u - u_before,
+        p.ts * p.jerk_max() + relax,
+        tol,
+    )?;
+    at_most(
+        "rate lower",
+        k,
+        p.ts * p.jerk_min() - relax,
+        u - u_before,
+        tol,
+    )?;
+    Ok(())
 }
