@@ -191,6 +191,21 @@ fn unconstrained_minimiser(
     Ok(z0.iter().fold(0.0_f64, |s, v| s.max(v.abs())))
 }
 
+/// One step of [`ActiveSetSolver::add_violated`] toward making row `p` active.
+#[derive(Clone, Copy)]
+struct Step {
+    /// The violated row.
+    p: usize,
+    /// Active rows before the step.
+    q: usize,
+    /// Partial step length (`+inf` if no active row blocks).
+    t1: f64,
+    /// Position of the blocking active row.
+    drop_at: Option<usize>,
+    /// `|J2' a_p|^2`, the curvature along the primal direction.
+    d2sq: f64,
+}
+
 /// What a phase of the solve ended with, when it ended the solve.
 pub(crate) type Phase = Result<(), QpStatus>;
 
@@ -556,76 +571,132 @@ impl ActiveSetSolver {
                 return Err(QpStatus::IterationLimit);
             }
             *iterations += 1;
-            // Partial step: the first active inequality whose multiplier reaches zero.
-            let mut t1 = f64::INFINITY;
-            let mut drop_at = None;
-            for k in 0..q {
-                let row = ws.active[k];
-                if row < n_eq {
-                    continue;
-                }
-                let rk = ws.rdir[k];
-                if rk * self.rows.norm(row) > TOL_RATIO * norm_p {
-                    let ratio = ws.u[k] / rk;
-                    if ratio < t1 {
-                        t1 = ratio;
-                        drop_at = Some(k);
-                    }
-                }
-            }
+            let (t1, drop_at) = Self::partial_step(ws, &self.rows, q, n_eq, norm_p);
             if dependent {
-                let Some(k) = drop_at else {
-                    // `a_p = N r` with `r_k <= 0` on the active inequalities and
-                    // `b_p > r'b_W`: every feasible z has `a_p'z <= r'b_W < b_p`.
-                    debug_assert!(certified_gap > 0.0);
-                    return Err(QpStatus::Infeasible);
-                };
-                // Dual step only: z does not move.
-                Self::dual_update(ws, q, n_eq, t1);
-                u_plus += t1;
-                if !u_plus.is_finite() {
-                    return Err(QpStatus::Numerical);
-                }
-                self.drop_active(k);
+                self.dual_step_only(q, t1, drop_at, certified_gap, &mut u_plus)?;
                 continue;
             }
-            let s_p = self.rows.dot(p, &ws.z) - b[p];
-            let t2 = (-s_p / d2sq).max(0.0);
-            let t = t1.min(t2);
-            self.fac.primal_direction(&ws.d, &mut ws.zstep);
-            for (zi, si) in ws.z.iter_mut().zip(&ws.zstep) {
-                *zi += t * si;
-            }
-            Self::dual_update(ws, q, n_eq, t);
-            *f += t * d2sq * (0.5 * t + u_plus);
-            u_plus += t;
-            if !t.is_finite() || !f.is_finite() || any_non_finite(&ws.z) {
-                return Err(QpStatus::Numerical);
-            }
-            let full = t2 <= t1;
-            if full {
-                if !self.fac.add(&mut ws.d) {
-                    return Err(QpStatus::Numerical);
-                }
-                ws.active.push(p);
-                ws.is_active[p] = true;
-                ws.u[q] = u_plus;
-                if ws.fresh {
-                    ws.cur_cands.push(p);
-                }
-            } else if let Some(k) = drop_at {
-                self.drop_active(k);
-            }
-            if cutoff.is_finite() && *f >= cutoff - 1e-9 * (1.0 + cutoff.abs()) {
-                *f = self.objective(&self.ws.z);
-                if *f >= cutoff {
-                    return Err(QpStatus::Cutoff);
-                }
-            }
-            if full {
+            let step = Step {
+                p,
+                q,
+                t1,
+                drop_at,
+                d2sq,
+            };
+            if self.primal_dual_step(&step, b, cutoff, &mut u_plus, f)? {
                 return Ok(());
             }
         }
+    }
+
+    /// The partial step length: the first active inequality whose multiplier reaches
+    /// zero along the dual direction, as `(t1, its position)` (`+inf`, `None` if none).
+    fn partial_step(
+        ws: &Work,
+        rows: &Rows,
+        q: usize,
+        n_eq: usize,
+        norm_p: f64,
+    ) -> (f64, Option<usize>) {
+        let mut t1 = f64::INFINITY;
+        let mut drop_at = None;
+        for k in 0..q {
+            let row = ws.active[k];
+            if row < n_eq {
+                continue;
+            }
+            let rk = ws.rdir[k];
+            if rk * rows.norm(row) > TOL_RATIO * norm_p {
+                let ratio = ws.u[k] / rk;
+                if ratio < t1 {
+                    t1 = ratio;
+                    drop_at = Some(k);
+                }
+            }
+        }
+        (t1, drop_at)
+    }
+
+    /// For a dependent violated row: the dual step `t1` alone (`z` does not move) and the
+    /// drop of the active row at `drop_at`; infeasible if no active row can be dropped.
+    fn dual_step_only(
+        &mut self,
+        q: usize,
+        t1: f64,
+        drop_at: Option<usize>,
+        certified_gap: f64,
+        u_plus: &mut f64,
+    ) -> Phase {
+        let Some(k) = drop_at else {
+            // `a_p = N r` with `r_k <= 0` on the active inequalities and
+            // `b_p > r'b_W`: every feasible z has `a_p'z <= r'b_W < b_p`.
+            debug_assert!(certified_gap > 0.0);
+            return Err(QpStatus::Infeasible);
+        };
+        Self::dual_update(&mut self.ws, q, self.n_eq, t1);
+        *u_plus += t1;
+        if !u_plus.is_finite() {
+            return Err(QpStatus::Numerical);
+        }
+        self.drop_active(k);
+        Ok(())
+    }
+
+    /// The primal and dual step for an independent violated row: the shorter of the
+    /// partial step and the full step that makes `p` tight. A full step adds `p` to the
+    /// active set; a partial one drops the blocking row. Returns whether it was full
+    /// (after checking the cutoff).
+    fn primal_dual_step(
+        &mut self,
+        step: &Step,
+        b: &[f64],
+        cutoff: f64,
+        u_plus: &mut f64,
+        f: &mut f64,
+    ) -> Result<bool, QpStatus> {
+        let Step {
+            p,
+            q,
+            t1,
+            drop_at,
+            d2sq,
+        } = *step;
+        let n_eq = self.n_eq;
+        let ws = &mut self.ws;
+        let s_p = self.rows.dot(p, &ws.z) - b[p];
+        let t2 = (-s_p / d2sq).max(0.0);
+        let t = t1.min(t2);
+        self.fac.primal_direction(&ws.d, &mut ws.zstep);
+        for (zi, si) in ws.z.iter_mut().zip(&ws.zstep) {
+            *zi += t * si;
+        }
+        Self::dual_update(ws, q, n_eq, t);
+        *f += t * d2sq * (0.5 * t + *u_plus);
+        *u_plus += t;
+        if !t.is_finite() || !f.is_finite() || any_non_finite(&ws.z) {
+            return Err(QpStatus::Numerical);
+        }
+        let full = t2 <= t1;
+        if full {
+            if !self.fac.add(&mut ws.d) {
+                return Err(QpStatus::Numerical);
+            }
+            ws.active.push(p);
+            ws.is_active[p] = true;
+            ws.u[q] = *u_plus;
+            if ws.fresh {
+                ws.cur_cands.push(p);
+            }
+        } else if let Some(k) = drop_at {
+            self.drop_active(k);
+        }
+        if cutoff.is_finite() && *f >= cutoff - 1e-9 * (1.0 + cutoff.abs()) {
+            *f = self.objective(&self.ws.z);
+            if *f >= cutoff {
+                return Err(QpStatus::Cutoff);
+            }
+        }
+        Ok(full)
     }
 
     /// For a row `a_p = N r` (`r` in `ws.rdir`): the gap `b_p - r'b_W` by which the
