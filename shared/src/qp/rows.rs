@@ -39,48 +39,106 @@ pub(crate) struct Rows {
     full_t: Vec<f64>,
 }
 
+/// The non-zeros of every row (`start[i]..start[i + 1]` indexes `idx`/`val`), and each
+/// row's norm and sparsity.
+struct Gathered {
+    start: Vec<usize>,
+    idx: Vec<usize>,
+    val: Vec<f64>,
+    sparse: Vec<bool>,
+    norm: Vec<f64>,
+}
+
+/// Gathers the non-zeros of `a` (row-major `m×n`) row by row.
+fn gather(a: &[f64], m: usize, n: usize) -> Gathered {
+    let mut start = Vec::with_capacity(m + 1);
+    // The non-zeros are gathered without a branch per entry (the pattern of zeros
+    // is irregular, so a branch would be mispredicted often): every entry is
+    // written at the cursor, which advances only past non-zeros (so it never passes
+    // the count of non-zeros, and one slot beyond them is enough).
+    let nnz = a.iter().filter(|v| **v != 0.0).count();
+    let (mut idx, mut val) = (vec![0; nnz + 1], vec![0.0; nnz + 1]);
+    let mut cursor = 0;
+    let mut sparse = Vec::with_capacity(m);
+    let mut norm = Vec::with_capacity(m);
+    start.push(0);
+    for i in 0..m {
+        let row = &a[i * n..(i + 1) * n];
+        for (k, &v) in row.iter().enumerate() {
+            // SAFETY: `cursor` counts the non-zeros before this entry, at most
+            // `nnz`, and both vectors hold `nnz + 1` slots.
+            unsafe {
+                *idx.get_unchecked_mut(cursor) = k;
+                *val.get_unchecked_mut(cursor) = v;
+            }
+            cursor += usize::from(v != 0.0);
+        }
+        let sq = val[start[i]..cursor].iter().fold(0.0, |s, v| s + v * v);
+        let nnz = cursor - start[i];
+        start.push(cursor);
+        sparse.push(4 * nnz <= n);
+        norm.push(row_norm(row, sq));
+    }
+    idx.truncate(cursor);
+    val.truncate(cursor);
+    Gathered {
+        start,
+        idx,
+        val,
+        sparse,
+        norm,
+    }
+}
+
+/// The norm of `row`, whose squares sum to `sq`: a row whose squares overflow still has
+/// a finite norm.
+fn row_norm(row: &[f64], sq: f64) -> f64 {
+    if sq.is_finite() {
+        sq.sqrt()
+    } else {
+        let scale = row.iter().fold(0.0_f64, |s, v| s.max(v.abs()));
+        let s2: f64 = row.iter().map(|v| (v / scale) * (v / scale)).sum();
+        scale * s2.sqrt()
+    }
+}
+
+/// The `multi` rows padded to one width (see `Rows::multi_terms`), and the width.
+fn pad_multi(g: &Gathered, multi: &[usize]) -> (Vec<(usize, f64)>, usize) {
+    let (start, idx, val) = (&g.start, &g.idx, &g.val);
+    // At least one entry per row, so that zero rows get their residual `-b_i` too.
+    let multi_width = multi
+        .iter()
+        .map(|&i| (start[i + 1] - start[i]).max(1))
+        .max()
+        .unwrap_or(0);
+    let mut multi_terms = Vec::with_capacity(multi.len() * multi_width);
+    for &i in multi {
+        let (s, e) = (start[i], start[i + 1]);
+        multi_terms.extend(idx[s..e].iter().copied().zip(val[s..e].iter().copied()));
+        let pad = idx[s..e].last().copied().unwrap_or(0);
+        multi_terms.extend(std::iter::repeat_n((pad, 0.0), multi_width - (e - s)));
+    }
+    (multi_terms, multi_width)
+}
+
+/// The dense rows `full` of `a` transposed (see `Rows::full_t`).
+fn transpose_full(a: &[f64], n: usize, full: &[usize]) -> Vec<f64> {
+    let nf = full.len();
+    let mut full_t = vec![0.0; n * nf];
+    for (r, &i) in full.iter().enumerate() {
+        for k in 0..n {
+            full_t[k * nf + r] = a[i * n + k];
+        }
+    }
+    full_t
+}
+
 impl Rows {
     /// Wraps `a` (row-major `m×n`, finite).
     pub(crate) fn new(a: Vec<f64>, m: usize, n: usize) -> Self {
-        let mut start = Vec::with_capacity(m + 1);
-        // The non-zeros are gathered without a branch per entry (the pattern of zeros
-        // is irregular, so a branch would be mispredicted often): every entry is
-        // written at the cursor, which advances only past non-zeros (so it never passes
-        // the count of non-zeros, and one slot beyond them is enough).
-        let nnz = a.iter().filter(|v| **v != 0.0).count();
-        let (mut idx, mut val) = (vec![0; nnz + 1], vec![0.0; nnz + 1]);
-        let mut cursor = 0;
-        let mut sparse = Vec::with_capacity(m);
-        let mut norm = Vec::with_capacity(m);
-        start.push(0);
-        for i in 0..m {
-            let row = &a[i * n..(i + 1) * n];
-            for (k, &v) in row.iter().enumerate() {
-                // SAFETY: `cursor` counts the non-zeros before this entry, at most
-                // `nnz`, and both vectors hold `nnz + 1` slots.
-                unsafe {
-                    *idx.get_unchecked_mut(cursor) = k;
-                    *val.get_unchecked_mut(cursor) = v;
-                }
-                cursor += usize::from(v != 0.0);
-            }
-            let sq = val[start[i]..cursor].iter().fold(0.0, |s, v| s + v * v);
-            let nnz = cursor - start[i];
-            start.push(cursor);
-            sparse.push(4 * nnz <= n);
-            // A row whose squares overflow still has a finite norm.
-            let nrm = if sq.is_finite() {
-                sq.sqrt()
-            } else {
-                let scale = row.iter().fold(0.0_f64, |s, v| s.max(v.abs()));
-                let s2: f64 = row.iter().map(|v| (v / scale) * (v / scale)).sum();
-                scale * s2.sqrt()
-            };
-            norm.push(nrm);
-        }
-        idx.truncate(cursor);
-        val.truncate(cursor);
-        let inv_norm = norm
+        let g = gather(&a, m, n);
+        let inv_norm = g
+            .norm
             .iter()
             .map(|&v| if v > 0.0 { 1.0 / v } else { 0.0 })
             .collect();
@@ -90,35 +148,24 @@ impl Rows {
             Vec::with_capacity(m),
         );
         for i in 0..m {
-            let (s, e) = (start[i], start[i + 1]);
+            let (s, e) = (g.start[i], g.start[i + 1]);
             if e == s + 1 {
-                unit.push((i, idx[s], val[s]));
-            } else if sparse[i] {
+                unit.push((i, g.idx[s], g.val[s]));
+            } else if g.sparse[i] {
                 multi.push(i);
             } else {
                 full.push(i);
             }
         }
-        // At least one entry per row, so that zero rows get their residual `-b_i` too.
-        let multi_width = multi
-            .iter()
-            .map(|&i| (start[i + 1] - start[i]).max(1))
-            .max()
-            .unwrap_or(0);
-        let mut multi_terms = Vec::with_capacity(multi.len() * multi_width);
-        for &i in &multi {
-            let (s, e) = (start[i], start[i + 1]);
-            multi_terms.extend(idx[s..e].iter().copied().zip(val[s..e].iter().copied()));
-            let pad = idx[s..e].last().copied().unwrap_or(0);
-            multi_terms.extend(std::iter::repeat_n((pad, 0.0), multi_width - (e - s)));
-        }
-        let nf = full.len();
-        let mut full_t = vec![0.0; n * nf];
-        for (r, &i) in full.iter().enumerate() {
-            for k in 0..n {
-                full_t[k * nf + r] = a[i * n + k];
-            }
-        }
+        let (multi_terms, multi_width) = pad_multi(&g, &multi);
+        let full_t = transpose_full(&a, n, &full);
+        let Gathered {
+            start,
+            idx,
+            val,
+            sparse,
+            norm,
+        } = g;
         Self {
             n,
             dense: a,
