@@ -202,10 +202,49 @@ mod tests {
         binaries: Vec<String>,
     }
 
+    /// Why [`read`] refused a file.
+    #[derive(Debug, PartialEq, thiserror::Error)]
+    enum ReadError {
+        /// A row with fewer than three tokens.
+        #[error("row {0}")]
+        ShortRow(String),
+        /// A token that should have been a number.
+        #[error("not a number: {0}")]
+        Number(String),
+        /// A row's sense that is not `=`, `<=` or `>=`.
+        #[error("sense {0}")]
+        Sense(String),
+        /// A bound that is not `free`, `= 0` or `= 1e0`.
+        #[error("bound {0}")]
+        Bound(String),
+        /// A line before the first section.
+        #[error("text outside a section: {0}")]
+        OutsideSection(String),
+        /// The objective without its `obj:` label.
+        #[error("objective without its label: {0}")]
+        ObjectiveLabel(String),
+        /// A `[ ... ]` not followed by `/ 2`.
+        #[error("bracket not halved")]
+        BracketNotHalved,
+        /// A term in the bracket that is not a square.
+        #[error("square of {0}")]
+        Square(String),
+        /// The file ends without `End`.
+        #[error("no End")]
+        NoEnd,
+    }
+
+    /// `token` as a number.
+    fn number(token: &str) -> Result<f64, ReadError> {
+        token
+            .parse()
+            .map_err(|_| ReadError::Number(token.to_string()))
+    }
+
     /// A reader for the subset of the LP format that [`MiqpProblem::to_lp`] writes,
     /// written from the format's description (signs, `[ ... ] / 2`, sections), not from
     /// the writer: every token it does not expect is an error.
-    fn read(text: &str) -> Result<Read, String> {
+    fn read(text: &str) -> Result<Read, ReadError> {
         let mut r = Read::default();
         let mut section = "";
         let mut objective = String::new();
@@ -248,61 +287,68 @@ mod tests {
                 }
             }
             let whole = format!("{line}{joined}");
-            let line = whole.as_str();
-            let (label, body) = match line.split_once(':') {
-                Some((l, b)) if section != "Bounds" && section != "Binaries" => (l.trim(), b),
-                _ => ("", line),
-            };
-            let tokens: Vec<&str> = body.split_whitespace().collect();
-            match section {
-                "Subject To" => {
-                    let n = tokens.len();
-                    if n < 3 {
-                        return Err(format!("row {label}"));
-                    }
-                    let rhs: f64 = tokens[n - 1]
-                        .parse()
-                        .map_err(|_| tokens[n - 1].to_string())?;
-                    let mut terms = Vec::new();
-                    let mut sign = 1.0;
-                    let mut i = 0;
-                    while i < n - 2 {
-                        match tokens[i] {
-                            "+" => sign = 1.0,
-                            "-" => sign = -1.0,
-                            t => {
-                                let c: f64 = t.parse().map_err(|_| t.to_string())?;
-                                terms.push((tokens[i + 1].to_string(), sign * c));
-                                sign = 1.0;
-                                i += 1;
-                            }
-                        }
-                        i += 1;
-                    }
-                    match tokens[n - 2] {
-                        "=" => r.eq.push((terms, rhs)),
-                        "<=" => r.le.push((terms, rhs)),
-                        ">=" => r.ge.push((terms, rhs)),
-                        s => return Err(format!("sense {s}")),
-                    }
-                }
-                "Bounds" => match tokens.as_slice() {
-                    [n, "free"] => r.free.push(n.to_string()),
-                    [n, "=", "0"] => r.fixed_zero.push(n.to_string()),
-                    [n, "=", "1e0"] => r.fixed_one.push(n.to_string()),
-                    t => return Err(format!("bound {t:?}")),
-                },
-                "Binaries" => r.binaries.extend(tokens.iter().map(|t| t.to_string())),
-                _ => return Err(format!("text outside a section: {line}")),
-            }
+            read_statement(section, &whole, &mut r)?;
         }
-        Err("no End".into())
+        Err(ReadError::NoEnd)
+    }
+
+    /// One whole statement `line` of `section` (not the objective's) into `r`.
+    fn read_statement(section: &str, line: &str, r: &mut Read) -> Result<(), ReadError> {
+        let (label, body) = match line.split_once(':') {
+            Some((l, b)) if section != "Bounds" && section != "Binaries" => (l.trim(), b),
+            _ => ("", line),
+        };
+        let tokens: Vec<&str> = body.split_whitespace().collect();
+        match section {
+            "Subject To" => read_row(label, &tokens, r)?,
+            "Bounds" => match tokens.as_slice() {
+                [n, "free"] => r.free.push((*n).to_string()),
+                [n, "=", "0"] => r.fixed_zero.push((*n).to_string()),
+                [n, "=", "1e0"] => r.fixed_one.push((*n).to_string()),
+                t => return Err(ReadError::Bound(format!("{t:?}"))),
+            },
+            "Binaries" => r.binaries.extend(tokens.iter().map(|t| (*t).to_string())),
+            _ => return Err(ReadError::OutsideSection(line.to_string())),
+        }
+        Ok(())
+    }
+
+    /// The row `label: terms <sense> rhs` (as tokens) into `r`.
+    fn read_row(label: &str, tokens: &[&str], r: &mut Read) -> Result<(), ReadError> {
+        let n = tokens.len();
+        if n < 3 {
+            return Err(ReadError::ShortRow(label.to_string()));
+        }
+        let rhs = number(tokens[n - 1])?;
+        let mut terms = Vec::new();
+        let mut sign = 1.0;
+        let mut i = 0;
+        while i < n - 2 {
+            match tokens[i] {
+                "+" => sign = 1.0,
+                "-" => sign = -1.0,
+                t => {
+                    let c = number(t)?;
+                    terms.push((tokens[i + 1].to_string(), sign * c));
+                    sign = 1.0;
+                    i += 1;
+                }
+            }
+            i += 1;
+        }
+        match tokens[n - 2] {
+            "=" => r.eq.push((terms, rhs)),
+            "<=" => r.le.push((terms, rhs)),
+            ">=" => r.ge.push((terms, rhs)),
+            s => return Err(ReadError::Sense(s.to_string())),
+        }
+        Ok(())
     }
 
     /// The objective `obj: terms` into `r`.
-    fn read_objective(text: &str, r: &mut Read) -> Result<(), String> {
+    fn read_objective(text: &str, r: &mut Read) -> Result<(), ReadError> {
         let Some(("obj", body)) = text.split_once(':').map(|(l, b)| (l.trim(), b)) else {
-            return Err(format!("objective without its label: {text}"));
+            return Err(ReadError::ObjectiveLabel(text.to_string()));
         };
         let tokens: Vec<&str> = body.split_whitespace().collect();
         let mut sign = 1.0;
@@ -315,18 +361,18 @@ mod tests {
                 "[" => in_bracket = true,
                 "]" => {
                     if tokens.get(i + 1..i + 3) != Some(&["/", "2"]) {
-                        return Err("bracket not halved".into());
+                        return Err(ReadError::BracketNotHalved);
                     }
                     in_bracket = false;
                     i += 2;
                 }
-                number => {
-                    let c: f64 = number.parse().map_err(|_| number.to_string())?;
+                number_token => {
+                    let c = number(number_token)?;
                     match tokens.get(i + 1).copied() {
                         Some(n) if !matches!(n, "+" | "-" | "]") => {
                             if in_bracket {
                                 if tokens.get(i + 2..i + 4) != Some(&["^", "2"]) {
-                                    return Err(format!("square of {n}"));
+                                    return Err(ReadError::Square(n.to_string()));
                                 }
                                 *r.quad.entry(n.into()).or_default() += sign * c / 2.0;
                                 i += 3;
