@@ -158,6 +158,59 @@ impl<Q: NodeQp, C: Candidates> Search<'_, Q, C> {
             .collect()
     }
 
+    /// Offers the relaxed point `x` of a node with every binary fixed as an incumbent.
+    fn offer(&mut self, x: Vec<f64>) {
+        if let Some(obj) = self.candidates.accept(&x) {
+            if self.best.as_ref().is_none_or(|(_, b)| obj < *b) {
+                self.best = Some((x, obj));
+            }
+        }
+    }
+
+    /// The binary to branch on at the relaxed point `x` of `node`, with its distance
+    /// from an integer; `None` if every binary is fixed.
+    ///
+    /// The earliest fractional binary: the emergency flags in time order, then the
+    /// scenario levels in time order. Early decisions shape the whole trajectory;
+    /// measured on the seeded corpus this needs fewer nodes than the most fractional
+    /// rule (p99 58 vs 97 nodes with two levels). Without a fractional one, the first
+    /// free binary.
+    fn branching_binary(&self, node: &Node<Q::Warm>, x: &[f64]) -> Option<(usize, f64)> {
+        let nb = self.problem.binaries.len();
+        let is_free = |i: &usize| node.lower[*i] < node.upper[*i];
+        let first_free = (0..nb).find(is_free)?;
+        let frac = |i: usize| {
+            let v = x[self.problem.binaries[i]];
+            (v - v.round()).abs()
+        };
+        let first = (first_free..nb)
+            .filter(is_free)
+            .find(|&i| frac(i) >= INTEGRALITY_TOLERANCE);
+        Some(match first {
+            Some(i) => (i, frac(i)),
+            None => (first_free, frac(first_free)),
+        })
+    }
+
+    /// Whether an integral node (relaxed point `x`, bound `bound`) closes: fixing its
+    /// rounding gives a point within the gap of the bound. `root_rounding` is what
+    /// fixing the root's rounding gave, not solved again if it is the same.
+    fn integral_node_closes(
+        &mut self,
+        x: &[f64],
+        bound: f64,
+        warm: Option<&Q::Warm>,
+        root_rounding: Option<(Vec<f64>, Option<f64>)>,
+    ) -> bool {
+        let values = self.rounded(x);
+        let tolerance = self.options.gap_abs.max(self.options.gap_rel * bound.abs());
+        let fixed = match root_rounding {
+            Some((tried, obj)) if tried == values => obj,
+            _ => self.try_fixed(&values, warm),
+        };
+        fixed.is_some_and(|obj| obj - bound <= tolerance)
+    }
+
     fn run(&mut self) -> SearchStatus {
         let nb = self.problem.binaries.len();
         if let Some(values) = self.candidates.initial() {
@@ -205,43 +258,14 @@ impl<Q: NodeQp, C: Candidates> Search<'_, Q, C> {
                     root_rounding = Some((values, obj));
                 }
             }
-            let is_free = |i: &usize| node.lower[*i] < node.upper[*i];
-            let Some(first_free) = (0..nb).find(is_free) else {
-                if let Some(obj) = self.candidates.accept(&x) {
-                    if self.best.as_ref().is_none_or(|(_, b)| obj < *b) {
-                        self.best = Some((x, obj));
-                    }
-                }
+            let Some(pick) = self.branching_binary(&node, &x) else {
+                self.offer(x);
                 continue;
             };
-            let frac = |i: usize| {
-                let v = x[self.problem.binaries[i]];
-                (v - v.round()).abs()
-            };
-            // Branch on the earliest fractional binary: the emergency flags in time
-            // order, then the scenario levels in time order. Early decisions shape the
-            // whole trajectory; measured on the seeded corpus this needs fewer nodes
-            // than the most fractional rule (p99 58 vs 97 nodes with two levels).
-            let first = (first_free..nb)
-                .filter(is_free)
-                .find(|&i| frac(i) >= INTEGRALITY_TOLERANCE);
-            let pick = match first {
-                Some(i) => (i, frac(i)),
-                None => (first_free, frac(first_free)),
-            };
-            if pick.1 < INTEGRALITY_TOLERANCE {
-                // Integral: close the node if fixing the rounding is within the gap.
-                let values = self.rounded(&x);
-                let tolerance = self.options.gap_abs.max(self.options.gap_rel * bound.abs());
-                let fixed = match root_rounding {
-                    Some((tried, obj)) if tried == values => obj,
-                    _ => self.try_fixed(&values, warm.as_ref()),
-                };
-                if let Some(obj) = fixed {
-                    if obj - bound <= tolerance {
-                        continue;
-                    }
-                }
+            if pick.1 < INTEGRALITY_TOLERANCE
+                && self.integral_node_closes(&x, bound, warm.as_ref(), root_rounding)
+            {
+                continue;
             }
             let v = self.candidates.prefer(&x, pick.0, self.problem);
             self.push_children(&mut stack, &node, pick.0, v, bound, warm);
