@@ -115,6 +115,26 @@ impl ActiveSetSolver {
                     .filter(|&i| i >= n_eq && self.rows.norm(i) > 0.0),
             );
         }
+        let from = self.resume_point();
+        for idx in from..self.ws.cands.len() {
+            let i = self.ws.cands[idx];
+            if !self.try_add(i) && i < n_eq {
+                self.ws.skipped_eq.push(i);
+            }
+        }
+        let ws = &mut self.ws;
+        std::mem::swap(&mut ws.cur_cands, &mut ws.cands);
+        ws.fresh = true;
+        if warm.is_some() {
+            self.save_start();
+        }
+    }
+
+    /// Makes the longest factorisation that processed a prefix of `ws.cands` the current
+    /// one (the current one itself, a saved one, or `J0`) and returns how many of the
+    /// candidates it processed.
+    fn resume_point(&mut self) -> usize {
+        let ws = &mut self.ws;
         let current = if ws.fresh && ws.cands.starts_with(&ws.cur_cands) {
             Some(ws.cur_cands.len())
         } else {
@@ -128,7 +148,7 @@ impl ActiveSetSolver {
             .max_by_key(|(k, c)| (c.cands.len(), usize::MAX - k))
             .map(|(k, c)| (k, c.cands.len()));
         ws.clock += 1;
-        let from = match (current, saved) {
+        match (current, saved) {
             (Some(len), None) => len,
             (Some(len), Some((_, slen))) if len >= slen => len,
             (_, Some((k, slen))) => {
@@ -145,19 +165,13 @@ impl ActiveSetSolver {
                 ws.skipped_eq.clear();
                 0
             }
-        };
-        for idx in from..ws.cands.len() {
-            let i = self.ws.cands[idx];
-            if !self.try_add(i) && i < n_eq {
-                self.ws.skipped_eq.push(i);
-            }
         }
+    }
+
+    /// Saves the factorisation of a warm start (`ws.cur_cands`) unless it is saved
+    /// already: in a free slot, or over the least recently used one.
+    fn save_start(&mut self) {
         let ws = &mut self.ws;
-        std::mem::swap(&mut ws.cur_cands, &mut ws.cands);
-        ws.fresh = true;
-        if warm.is_none() {
-            return;
-        }
         if let Some(snap) = ws.cache.iter_mut().find(|c| c.cands == ws.cur_cands) {
             snap.stamp = ws.clock;
             return;
