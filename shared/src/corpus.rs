@@ -35,7 +35,29 @@ pub fn instance(rng: &mut Rng, horizon: usize, n_levels: usize, regime: Regime) 
     let mut params = StepParams::paper_defaults(tau);
     params.horizon = horizon;
     params.ln_p_hat = horizon as f64 * 0.01f64.ln();
-    let (dd0, dv0, v0, a0) = match regime {
+    let (dd0, dv0, v0, a0) = start_state(rng, regime);
+    let u_prev = (a0 + rng.uniform(-0.3, 0.3)).clamp(-4.0, 3.0);
+    let xi_e_prev = u8::from(dd0 + 1.0 <= 0.0 && v0 > 1.0 && rng.below(3) > 0);
+    let u_prev = if xi_e_prev == 1 { -4.0 } else { u_prev };
+    let pred_accel = (0..horizon).map(|_| rng.uniform(-4.0, 2.0)).collect();
+    let (levels, probs) = step_levels(rng, horizon, n_levels);
+    StepInstance {
+        params,
+        emergency_enabled: true,
+        gap_enabled: true,
+        x0: [dd0, dv0, a0],
+        v0,
+        u_prev,
+        xi_e_prev,
+        pred_accel,
+        levels,
+        probs,
+    }
+}
+
+/// The measured state `(Dd0, Dv0, v0, a0)` of an instance of `regime`.
+fn start_state(rng: &mut Rng, regime: Regime) -> (f64, f64, f64, f64) {
+    match regime {
         Regime::NearGapSwitch => (
             rng.uniform(-1.6, -0.4),
             rng.uniform(-2.0, 1.0),
@@ -66,11 +88,14 @@ pub fn instance(rng: &mut Rng, horizon: usize, n_levels: usize, regime: Regime) 
             rng.uniform(33.0, 35.0),
             rng.uniform(1.5, 3.0),
         ),
-    };
-    let u_prev = (a0 + rng.uniform(-0.3, 0.3)).clamp(-4.0, 3.0);
-    let xi_e_prev = u8::from(dd0 + 1.0 <= 0.0 && v0 > 1.0 && rng.below(3) > 0);
-    let u_prev = if xi_e_prev == 1 { -4.0 } else { u_prev };
-    let pred_accel = (0..horizon).map(|_| rng.uniform(-4.0, 2.0)).collect();
+    }
+}
+
+/// The disturbance levels and their probabilities at each step: `n_levels` levels for a
+/// random spread (a single level 0 at the first step half the time); two or three are
+/// the nodes and weights of the Gauss-Hermite rule for that standard deviation, more
+/// are equally spaced and equally likely.
+fn step_levels(rng: &mut Rng, horizon: usize, n_levels: usize) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
     let mut levels = Vec::new();
     let mut probs = Vec::new();
     for k in 0..horizon {
@@ -101,18 +126,7 @@ pub fn instance(rng: &mut Rng, horizon: usize, n_levels: usize, regime: Regime) 
         levels.push(l);
         probs.push(p);
     }
-    StepInstance {
-        params,
-        emergency_enabled: true,
-        gap_enabled: true,
-        x0: [dd0, dv0, a0],
-        v0,
-        u_prev,
-        xi_e_prev,
-        pred_accel,
-        levels,
-        probs,
-    }
+    (levels, probs)
 }
 
 /// Every regime, in the order the corpus cycles through them.
