@@ -15,6 +15,32 @@ use platoon_shared::step::check::{verify, FEASIBILITY_TOLERANCE};
 use platoon_shared::step::reach::BigM;
 use platoon_shared::step::StepInstance;
 
+/// A row `terms . x (= or <=) rhs` over the variables' indices.
+type Row = (Vec<(usize, f64)>, f64);
+
+/// The variables of one assignment's QP: u(0..n-1), then per k = 1..n: dd, dv, a, v.
+#[derive(Clone, Copy)]
+struct Vars {
+    n: usize,
+}
+
+impl Vars {
+    /// Number of variables.
+    fn count(self) -> usize {
+        5 * self.n
+    }
+
+    /// Input u(k).
+    fn u(self, k: usize) -> usize {
+        k
+    }
+
+    /// State component `c` (dd, dv, a, v) at step k >= 1.
+    fn s(self, k: usize, c: usize) -> usize {
+        self.n + 4 * (k - 1) + c
+    }
+}
+
 /// Minimum over one assignment; `None` if that assignment is infeasible.
 fn fixed_qp(inst: &StepInstance, xi_e: &[u8], xi_v: &[u8], level: &[usize]) -> Option<f64> {
     let p = &inst.params;
@@ -23,12 +49,19 @@ fn fixed_qp(inst: &StepInstance, xi_e: &[u8], xi_v: &[u8], level: &[usize]) -> O
     if ln_pi < p.ln_p_hat {
         return None;
     }
-    // Variables: u(0..n-1), then per k = 1..n: dd, dv, a, v.
-    let nv = 5 * n;
-    let u = |k: usize| k;
-    let s = |k: usize, c: usize| n + 4 * (k - 1) + c; // k >= 1
-    let mut eq: Vec<(Vec<(usize, f64)>, f64)> = Vec::new();
-    let mut le: Vec<(Vec<(usize, f64)>, f64)> = Vec::new();
+    let vars = Vars { n };
+    let eq = dynamics_rows(inst, vars, level);
+    let mut le = state_rows(inst, vars);
+    mode_rows(inst, vars, xi_e, xi_v, &mut le);
+    input_rows(inst, vars, xi_e, xi_v, &mut le);
+    let obj = solve(inst, vars, &eq, &le)?;
+    Some(obj - p.q_prob * ln_pi)
+}
+
+/// The dynamics from the measurement with the levels `level`, four equalities per step.
+fn dynamics_rows(inst: &StepInstance, vars: Vars, level: &[usize]) -> Vec<Row> {
+    let p = &inst.params;
+    let (u, s) = (|k| vars.u(k), |k, c| vars.s(k, c));
     let x0 = [inst.x0[0], inst.x0[1], inst.x0[2], inst.v0];
     // state (k, c) as either a variable or a constant (k = 0)
     let term = |k: usize, c: usize, coef: f64, row: &mut Vec<(usize, f64)>, rhs: &mut f64| {
@@ -38,7 +71,8 @@ fn fixed_qp(inst: &StepInstance, xi_e: &[u8], xi_v: &[u8], level: &[usize]) -> O
             row.push((s(k, c), coef));
         }
     };
-    for k in 0..n {
+    let mut eq: Vec<Row> = Vec::new();
+    for k in 0..p.horizon {
         let mut r = vec![(s(k + 1, 0), 1.0)];
         let mut b = 0.0;
         term(k, 0, -1.0, &mut r, &mut b);
@@ -60,22 +94,29 @@ fn fixed_qp(inst: &StepInstance, xi_e: &[u8], xi_v: &[u8], level: &[usize]) -> O
         term(k, 2, -p.ts, &mut r, &mut b);
         eq.push((r, b));
     }
-    for k in 1..=n {
+    eq
+}
+
+/// The state bounds and the gap, k = 1..n.
+fn state_rows(inst: &StepInstance, vars: Vars) -> Vec<Row> {
+    let p = &inst.params;
+    let s = |k, c| vars.s(k, c);
+    let mut le: Vec<Row> = Vec::new();
+    for k in 1..=p.horizon {
         le.push((vec![(s(k, 2), 1.0)], p.a_max));
         le.push((vec![(s(k, 2), -1.0)], -p.a_min));
         le.push((vec![(s(k, 3), 1.0)], p.v_max));
         le.push((vec![(s(k, 3), -1.0)], 0.0));
         le.push((vec![(s(k, 0), -1.0), (s(k, 3), -p.tau)], p.d_standstill));
     }
-    let (e0, v0, _) = inst.measured_modes();
-    let big_e = |k: usize| -> u8 {
-        if k == 0 {
-            u8::from(e0 && v0)
-        } else {
-            xi_e[k] & xi_v[k]
-        }
-    };
-    for k in 1..n {
+    le
+}
+
+/// The modes of the assignment as plain bounds, k = 1..n-1, outside the epsilon band.
+fn mode_rows(inst: &StepInstance, vars: Vars, xi_e: &[u8], xi_v: &[u8], le: &mut Vec<Row>) {
+    let p = &inst.params;
+    let s = |k, c| vars.s(k, c);
+    for k in 1..p.horizon {
         if xi_e[k] == 1 {
             le.push((vec![(s(k, 0), 1.0)], -p.d_min));
         } else {
@@ -87,7 +128,22 @@ fn fixed_qp(inst: &StepInstance, xi_e: &[u8], xi_v: &[u8], level: &[usize]) -> O
             le.push((vec![(s(k, 3), 1.0)], p.v_low));
         }
     }
-    for k in 0..n {
+}
+
+/// The input bounds, the emergency bound and the rate limits (relaxed around
+/// emergency braking), k = 0..n-1.
+fn input_rows(inst: &StepInstance, vars: Vars, xi_e: &[u8], xi_v: &[u8], le: &mut Vec<Row>) {
+    let p = &inst.params;
+    let u = |k| vars.u(k);
+    let (e0, v0, _) = inst.measured_modes();
+    let big_e = |k: usize| -> u8 {
+        if k == 0 {
+            u8::from(e0 && v0)
+        } else {
+            xi_e[k] & xi_v[k]
+        }
+    };
+    for k in 0..p.horizon {
         le.push((vec![(u(k), -1.0)], -p.u_min));
         le.push((
             vec![(u(k), 1.0)],
@@ -107,8 +163,16 @@ fn fixed_qp(inst: &StepInstance, xi_e: &[u8], xi_v: &[u8], level: &[usize]) -> O
         le.push((up, bu));
         le.push((down, bd));
     }
+}
+
+/// The minimum of the state cost subject to `eq` and `le`, by clarabel; `None` unless
+/// it is solved.
+fn solve(inst: &StepInstance, vars: Vars, eq: &[Row], le: &[Row]) -> Option<f64> {
+    let p = &inst.params;
+    let (n, nv) = (vars.n, vars.count());
+    let s = |k, c| vars.s(k, c);
     let (mut ri, mut ci, mut vi, mut b) = (vec![], vec![], vec![], vec![]);
-    for (r, (terms, rhs)) in eq.iter().chain(&le).enumerate() {
+    for (r, (terms, rhs)) in eq.iter().chain(le).enumerate() {
         for &(c, v) in terms {
             ri.push(r);
             ci.push(c);
@@ -135,9 +199,7 @@ fn fixed_qp(inst: &StepInstance, xi_e: &[u8], xi_v: &[u8], level: &[usize]) -> O
     let mut solver = DefaultSolver::new(&pm, &vec![0.0; nv], &a, &b, &cones, settings).unwrap();
     solver.solve();
     match solver.solution.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved => {
-            Some(solver.solution.obj_val - p.q_prob * ln_pi)
-        }
+        SolverStatus::Solved | SolverStatus::AlmostSolved => Some(solver.solution.obj_val),
         _ => None,
     }
 }
