@@ -1,6 +1,7 @@
 //! `platoon report` through the library: metrics of small hand-made logs against
 //! hand-computed values, the figure, the CSV, truncated and broken logs.
 
+use platoon_shared::vehicle::Mode;
 use std::path::{Path, PathBuf};
 
 use platoon_broker::report::{self, csv, figure, Metrics, Report, ReportError};
@@ -62,7 +63,7 @@ fn vehicle(speed: f64, accel: f64, gap: Option<f64>) -> VehicleTick {
         speed,
         accel,
         input: accel,
-        mode: 0,
+        mode: Mode::Follow,
         gap,
         link: LinkEvent::Idle,
         packet_age: None,
@@ -121,8 +122,8 @@ fn smooth_ticks() -> Vec<TickRecord> {
                 vehicle(SPEED, 0.5, Some(gap_with_error(e1(t)))),
                 vehicle(SPEED, f2_accel(t), Some(gap_with_error(e2(t)))),
             ];
-            vs[1].mode = u8::from((10..20).contains(&t));
-            vs[2].mode = u8::from(t == 0);
+            vs[1].mode = Mode::try_from(u8::from((10..20).contains(&t))).unwrap();
+            vs[2].mode = Mode::try_from(u8::from(t == 0)).unwrap();
             for (i, v) in vs.iter_mut().enumerate() {
                 if i == 0 && (30..35).contains(&t) {
                     v.status = SolveStatus::Watchdog;

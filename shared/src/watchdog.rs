@@ -6,6 +6,7 @@
 //! u_min whenever the measured emergency condition holds. The same rule for every cause.
 
 use crate::params::StepParams;
+use crate::vehicle::Mode;
 
 /// What the watchdog needs to know about the vehicle.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -21,16 +22,21 @@ pub struct WatchdogInput {
 }
 
 /// The watchdog's input and mode for one tick.
-pub fn watchdog(p: &StepParams, hold_ticks: u64, brake_decel: f64, w: WatchdogInput) -> (f64, u8) {
+pub fn watchdog(
+    p: &StepParams,
+    hold_ticks: u64,
+    brake_decel: f64,
+    w: WatchdogInput,
+) -> (f64, Mode) {
     let emergency = w.spacing_error.is_some_and(|dd| dd + p.d_min <= 0.0) && w.v > p.v_low;
     if emergency {
-        return (p.u_min, 1);
+        return (p.u_min, Mode::Emergency);
     }
     if w.missing_ticks <= hold_ticks {
-        return (w.u_last, 0);
+        return (w.u_last, Mode::Follow);
     }
     let u = (w.u_last + p.ts * p.jerk_min()).max(w.u_last.min(brake_decel));
-    (u.max(p.u_min), 0)
+    (u.max(p.u_min), Mode::Follow)
 }
 
 #[cfg(test)]
@@ -53,7 +59,7 @@ mod tests {
         let mut seen = Vec::new();
         for m in 1..=12 {
             let (next, mode) = watchdog(&p, 2, -2.0, input(m, u));
-            assert_eq!(mode, 0);
+            assert_eq!(mode, Mode::Follow);
             seen.push(next);
             u = next;
         }
@@ -80,9 +86,9 @@ mod tests {
             spacing_error: Some(-1.5),
             ..input(1, 1.0)
         };
-        assert_eq!(watchdog(&p, 2, -2.0, w), (-4.0, 1));
+        assert_eq!(watchdog(&p, 2, -2.0, w), (-4.0, Mode::Emergency));
         // Not below v_low: the condition needs v > v_low.
         let slow = WatchdogInput { v: 0.5, ..w };
-        assert_eq!(watchdog(&p, 2, -2.0, slow), (1.0, 0));
+        assert_eq!(watchdog(&p, 2, -2.0, slow), (1.0, Mode::Follow));
     }
 }

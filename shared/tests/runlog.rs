@@ -4,6 +4,7 @@
 /// Everything in a module whose name contains `runlog`, so that
 /// `cargo test -p platoon-shared runlog` selects these tests.
 mod runlog_file {
+    use platoon_shared::vehicle::Mode;
     use std::cell::RefCell;
     use std::io::Write;
     use std::rc::Rc;
@@ -85,7 +86,7 @@ mod runlog_file {
                 speed: 20.0 - 0.01 * t as f64 - i as f64,
                 accel: ODD_FLOATS[(k * 3 + i) % ODD_FLOATS.len()],
                 input: -(t as f64) * 1e-3,
-                mode: ((k + i) % 2) as u8,
+                mode: Mode::try_from(((k + i) % 2) as u8).unwrap(),
                 gap: if i == 0 || (k + i).is_multiple_of(5) {
                     None
                 } else {
@@ -482,7 +483,7 @@ mod runlog_file {
                     speed: 24.87,
                     accel: -0.31,
                     input: -0.4,
-                    mode: 0,
+                    mode: Mode::Follow,
                     gap: (i > 0).then_some(8.73),
                     link: if i == 0 {
                         LinkEvent::Idle

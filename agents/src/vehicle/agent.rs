@@ -312,7 +312,7 @@ impl Vehicle<'_> {
         let solve_time_us = started.elapsed().as_secs_f64() * 1e6;
         let mut reply = self.message(kind::COMMAND, msg.tick)?;
         reply.u = out.command.u;
-        reply.mode = out.command.mode;
+        reply.mode = out.command.mode.into();
         reply.nodes = out.command.nodes;
         reply.solve_time_us = solve_time_us;
         reply.packets_rejected = rejected;

@@ -8,6 +8,7 @@
 
 use std::path::{Path, PathBuf};
 
+use platoon_shared::config::validate::whole_ticks;
 use platoon_shared::config::{self, LoadedConfig, MAX_TICKS};
 
 use super::CliError;
@@ -15,9 +16,6 @@ use crate::input::InputError;
 
 /// Slowest and fastest `--rate` of a real-time run (times real time).
 pub const RATE_RANGE: (f64, f64) = (1e-3, 1e3);
-
-/// Relative tolerance of "a whole number of ticks".
-const WHOLE_TICKS: f64 = 1e-9;
 
 /// Command-line options of `sim` (and of `run`, which shares them).
 #[derive(clap::Args, Debug, Clone)]
@@ -172,13 +170,12 @@ pub(super) fn ticks_of_duration(
     if !(d.is_finite() && d > 0.0) {
         return Err(bad(format!("{d} is not a positive number of seconds")));
     }
-    let ticks = d / ts;
-    if (ticks - ticks.round()).abs() > WHOLE_TICKS * ticks.max(1.0) {
+    let Some(ticks) = whole_ticks(d, ts) else {
         return Err(bad(format!(
             "{d} s is not a whole number of ticks (ts = {ts} s)"
         )));
-    }
-    if ticks.round() > MAX_TICKS as f64 {
+    };
+    if ticks > MAX_TICKS as f64 {
         return Err(bad(format!("{d} s is more than {MAX_TICKS} ticks")));
     }
     Ok(loaded.config.ticks_for(Some(d)))

@@ -1,8 +1,6 @@
 //! `platoon run CONFIG` (the launcher) and `platoon clock` (the clock agent it starts).
 
-use platoon_wire::{MAX_HORIZON, MAX_VEHICLES, MAX_WINDOW};
-
-use super::args::{ClockArgs, RealtimeArgs, Resolved, RunArgs};
+use super::args::{ClockArgs, RealtimeArgs, RunArgs};
 use super::conclude::conclude;
 use super::CliError;
 use crate::clock::{self, ClockOptions};
@@ -10,32 +8,11 @@ use crate::input::InputError;
 use crate::launcher::{self, LaunchOptions};
 use crate::plan::RunPlan;
 
-/// Fields the wire cannot carry beyond its capacities (the config's validator has the
-/// same bounds; this keeps the launcher honest if they ever part).
-fn check_wire_limits(args: &RunArgs, resolved: &Resolved) -> Result<(), CliError> {
-    let c = &resolved.loaded.config;
-    let limit = |field: &str, value: usize, max: usize| {
-        if value > max {
-            Err(CliError::Input(InputError::new(
-                &args.config,
-                field,
-                format!("is {value}; a multi-process run carries at most {max}"),
-            )))
-        } else {
-            Ok(())
-        }
-    };
-    limit("vehicles", c.vehicles, MAX_VEHICLES)?;
-    limit("horizon", c.horizon, MAX_HORIZON)?;
-    limit("gp.window", c.gp.window, MAX_WINDOW)
-}
-
 /// Runs `platoon run`; returns the exit code.
 pub fn run(args: &RunArgs, realtime: &RealtimeArgs) -> Result<i32, CliError> {
     let rate = realtime.rate()?;
     let fault = realtime.fault.as_deref().map(parse_fault).transpose()?;
     let resolved = args.resolve()?;
-    check_wire_limits(args, &resolved)?;
     let terminate = platoon_wire::process::termination_flag();
     let options = LaunchOptions {
         plan: RunPlan {

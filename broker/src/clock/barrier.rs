@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 
 use platoon_shared::runlog::Event;
 use platoon_shared::tick::{Reply, VehicleCommand};
-use platoon_shared::vehicle::VehicleController;
+use platoon_shared::vehicle::{Mode, VehicleController};
 use platoon_wire::agent_to_broker::{kind, CommandMsg};
 use platoon_wire::broker_to_agent::HandoverMsg;
 use platoon_wire::state::WireState;
@@ -190,13 +190,17 @@ fn reply(msg: &CommandMsg, vehicles: usize, events: &mut Vec<Event>) -> Reply {
     let Some(status) = platoon_wire::agent_to_broker::status::decode(msg.status) else {
         return Reply::Unreadable(format!("unknown solve status code {}", msg.status));
     };
+    let mode = match Mode::try_from(msg.mode) {
+        Ok(mode) => mode,
+        Err(e) => return Reply::Unreadable(e.to_string()),
+    };
     let state = match msg.state.to_state() {
         Ok(state) => state,
         Err(e) => return Reply::Unreadable(format!("controller state: {e}")),
     };
     Reply::command(VehicleCommand {
         u: msg.u,
-        mode: msg.mode,
+        mode,
         status,
         nodes: msg.nodes,
         solve_time_us: msg.solve_time_us,

@@ -112,7 +112,7 @@ impl ClockPorts {
                 packets_lost: v.packets_lost,
                 solve_time_us: v.solve_time_us,
                 vehicle: i as u32,
-                mode: v.mode,
+                mode: v.mode.into(),
                 has_gap: u8::from(v.gap.is_some()),
                 has_packet_age: u8::from(v.packet_age.is_some()),
                 watchdog: u8::from(v.status == SolveStatus::Watchdog),

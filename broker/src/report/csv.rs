@@ -59,7 +59,7 @@ pub fn write_csv_to<W: Write>(log: &RunLog, ts: f64, mut out: W) -> std::io::Res
                 v.speed,
                 v.accel,
                 v.input,
-                v.mode,
+                u8::from(v.mode),
                 opt(v.gap),
                 link_name(v.link),
                 opt(v.packet_age),

@@ -169,7 +169,7 @@ fn build_panels(log: &RunLog, ts: f64) -> [Panel; 4] {
             let mut pts = Vec::with_capacity(2 * log.ticks.len());
             for r in &log.ticks {
                 if let Some(v) = r.vehicles.get(i) {
-                    let y = f64::from(u8::from(v.mode == 1)) + lift;
+                    let y = f64::from(u8::from(v.mode)) + lift;
                     pts.push((r.tick as f64 * ts, y));
                     pts.push(((r.tick as f64 + 1.0) * ts, y));
                 }

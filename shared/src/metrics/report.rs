@@ -240,7 +240,7 @@ fn follower_metrics(
             let Some(v) = r.vehicles.get(i) else {
                 continue;
             };
-            emergency_ticks += u64::from(v.mode == 1);
+            emergency_ticks += u64::from(v.mode.is_emergency());
             let Some(gap) = v.gap else {
                 continue;
             };

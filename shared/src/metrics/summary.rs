@@ -105,7 +105,7 @@ impl SummaryBuilder {
             if let Some(g) = v.gap {
                 self.min_gap[i - 1] = self.min_gap[i - 1].min(g);
             }
-            self.emergency_ticks[i - 1] += u64::from(v.mode == 1);
+            self.emergency_ticks[i - 1] += u64::from(v.mode.is_emergency());
         }
         for d in &record.deliveries {
             self.packets_scheduled += 1;

@@ -30,7 +30,7 @@ impl TrajectoryDigest {
             for x in [v.position, v.speed, v.accel, v.input] {
                 h.update(x.to_bits().to_le_bytes());
             }
-            h.update([v.mode]);
+            h.update([u8::from(v.mode)]);
         }
         h.update((record.deliveries.len() as u64).to_le_bytes());
         for d in &record.deliveries {

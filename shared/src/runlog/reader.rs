@@ -217,7 +217,7 @@ mod tests {
             speed: 20.0,
             accel: 0.5,
             input: -0.25,
-            mode: 0,
+            mode: crate::vehicle::Mode::Follow,
             gap: (i > 0).then_some(9.5),
             link: LinkEvent::Delivered,
             packet_age: Some(1),

@@ -7,6 +7,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::vehicle::Mode;
+
 /// First bytes of every run log.
 pub const MAGIC: [u8; 8] = *b"PLATOON\0";
 /// Version of the log format written by this build.
@@ -94,8 +96,8 @@ pub struct VehicleTick {
     pub accel: f64,
     /// Input applied during the tick (m/s^2).
     pub input: f64,
-    /// Mode applied during the tick (1 = emergency braking).
-    pub mode: u8,
+    /// Mode applied during the tick (serialised as 0 or 1).
+    pub mode: Mode,
     /// Gap to the predecessor after the update (m); `None` for the leader.
     pub gap: Option<f64>,
     /// What the link did at the start of the tick.

@@ -2,7 +2,9 @@
 //! plant sees it.
 //!
 //! A vehicle process is not trusted: its input is applied only if it is a finite number
-//! within the vehicle's input bounds and its mode is 0 or 1. Anything else is treated as
+//! within the vehicle's input bounds (its mode is a [`Mode`] already: a byte that is
+//! neither 0 nor 1 is caught where the message is read and arrives as
+//! [`Reply::Unreadable`]). Anything else is treated as
 //! a missing command (the actuator watchdog drives the vehicle) and logged, so one
 //! broken process can neither inject NaN into the world nor command a physically
 //! impossible input.
@@ -10,7 +12,7 @@
 use crate::params::StepParams;
 use crate::predictor::MbcPacket;
 use crate::runlog::SolveStatus;
-use crate::vehicle::ControllerState;
+use crate::vehicle::{ControllerState, Mode};
 
 /// How far outside [u_min, u_max] an input may lie and still be applied as it is (the
 /// solver's own feasibility tolerance is far tighter; this only absorbs rounding).
@@ -21,8 +23,8 @@ pub const INPUT_TOLERANCE: f64 = 1e-6;
 pub struct VehicleCommand {
     /// Input (m/s^2).
     pub u: f64,
-    /// Mode (1 = emergency braking).
-    pub mode: u8,
+    /// Mode.
+    pub mode: Mode,
     /// How the command came about.
     pub status: SolveStatus,
     /// Relaxations solved.
@@ -64,9 +66,6 @@ pub(crate) fn rejection(command: &VehicleCommand, params: &StepParams) -> Option
             "input {u} m/s^2 outside [{}, {}]",
             params.u_min, params.u_max
         ));
-    }
-    if command.mode > 1 {
-        return Some(format!("mode {} is neither 0 nor 1", command.mode));
     }
     if command.status == SolveStatus::Watchdog {
         return Some("a vehicle cannot report the watchdog's status".into());

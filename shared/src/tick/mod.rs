@@ -28,7 +28,7 @@ use crate::channel::Channel;
 use crate::config::ScenarioConfig;
 use crate::predictor::MbcPacket;
 use crate::runlog::{Delivery, Event, LinkEvent, SolveStatus, TickRecord, VehicleTick};
-use crate::vehicle::{SensorReading, VehicleController, VehicleSetup};
+use crate::vehicle::{Mode, SensorReading, VehicleController, VehicleSetup};
 use crate::watchdog::{watchdog, WatchdogInput};
 use crate::world::{World, WorldSetup};
 
@@ -51,7 +51,7 @@ struct VehicleSlot {
     /// Its controller state as of the end of the last tick.
     shadow: VehicleController,
     /// Input and mode applied on the last tick.
-    applied: (f64, u8),
+    applied: (f64, Mode),
     /// Ticks in a row driven by the watchdog.
     misses: u64,
     /// The packet it sent on the last tick, for delivery at the start of this one.
@@ -75,7 +75,7 @@ impl Platoon {
         let vehicles = (0..config.vehicles)
             .map(|i| VehicleSlot {
                 shadow: VehicleController::new(VehicleSetup::from_config(config, i as u32)),
-                applied: (0.0, 0),
+                applied: (0.0, Mode::Follow),
                 misses: 0,
                 outbox: None,
             })
@@ -246,7 +246,7 @@ impl Platoon {
     }
 
     /// The actuator watchdog's input and mode for vehicle `i` this tick.
-    fn watchdog(&mut self, i: usize, reading: &SensorReading) -> (f64, u8) {
+    fn watchdog(&mut self, i: usize, reading: &SensorReading) -> (f64, Mode) {
         let slot = &mut self.vehicles[i];
         slot.misses += 1;
         let params = &slot.shadow.setup().params;
@@ -292,7 +292,7 @@ impl Platoon {
 /// What was applied to one vehicle, before the plant update.
 struct Row {
     u: f64,
-    mode: u8,
+    mode: Mode,
     status: SolveStatus,
     nodes: u64,
     solve_time_us: f64,

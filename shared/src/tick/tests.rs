@@ -123,39 +123,41 @@ fn non_finite_and_out_of_bounds_commands_are_driven_by_the_watchdog_and_logged()
 }
 
 #[test]
-fn a_bad_mode_or_a_claimed_watchdog_status_is_rejected_and_rounding_is_not() {
+fn a_claimed_watchdog_status_or_an_unreadable_reply_is_rejected_and_rounding_is_not() {
     let c = config();
     let u_min = c.follower_params().u_min;
-    let cases: [(f64, u8, SolveStatus, bool); 4] = [
-        (0.5, 2, SolveStatus::Optimal, false),
-        (0.5, 0, SolveStatus::Watchdog, false),
-        (u_min - INPUT_TOLERANCE / 2.0, 0, SolveStatus::Optimal, true),
-        (
-            u_min - 2.0 * INPUT_TOLERANCE,
-            0,
-            SolveStatus::Optimal,
-            false,
-        ),
+    let cases: [(f64, SolveStatus, bool); 4] = [
+        (0.5, SolveStatus::Watchdog, false),
+        (0.5, SolveStatus::Optimal, true),
+        (u_min - INPUT_TOLERANCE / 2.0, SolveStatus::Optimal, true),
+        (u_min - 2.0 * INPUT_TOLERANCE, SolveStatus::Optimal, false),
     ];
-    for (u, mode, status, applied) in cases {
+    for (u, status, applied) in cases {
         let mut platoon = Platoon::new(&c, 1);
         let mut ctl = controllers(&c);
         let start = platoon.begin();
         let mut replies = controller_replies(&mut ctl, &start);
         if let Reply::Command(cmd) = &mut replies[1] {
-            (cmd.u, cmd.mode, cmd.status) = (u, mode, status);
+            (cmd.u, cmd.status) = (u, status);
         }
         let record = platoon.finish(start, replies, Vec::new());
         let v = &record.vehicles[1];
-        assert_eq!(
-            v.status != SolveStatus::Watchdog,
-            applied,
-            "{u} {mode} {status:?}"
-        );
+        assert_eq!(v.status != SolveStatus::Watchdog, applied, "{u} {status:?}");
         if applied {
             assert_eq!(v.input, u);
         }
     }
+    let mut platoon = Platoon::new(&c, 1);
+    let start = platoon.begin();
+    let mut replies = controller_replies(&mut controllers(&c), &start);
+    replies[2] = Reply::Unreadable("mode 7 is neither 0 nor 1".into());
+    let record = platoon.finish(start, replies, Vec::new());
+    assert_eq!(record.vehicles[2].status, SolveStatus::Watchdog);
+    let reason = record.events.iter().find_map(|e| match e {
+        Event::CommandRejected { vehicle: 2, reason } => Some(reason.as_str()),
+        _ => None,
+    });
+    assert_eq!(reason, Some("mode 7 is neither 0 nor 1"));
 }
 
 #[test]

@@ -4,6 +4,7 @@ use std::collections::VecDeque;
 
 use serde::{Deserialize, Serialize};
 
+use super::mode::Mode;
 use super::setup::{SensorReading, VehicleSetup};
 use crate::fallback::{fallback, FallbackRule, LastPlan};
 use crate::gp::{default_starts, fit};
@@ -28,7 +29,7 @@ pub struct ControllerState {
     /// Input applied on the previous tick.
     pub u_prev: f64,
     /// Mode applied on the previous tick.
-    pub mode_prev: u8,
+    pub mode_prev: Mode,
     /// The last plan solved to feasibility, and the tick it was solved at.
     pub last_plan: Option<LastPlan>,
 }
@@ -40,8 +41,8 @@ pub struct Command {
     pub tick: u64,
     /// Input to apply (m/s^2).
     pub u: f64,
-    /// Mode (1 = emergency braking).
-    pub mode: u8,
+    /// Mode.
+    pub mode: Mode,
     /// How it came about.
     pub status: SolveStatus,
     /// Relaxations solved.
@@ -78,7 +79,7 @@ impl VehicleController {
             lost_since_packet: false,
             packets_lost: 0,
             u_prev: 0.0,
-            mode_prev: 0,
+            mode_prev: Mode::Follow,
             last_plan: None,
         };
         Self { setup, state }
@@ -136,7 +137,8 @@ impl VehicleController {
                 let command = Command {
                     tick,
                     u: sol.u[0],
-                    mode: sol.xi_big_e[0],
+                    // A verified solution's binaries are 0 or 1.
+                    mode: Mode::try_from(sol.xi_big_e[0]).unwrap_or(Mode::Emergency),
                     status,
                     nodes: outcome.nodes,
                     fallback_rule: None,
@@ -148,7 +150,7 @@ impl VehicleController {
                 let command = Command {
                     tick,
                     u: fb.u,
-                    mode: fb.mode,
+                    mode: Mode::try_from(fb.mode).unwrap_or(Mode::Emergency),
                     status: SolveStatus::Fallback,
                     nodes: outcome.nodes,
                     fallback_rule: Some(fb.rule),
@@ -178,7 +180,7 @@ impl VehicleController {
         &mut self,
         reading: &SensorReading,
         delivered: Option<MbcPacket>,
-        applied: (f64, u8),
+        applied: (f64, Mode),
     ) {
         self.sense(reading, delivered);
         self.state.u_prev = applied.0;
@@ -239,7 +241,7 @@ impl VehicleController {
             &s.params,
             &m,
             self.state.u_prev,
-            self.state.mode_prev,
+            u8::from(self.state.mode_prev),
             &prediction,
         )
     }

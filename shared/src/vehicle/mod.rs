@@ -10,7 +10,9 @@
 //! measured by whoever calls it.
 
 mod controller;
+mod mode;
 mod setup;
 
 pub use controller::{Command, ControllerState, StepOutput, VehicleController};
+pub use mode::{InvalidMode, Mode};
 pub use setup::{SensorReading, VehicleSetup};

@@ -28,6 +28,9 @@ pub enum WireError {
         /// What this build speaks.
         expected: u32,
     },
+    /// A mode byte that is neither 0 nor 1.
+    #[error(transparent)]
+    Mode(#[from] platoon_shared::vehicle::InvalidMode),
 }
 
 /// Copies `values` into a fixed-capacity vector, or says which one is too long.

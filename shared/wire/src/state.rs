@@ -73,7 +73,7 @@ impl WireState {
             plan_u,
             plan_accel,
             plan_modes,
-            mode_prev: state.mode_prev,
+            mode_prev: state.mode_prev.into(),
             lost_since_packet: u8::from(state.lost_since_packet),
             has_plan,
             has_last_packet,
@@ -100,7 +100,7 @@ impl WireState {
             lost_since_packet: self.lost_since_packet != 0,
             packets_lost: self.packets_lost,
             u_prev: self.u_prev,
-            mode_prev: self.mode_prev,
+            mode_prev: self.mode_prev.try_into()?,
             last_plan,
         })
     }
