@@ -158,7 +158,7 @@ fn stopped_by_sigterm(sub: &str) {
         .spawn()
         .unwrap();
     let ticking = common::eventually(Duration::from_secs(30), || {
-        platoon_shared::runlog::read(&log).is_ok_and(|l| l.ticks.len() >= 5)
+        platoon_files::read_log(&log).is_ok_and(|l| l.ticks.len() >= 5)
     });
     assert!(ticking, "{sub} never logged 5 ticks");
     // SAFETY: kill(2) on our own child.
@@ -176,7 +176,7 @@ fn stopped_by_sigterm(sub: &str) {
     assert_eq!(summary["complete"], false);
     let ticks = summary["ticks"].as_u64().unwrap();
     assert!((5..600).contains(&ticks), "{ticks}");
-    let recorded = platoon_shared::runlog::read(&log).unwrap();
+    let recorded = platoon_files::read_log(&log).unwrap();
     assert_eq!(
         recorded.ticks.len() as u64,
         ticks,

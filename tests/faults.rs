@@ -81,7 +81,7 @@ fn killed_vehicles_are_restarted_and_every_tick_is_logged() {
     for (victim, after) in [(3usize, 3.0f64), (7, 7.0)] {
         let started = Instant::now();
         assert!(eventually(Duration::from_secs(30), || {
-            platoon_shared::runlog::read(&log).is_ok_and(|l| l.ticks.len() as f64 >= after * 10.0)
+            platoon_files::read_log(&log).is_ok_and(|l| l.ticks.len() as f64 >= after * 10.0)
         }));
         let pid = vehicle_pids(&run_id)
             .into_iter()
@@ -103,7 +103,7 @@ fn killed_vehicles_are_restarted_and_every_tick_is_logged() {
     assert_eq!(summary["ticks"], 140);
     assert_eq!(summary["agent_restarts"], kills);
     assert_eq!(summary["collisions"].as_array().unwrap().len(), 0);
-    let read = platoon_shared::runlog::read(&log).unwrap();
+    let read = platoon_files::read_log(&log).unwrap();
     assert_eq!(read.ticks.len(), 140);
     assert!(
         read.ticks.windows(2).all(|w| w[1].tick == w[0].tick + 1),
@@ -182,7 +182,7 @@ fn a_dead_clock_agent_ends_the_run_with_exit_1_and_a_readable_log() {
     let launched = launch(&config("case3-dh-dhsmpc"), &log, &["--realtime"]);
     let run_id = launched.run_id.clone();
     assert!(eventually(Duration::from_secs(30), || {
-        platoon_shared::runlog::read(&log).is_ok_and(|l| l.ticks.len() >= 15)
+        platoon_files::read_log(&log).is_ok_and(|l| l.ticks.len() >= 15)
     }));
     let clock = processes_with(&run_id)
         .into_iter()
@@ -194,7 +194,7 @@ fn a_dead_clock_agent_ends_the_run_with_exit_1_and_a_readable_log() {
     let (code, _) = launched.finish();
     assert_eq!(code, 1);
     assert!(killed.elapsed() < Duration::from_secs(10));
-    let read = platoon_shared::runlog::read(&log).unwrap();
+    let read = platoon_files::read_log(&log).unwrap();
     assert!(
         read.truncated && read.ticks.len() >= 15,
         "readable up to the last complete tick"
@@ -210,12 +210,12 @@ fn a_killed_launcher_takes_its_run_with_it() {
     let mut launched = launch(&config("case3-dh-dhsmpc"), &log, &["--realtime"]);
     let run_id = launched.run_id.clone();
     assert!(eventually(Duration::from_secs(30), || {
-        platoon_shared::runlog::read(&log).is_ok_and(|l| l.ticks.len() >= 10)
+        platoon_files::read_log(&log).is_ok_and(|l| l.ticks.len() >= 10)
     }));
     sigkill(launched.child.id());
     let _ = launched.child.wait();
     assert_nothing_left(&run_id);
-    let read = platoon_shared::runlog::read(&log).unwrap();
+    let read = platoon_files::read_log(&log).unwrap();
     assert!(read.ticks.len() >= 10);
 }
 
@@ -260,7 +260,7 @@ fn non_finite_and_out_of_bounds_commands_are_driven_by_the_watchdog_and_logged()
     // Ticks 0, 2 and 4 of every 6 carry a bad input: 15 of 30.
     assert_eq!(summary["commands_rejected"], 15, "{summary}");
     assert_eq!(summary["agent_restarts"], 0);
-    let log = platoon_shared::runlog::read(&log_path).unwrap();
+    let log = platoon_files::read_log(&log_path).unwrap();
     for record in &log.ticks {
         let v3 = &record.vehicles[3];
         let bad = record.tick % 6 % 2 == 0;

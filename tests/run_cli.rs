@@ -123,7 +123,7 @@ fn ctrl_c_stops_everything_prints_what_ran_and_exits_130() {
     let launched = launch(&config("case3-dh-dhsmpc"), &log, &["--realtime"]);
     let run_id = launched.run_id.clone();
     assert!(eventually(Duration::from_secs(20), || {
-        platoon_shared::runlog::read(&log).is_ok_and(|l| l.ticks.len() >= 10)
+        platoon_files::read_log(&log).is_ok_and(|l| l.ticks.len() >= 10)
     }));
     // SAFETY: kill(2) on our own child.
     unsafe {
@@ -133,7 +133,7 @@ fn ctrl_c_stops_everything_prints_what_ran_and_exits_130() {
     assert_eq!(code, 130);
     let ticks = summary["ticks"].as_u64().unwrap();
     assert!((10..600).contains(&ticks), "{ticks}");
-    let read = platoon_shared::runlog::read(&log).unwrap();
+    let read = platoon_files::read_log(&log).unwrap();
     assert!(!read.truncated, "the clock closes the log on a signal");
     assert_eq!(read.ticks.len() as u64, ticks);
     assert!(eventually(Duration::from_secs(5), || processes_with(

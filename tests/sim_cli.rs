@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use platoon_shared::runlog::{self, RunLogWriter};
+use platoon_shared::runlog::RunLogWriter;
 use serde_json::Value;
 
 const CASE3: &str = concat!(
@@ -27,7 +27,7 @@ fn sim(config: &str, out: &Path, extra: &[&str]) -> Value {
 /// The log re-encoded with what can never repeat (run id, wall-clock solve times)
 /// masked: two runs of the same config and seed must give these same bytes.
 fn canonical_bytes(path: &Path) -> Vec<u8> {
-    let mut log = runlog::read(path).unwrap();
+    let mut log = platoon_files::read_log(path).unwrap();
     assert!(!log.truncated);
     log.header.run_id.clear();
     let mut out = Vec::new();
@@ -61,7 +61,7 @@ fn the_same_config_and_seed_give_the_same_log_bytes_and_digest() {
     assert_ne!(sa["run_id"], sb["run_id"], "run ids are unique");
     assert_eq!(canonical_bytes(&a), canonical_bytes(&b));
     // The summary's digest is the log's footer digest.
-    let log = runlog::read(&a).unwrap();
+    let log = platoon_files::read_log(&a).unwrap();
     assert_eq!(sa["trajectory_digest"], log.footer.unwrap().digest.as_str());
     assert_eq!(sa["ticks"], 120);
     assert_eq!(log.ticks.len(), 120);
@@ -79,7 +79,7 @@ fn other_seeds_give_other_delivery_patterns() {
                 &out,
                 &["--duration", "6", "--seed", &seed.to_string()],
             );
-            let pattern = runlog::read(&out)
+            let pattern = platoon_files::read_log(&out)
                 .unwrap()
                 .ticks
                 .iter()

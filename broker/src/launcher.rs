@@ -395,7 +395,7 @@ fn cleanup_stale_resources(run_id: &str) {
 
 /// The summary of what the log holds (everything before a cut, if the run was cut).
 pub fn summarise(options: &LaunchOptions, wall_time_s: f64) -> Option<Summary> {
-    let log = runlog::read(&options.plan.out).ok()?;
+    let log = platoon_files::read_log(&options.plan.out).ok()?;
     let mut builder = SummaryBuilder::new(options.plan.loaded.config.vehicles);
     let mut deterministic = true;
     for tick in &log.ticks {
@@ -430,5 +430,5 @@ pub fn summarise(options: &LaunchOptions, wall_time_s: f64) -> Option<Summary> {
 
 /// Complete ticks in the run log at `path` so far (0 if there is none yet).
 pub fn log_ticks(path: &Path) -> usize {
-    runlog::read(path).map_or(0, |l| l.ticks.len())
+    platoon_files::read_log(path).map_or(0, |l| l.ticks.len())
 }

@@ -68,7 +68,7 @@ pub fn run(
         path: options.out.display().to_string(),
         source,
     };
-    let mut log = runlog::create(&options.out, &header).map_err(log_err)?;
+    let mut log = platoon_files::create_log(&options.out, &header).map_err(log_err)?;
     if let Some(dir) = &options.dump_instances {
         std::fs::create_dir_all(dir).map_err(|source| SimError::Dump {
             path: dir.display().to_string(),

@@ -1,10 +1,11 @@
 //! # platoon-shared: the deterministic model of a CACC platoon
 //!
 //! Everything that decides what happens in a run lives here, as pure functions of their
-//! inputs: no clock is read, no thread is spawned, and the same inputs give the same bits
-//! in one process or in many. The only I/O of the crate sits at its edge, in two modules
-//! that say so: [`config`] reads scenario files and [`runlog`] reads and writes run logs;
-//! every other module is pure. It may not depend on the wire, the broker or the agents.
+//! inputs: no clock is read, no thread is spawned, no file is opened, and the same inputs
+//! give the same bits in one process or in many. The formats of the run's files are
+//! defined here on text and bytes ([`config::parse`], [`runlog::read_bytes`],
+//! [`runlog::RunLogWriter`] over any writer); opening the files is `platoon-files`'s job.
+//! This crate may not depend on any other crate of the workspace.
 //!
 //! The layers, bottom up:
 //!
@@ -23,8 +24,8 @@
 //!   the actuator watchdog that drives a vehicle without a valid command.
 //! - [`tick`]: one tick of the whole platoon, the step every run loop calls.
 //! - [`metrics`]: the run summary and the report's metrics, from the tick records.
-//! - [`config`]: scenario files, parsed and validated (reads files).
-//! - [`runlog`]: the run log's records, framing and digest (reads and writes files).
+//! - [`config`]: scenario configs, parsed from their text and validated.
+//! - [`runlog`]: the run log's records, framing and digest.
 //! - [`corpus`]: seeded step problems for tests and benchmarks.
 
 #![deny(missing_docs)]

@@ -71,7 +71,7 @@ fn config_paper_cases_load_with_their_documented_values() {
 
     for (file, controller, tau, comm_period, loss, p) in PAPER_CASES {
         let path = dir.join(file);
-        let loaded = config::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        let loaded = platoon_files::load_config(&path).unwrap_or_else(|e| panic!("{e}"));
         let c = &loaded.config;
         assert_eq!(c.validate(), Ok(()), "{file}");
         assert_eq!(loaded.path, path);
@@ -108,7 +108,7 @@ fn config_paper_cases_load_with_their_documented_values() {
 #[test]
 fn config_example_full_is_exactly_the_default() {
     let path = configs_dir().join("example-full.toml");
-    let loaded = config::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    let loaded = platoon_files::load_config(&path).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(loaded.config, ScenarioConfig::default());
 
     // ... and it lists every key: its key tree equals that of the serialised default.
@@ -595,13 +595,13 @@ fn config_load_reads_the_file_and_reports_unreadable_ones() {
     let path = dir.path().join("mine.toml");
     let text = "# a comment that run logs keep\ntau = 1.0\n";
     std::fs::write(&path, text).unwrap();
-    let loaded = config::load(&path).unwrap();
+    let loaded = platoon_files::load_config(&path).unwrap();
     assert_eq!(loaded.text, text);
     assert_eq!(loaded.path, path);
     assert_eq!(loaded.config.tau, 1.0);
 
     let missing = dir.path().join("missing.toml");
-    let e = config::load(&missing).unwrap_err();
+    let e = platoon_files::load_config(&missing).unwrap_err();
     assert!(matches!(e, ConfigError::Unreadable { .. }), "{e:?}");
     let line = e.to_string();
     assert!(
@@ -612,7 +612,7 @@ fn config_load_reads_the_file_and_reports_unreadable_ones() {
 
     std::fs::write(&path, [0xff, 0xfe, b'=']).unwrap();
     assert!(matches!(
-        config::load(&path),
+        platoon_files::load_config(&path),
         Err(ConfigError::Unreadable { .. })
     ));
 }

@@ -435,12 +435,12 @@ mod runlog_file {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("runs/nested/c3.runlog");
         let ticks = varied_ticks(12, 10);
-        let mut w = runlog::create(&path, &header(10)).unwrap();
+        let mut w = platoon_files::create_log(&path, &header(10)).unwrap();
         for t in &ticks {
             w.write_tick(t).unwrap();
         }
         let footer = w.finish().unwrap();
-        let log = runlog::read(&path).unwrap();
+        let log = platoon_files::read_log(&path).unwrap();
         assert!(!log.truncated);
         assert_identical(&log.ticks, &ticks);
         assert_eq!(log.footer, Some(footer));
@@ -448,9 +448,12 @@ mod runlog_file {
         // Not a run log on disk; a missing file is Io.
         let other = dir.path().join("other");
         std::fs::write(&other, b"hello world, not a log").unwrap();
-        assert!(matches!(runlog::read(&other), Err(RunLogError::NotARunLog)));
         assert!(matches!(
-            runlog::read(&dir.path().join("absent")),
+            platoon_files::read_log(&other),
+            Err(RunLogError::NotARunLog)
+        ));
+        assert!(matches!(
+            platoon_files::read_log(&dir.path().join("absent")),
             Err(RunLogError::Io(_))
         ));
     }
@@ -460,13 +463,13 @@ mod runlog_file {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("crash.runlog");
         let ticks = varied_ticks(4, 3);
-        let mut w = runlog::create(&path, &header(3)).unwrap();
+        let mut w = platoon_files::create_log(&path, &header(3)).unwrap();
         for t in &ticks {
             w.write_tick(t).unwrap();
         }
         // A crash: the BufWriter is never dropped, so only what write_tick flushed is on disk.
         std::mem::forget(w);
-        let log = runlog::read(&path).unwrap();
+        let log = platoon_files::read_log(&path).unwrap();
         assert!(log.truncated);
         assert!(log.footer.is_none());
         assert_eq!(log.ticks, ticks);

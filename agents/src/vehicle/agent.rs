@@ -7,7 +7,6 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::*;
-use platoon_shared::config;
 use platoon_shared::vehicle::{VehicleController, VehicleSetup};
 use platoon_wire::agent_to_broker::{kind, status, CommandMsg};
 use platoon_wire::broker_to_agent::TickMsg;
@@ -114,7 +113,7 @@ struct Vehicle<'a> {
 fn run_inner(args: &VehicleArgs) -> Result<(), AgentError> {
     let parent = liveness::parent_pid();
     let terminate = platoon_wire::process::termination_flag();
-    let loaded = config::load(&args.config)?;
+    let loaded = platoon_files::load_config(&args.config)?;
     let id = args.vehicle_id;
     if id as usize >= loaded.config.vehicles {
         return Err(AgentError::NoSuchVehicle {

@@ -9,7 +9,7 @@
 use std::path::{Path, PathBuf};
 
 use platoon_shared::config::validate::whole_ticks;
-use platoon_shared::config::{self, LoadedConfig, MAX_TICKS};
+use platoon_shared::config::{LoadedConfig, MAX_TICKS};
 
 use super::CliError;
 use crate::input::InputError;
@@ -111,7 +111,7 @@ pub struct Resolved {
 impl RunArgs {
     /// Loads the config, checks every flag and output path, and names the run.
     pub fn resolve(&self) -> Result<Resolved, CliError> {
-        let loaded = config::load(&self.config)?;
+        let loaded = platoon_files::load_config(&self.config)?;
         let ticks = ticks_of_duration(&loaded, self.duration)?;
         let run_id = new_run_id(&self.config);
         let out = self

@@ -1,14 +1,12 @@
 //! `platoon check CONFIG`: validate a scenario config without running it (interfaces.md,
 //! "Scenario configs").
 //!
-//! Loading already validates ([`platoon_shared::config::load`]); this front end only
+//! Loading already validates ([`platoon_files::load_config`]); this front end only
 //! turns the outcome into the command's contract: on success one line summarising what
 //! would run (so a user sees the derived P and the controller at a glance), on failure
 //! the one-line `FILE: FIELD: message` error and exit code 2.
 
 use std::path::Path;
-
-use platoon_shared::config;
 
 use super::CliError;
 use crate::input::InputError;
@@ -19,7 +17,7 @@ use crate::input::InputError;
 /// Every failure (unreadable file, TOML syntax, wrong type, unknown key, value out of
 /// range) is [`CliError::Input`], naming the file and the field.
 pub fn run(config: &Path) -> Result<(), CliError> {
-    let loaded = config::load(config)
+    let loaded = platoon_files::load_config(config)
         .map_err(|e| CliError::Input(InputError::new(config, e.field(), e.message())))?;
     let c = &loaded.config;
     // `load` validates; validating again keeps this command correct even if loading

@@ -52,7 +52,7 @@ pub fn clock(args: &ClockArgs) -> Result<i32, CliError> {
     // Orphan guard: if the launcher dies (even by SIGKILL) the kernel sends SIGTERM,
     // and the clock ends the run in order (log closed, vehicles told).
     platoon_wire::process::die_with_parent();
-    let loaded = platoon_shared::config::load(&args.config)?;
+    let loaded = platoon_files::load_config(&args.config)?;
     let terminate = platoon_wire::process::termination_flag();
     let options = ClockOptions {
         plan: RunPlan {

@@ -31,7 +31,7 @@ pub struct SoakArgs {
 
 /// Runs `platoon soak`.
 pub fn run(args: &SoakArgs) -> Result<i32, CliError> {
-    let loaded = platoon_shared::config::load(&args.config)?;
+    let loaded = platoon_files::load_config(&args.config)?;
     // The soak's duration is its run's: a whole number of ticks, as for `run`.
     ticks_of_duration(&loaded, Some(args.duration))?;
     let k = args.kill_every;

@@ -21,7 +21,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use platoon_shared::metrics::Percentiles;
-use platoon_shared::runlog::{self, RunHeader};
+use platoon_shared::runlog::RunHeader;
 use platoon_shared::tick::Platoon;
 
 use crate::plan::RunPlan;
@@ -62,7 +62,7 @@ pub fn run(options: &ClockOptions, terminate: &AtomicBool) -> Result<ClockReport
         path: plan.out.display().to_string(),
         source,
     };
-    let mut log = runlog::create(&plan.out, &header).map_err(log_err)?;
+    let mut log = platoon_files::create_log(&plan.out, &header).map_err(log_err)?;
     let mut slots: Vec<Slot> = (0..c.vehicles).map(|_| Slot::default()).collect();
     let start_timeout = Duration::from_secs_f64(c.runtime.start_timeout);
     barrier::wait_ready(&ports, &mut slots, start_timeout, terminate)?;

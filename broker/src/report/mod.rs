@@ -23,7 +23,7 @@ pub mod figure;
 use std::path::{Path, PathBuf};
 
 use platoon_shared::config::{self, ConfigError, ScenarioConfig};
-use platoon_shared::runlog::{self, RunLog, RunLogError};
+use platoon_shared::runlog::{RunLog, RunLogError};
 
 pub use platoon_shared::metrics::{
     mbc_packet_bytes, ChannelMetrics, Collision, FollowerMetrics, Metrics, Percentiles,
@@ -90,7 +90,7 @@ impl Report {
 ///
 /// A cut-off log is `Ok` with `log.truncated` (and `metrics.truncated`) set.
 pub fn report(log_path: &Path) -> Result<Report, ReportError> {
-    from_log(runlog::read(log_path)?)
+    from_log(platoon_files::read_log(log_path)?)
 }
 
 /// The report of a log already in memory (see [`report`]).

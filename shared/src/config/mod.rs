@@ -18,7 +18,8 @@
 //!   be >= 0`), as the exit-code contract requires: TOML syntax and type errors are
 //!   located by their byte span in the document tree ([`locate`]), validation errors
 //!   carry dotted paths (`leader.profile[1].speed`, `gp.levels.p`).
-//! - **[`load`] and [`parse`] validate**: a config that loads is usable. Code that
+//! - **[`parse`] validates** (and so does `platoon_files::load_config`, which reads the
+//!   file and calls it): a config that loads is usable. Code that
 //!   changes a loaded config (command-line overrides of seed or duration) calls
 //!   [`ScenarioConfig::validate`] again and reports with [`ConfigError::invalid`].
 //! - **The file's text is kept** ([`LoadedConfig::text`]) so that run logs record exactly
@@ -72,23 +73,6 @@ pub struct LoadedConfig {
     pub text: String,
     /// The path the file was read from, as given.
     pub path: PathBuf,
-}
-
-/// Reads, parses and validates the scenario config at `path`.
-///
-/// Errors: [`ConfigError::Unreadable`] when the file cannot be read as UTF-8 text, and
-/// every error of [`parse`].
-pub fn load(path: &Path) -> Result<LoadedConfig, ConfigError> {
-    let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Unreadable {
-        file: path.display().to_string(),
-        message: e.to_string(),
-    })?;
-    let config = parse(path, &text)?;
-    Ok(LoadedConfig {
-        config,
-        text,
-        path: path.to_path_buf(),
-    })
 }
 
 /// Parses and validates `text`, the contents of the file `path` (used in errors only).

@@ -10,7 +10,8 @@ use serde::{de::DeserializeOwned, Serialize};
 use super::RunLogError;
 
 /// Bytes before the first frame: magic and format version.
-pub(super) const PREAMBLE_LEN: usize = 8 + 4;
+/// Bytes before the first frame: the magic and the format version.
+pub const PREAMBLE_LEN: usize = 8 + 4;
 /// Bytes of a frame before its payload: kind, length, CRC.
 pub(super) const FRAME_HEADER_LEN: usize = 1 + 4 + 4;
 /// Largest payload a frame may declare (64 MiB). The writer refuses larger records and

@@ -5,7 +5,8 @@
 //! knows how records are serialised: the payloads are bincode 2, which upstream marks
 //! unmaintained (RUSTSEC-2025-0141), so the encoding must stay replaceable by editing
 //! this module alone (in fact one file, `framing.rs`). Callers see only the serde types
-//! of [`record`], [`RunLogWriter`], [`create`], [`read`] and [`read_bytes`].
+//! of [`record`], [`RunLogWriter`] (over any `std::io::Write`) and [`read_bytes`]; the
+//! crate `platoon-files` opens and creates the files themselves.
 //!
 //! ## Layout
 //!
@@ -47,10 +48,10 @@ pub mod record;
 mod writer;
 
 pub use digest::TrajectoryDigest;
-pub use framing::MAX_PAYLOAD_LEN;
-pub use reader::{read, read_bytes, RunLog};
+pub use framing::{MAX_PAYLOAD_LEN, PREAMBLE_LEN};
+pub use reader::{check_preamble, read_bytes, RunLog};
 pub use record::*;
-pub use writer::{create, RunLogWriter};
+pub use writer::RunLogWriter;
 
 /// Why a run log could not be written or read.
 #[derive(Debug, thiserror::Error)]

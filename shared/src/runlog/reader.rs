@@ -1,8 +1,5 @@
 //! Reading a run log, complete or cut off.
 
-use std::io::Read;
-use std::path::Path;
-
 use serde::de::DeserializeOwned;
 
 use super::digest::TrajectoryDigest;
@@ -141,24 +138,8 @@ pub fn read_bytes(bytes: &[u8]) -> Result<RunLog, RunLogError> {
     }
 }
 
-/// Reads the run log at `path` (see [`read_bytes`]).
-///
-/// The magic and version are checked on the first 12 bytes before the rest of the file
-/// is read, so a path to something that is not a run log (even an endless device) fails
-/// at once.
-pub fn read(path: &Path) -> Result<RunLog, RunLogError> {
-    let mut file = std::fs::File::open(path)?;
-    let mut bytes = Vec::new();
-    (&mut file)
-        .take(PREAMBLE_LEN as u64)
-        .read_to_end(&mut bytes)?;
-    check_preamble(&bytes)?;
-    file.read_to_end(&mut bytes)?;
-    read_bytes(&bytes)
-}
-
 /// Checks magic and version of what is present of the first 12 bytes.
-fn check_preamble(bytes: &[u8]) -> Result<(), RunLogError> {
+pub fn check_preamble(bytes: &[u8]) -> Result<(), RunLogError> {
     let magic_present = bytes.get(..MAGIC.len()).unwrap_or(bytes);
     if magic_present != &MAGIC[..magic_present.len()] {
         return Err(RunLogError::NotARunLog);

@@ -1,8 +1,6 @@
 //! Writing a run log, one flushed frame per tick.
 
-use std::fs::File;
-use std::io::{BufWriter, Write};
-use std::path::Path;
+use std::io::Write;
 
 use super::digest::TrajectoryDigest;
 use super::framing::{encode, invalid_input, push_frame, Kind, PREAMBLE_LEN};
@@ -126,19 +124,4 @@ impl<W: Write> RunLogWriter<W> {
         }
         result.map_err(RunLogError::Io)
     }
-}
-
-/// Creates (or truncates) the log file at `path`, creating missing parent directories,
-/// and writes its header.
-pub fn create(
-    path: &Path,
-    header: &RunHeader,
-) -> Result<RunLogWriter<BufWriter<File>>, RunLogError> {
-    if let Some(parent) = path.parent() {
-        if !parent.as_os_str().is_empty() {
-            std::fs::create_dir_all(parent)?;
-        }
-    }
-    let file = File::create(path)?;
-    RunLogWriter::new(BufWriter::new(file), header)
 }
