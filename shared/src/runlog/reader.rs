@@ -31,39 +31,11 @@ pub struct RunLog {
 /// of order, data after the footer, or a footer that disagrees with the ticks.
 pub fn read_bytes(bytes: &[u8]) -> Result<RunLog, RunLogError> {
     check_preamble(bytes)?;
-    let corrupt = |offset: usize, what: String| RunLogError::Corrupt {
-        offset: offset as u64,
-        what,
-    };
-
-    let (header, mut pos) = match next_frame(bytes, PREAMBLE_LEN)? {
-        Next::End | Next::Cut { .. } => {
-            return Err(corrupt(
-                bytes.len(),
-                "log ends before its header frame is complete".into(),
-            ))
-        }
-        Next::Frame {
-            offset,
-            kind: Kind::Header,
-            payload,
-            next,
-        } => (
-            decode_payload::<RunHeader>(payload, offset, Kind::Header)?,
-            next,
-        ),
-        Next::Frame { offset, kind, .. } => {
-            return Err(corrupt(
-                offset,
-                format!("missing header: first frame is a {} frame", kind.name()),
-            ))
-        }
-    };
-
+    let (header, mut pos) = read_header(bytes)?;
     let mut ticks: Vec<TickRecord> = Vec::new();
     let mut digest = TrajectoryDigest::new();
     loop {
-        match next_frame(bytes, pos)? {
+        let (offset, kind, payload, next) = match next_frame(bytes, pos)? {
             Next::End | Next::Cut { .. } => {
                 return Ok(RunLog {
                     header,
@@ -77,65 +49,102 @@ pub fn read_bytes(bytes: &[u8]) -> Result<RunLog, RunLogError> {
                 kind,
                 payload,
                 next,
-            } => match kind {
-                Kind::Header => {
-                    return Err(corrupt(offset, "second header frame".into()));
+            } => (offset, kind, payload, next),
+        };
+        match kind {
+            Kind::Header => return Err(corrupt(offset, "second header frame".into())),
+            Kind::Tick => {
+                let record: TickRecord = decode_payload(payload, offset, kind)?;
+                if let Some(last) = ticks.last().filter(|last| record.tick <= last.tick) {
+                    return Err(corrupt(
+                        offset,
+                        format!(
+                            "tick {} out of order (after tick {})",
+                            record.tick, last.tick
+                        ),
+                    ));
                 }
-                Kind::Tick => {
-                    let record: TickRecord = decode_payload(payload, offset, kind)?;
-                    if let Some(last) = ticks.last() {
-                        if record.tick <= last.tick {
-                            return Err(corrupt(
-                                offset,
-                                format!(
-                                    "tick {} out of order (after tick {})",
-                                    record.tick, last.tick
-                                ),
-                            ));
-                        }
-                    }
-                    digest.update(&record);
-                    ticks.push(record);
-                    pos = next;
+                digest.update(&record);
+                ticks.push(record);
+                pos = next;
+            }
+            Kind::Footer => {
+                let footer: RunFooter = decode_payload(payload, offset, kind)?;
+                if next < bytes.len() {
+                    return Err(corrupt(
+                        next,
+                        format!("{} bytes of data after the footer", bytes.len() - next),
+                    ));
                 }
-                Kind::Footer => {
-                    let footer: RunFooter = decode_payload(payload, offset, kind)?;
-                    if next < bytes.len() {
-                        return Err(corrupt(
-                            next,
-                            format!("{} bytes of data after the footer", bytes.len() - next),
-                        ));
-                    }
-                    if footer.ticks != ticks.len() as u64 {
-                        return Err(corrupt(
-                            offset,
-                            format!(
-                                "footer counts {} ticks, the log holds {}",
-                                footer.ticks,
-                                ticks.len()
-                            ),
-                        ));
-                    }
-                    let recomputed = digest.hex();
-                    if footer.digest != recomputed {
-                        return Err(corrupt(
-                            offset,
-                            format!(
-                                "footer digest {:?} differs from the digest of the ticks {recomputed}",
-                                footer.digest
-                            ),
-                        ));
-                    }
-                    return Ok(RunLog {
-                        header,
-                        ticks,
-                        footer: Some(footer),
-                        truncated: false,
-                    });
-                }
-            },
+                check_footer(&footer, offset, ticks.len(), &digest)?;
+                return Ok(RunLog {
+                    header,
+                    ticks,
+                    footer: Some(footer),
+                    truncated: false,
+                });
+            }
         }
     }
+}
+
+fn corrupt(offset: usize, what: String) -> RunLogError {
+    RunLogError::Corrupt {
+        offset: offset as u64,
+        what,
+    }
+}
+
+/// The header, which must be the first frame, and the offset after it.
+fn read_header(bytes: &[u8]) -> Result<(RunHeader, usize), RunLogError> {
+    match next_frame(bytes, PREAMBLE_LEN)? {
+        Next::End | Next::Cut { .. } => Err(corrupt(
+            bytes.len(),
+            "log ends before its header frame is complete".into(),
+        )),
+        Next::Frame {
+            offset,
+            kind: Kind::Header,
+            payload,
+            next,
+        } => Ok((
+            decode_payload::<RunHeader>(payload, offset, Kind::Header)?,
+            next,
+        )),
+        Next::Frame { offset, kind, .. } => Err(corrupt(
+            offset,
+            format!("missing header: first frame is a {} frame", kind.name()),
+        )),
+    }
+}
+
+/// The footer (at `offset`) must repeat the tick count and the digest of the ticks read.
+fn check_footer(
+    footer: &RunFooter,
+    offset: usize,
+    ticks: usize,
+    digest: &TrajectoryDigest,
+) -> Result<(), RunLogError> {
+    if footer.ticks != ticks as u64 {
+        return Err(corrupt(
+            offset,
+            format!(
+                "footer counts {} ticks, the log holds {ticks}",
+                footer.ticks
+            ),
+        ));
+    }
+    let recomputed = digest.hex();
+    if footer.digest != recomputed {
+        return Err(corrupt(
+            offset,
+            format!(
+                "footer digest {:?} differs from the digest of the ticks {recomputed}",
+                footer.digest
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Checks magic and version of what is present of the first 12 bytes.
