@@ -76,7 +76,7 @@ impl Channel {
 
     /// Whether a packet sent at `tick` is transmitted.
     pub fn scheduled(&self, tick: u64) -> bool {
-        tick % self.period_ticks.max(1) == 0
+        tick.is_multiple_of(self.period_ticks.max(1))
     }
 
     /// Whether the packet sent at `tick_sent` reaches `receiver` (assuming it was sent).

@@ -20,7 +20,7 @@
 //!   because the box spans five orders of magnitude in `sigma_f^2` and six in `sigma_n^2`.
 //! - **Optimiser** ([`optimizer`]): a projected BFGS with an active set (an L-BFGS-B
 //!   equivalent for three variables), deterministic, monotone from its start.
-//! - **Fit** ([`fit`]): the spec's fixed list of 33 starts, best kept, earliest on a tie.
+//! - **Fit** ([`mod@fit`]): the spec's fixed list of 33 starts, best kept, earliest on a tie.
 //!   The likelihood of a five-point window that bends has several local optima; the fixed
 //!   list is what makes two implementations land on the same one.
 //!

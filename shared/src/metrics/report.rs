@@ -348,8 +348,8 @@ fn opt(x: Option<f64>, decimals: usize) -> String {
 }
 
 /// Appends `line` and a newline.
-fn push(out: &mut String, line: String) {
-    out.push_str(&line);
+fn push(out: &mut String, line: &str) {
+    out.push_str(line);
     out.push('\n');
 }
 
@@ -416,7 +416,7 @@ impl Metrics {
         self.push_vehicle_table(&mut out);
         push(
             &mut out,
-            format!(
+            &format!(
                 "string stability (spacing error e = d - (tau v + d_s), ratio |e_i|/|e_i-1|, <= 1 attenuates): max ratio L2 {}  Linf {}",
                 opt(self.string_stability.max_ratio_l2, 3),
                 opt(self.string_stability.max_ratio_linf, 3)
@@ -426,7 +426,7 @@ impl Metrics {
         self.push_load(&mut out);
         push(
             &mut out,
-            format!(
+            &format!(
                 "trajectory digest {}",
                 self.trajectory_digest.as_deref().unwrap_or("- (no footer)")
             ),
@@ -438,7 +438,7 @@ impl Metrics {
     fn push_scenario(&self, out: &mut String) {
         push(
             out,
-            format!(
+            &format!(
                 "run {} ({})  controller {}  {} vehicles  tau {} s  ts {} s  comm period {} s (P = {})  loss {}  seed {}",
                 self.run_id,
                 self.source,
@@ -454,7 +454,7 @@ impl Metrics {
         );
         push(
             out,
-            format!(
+            &format!(
                 "{} ticks ({:.1} s simulated) of {} planned{}",
                 self.ticks,
                 self.duration_s,
@@ -485,8 +485,7 @@ impl Metrics {
                 "ratio L2",
                 "ratio Linf"
             )
-            .trim_end()
-            .to_string(),
+            .trim_end(),
         );
         push(
             out,
@@ -494,11 +493,10 @@ impl Metrics {
                 "{:>7}  {:>11}  {:>9}  {:>10}  {:>9}  {:>10}  {:>10}  {:>8}",
                 "", "", "episodes", "fraction", "[m/s^2]", "[m/s^3]", "[m s^0.5]", "[m]"
             )
-            .trim_end()
-            .to_string(),
+            .trim_end(),
         );
         for v in &self.per_vehicle {
-            push(out, self.vehicle_row(v));
+            push(out, &self.vehicle_row(v));
         }
     }
 
@@ -530,7 +528,7 @@ impl Metrics {
     /// The collision episodes.
     fn push_collisions(&self, out: &mut String) {
         if self.collisions.is_empty() {
-            push(out, "collisions: none".to_string());
+            push(out, "collisions: none");
         } else {
             let list: Vec<String> = self
                 .collisions
@@ -544,7 +542,7 @@ impl Metrics {
                 .collect();
             push(
                 out,
-                format!(
+                &format!(
                     "collisions ({}): {}",
                     self.collisions.len(),
                     list.join("; ")
@@ -559,7 +557,7 @@ impl Metrics {
         let c = &self.channel;
         push(
             out,
-            format!(
+            &format!(
                 "channel: {} scheduled, {} delivered, loss rate {}, {} packets/s, {} B/s ({} B per packet)",
                 c.packets_scheduled,
                 c.packets_delivered,
@@ -572,7 +570,7 @@ impl Metrics {
         let s = &self.solve_time_us;
         push(
             out,
-            format!(
+            &format!(
                 "solve time [us] over {} solves: p50 {}  p99 {}  max {}",
                 s.samples,
                 opt(s.p50, 0),
@@ -582,7 +580,7 @@ impl Metrics {
         );
         push(
             out,
-            format!(
+            &format!(
                 "fallbacks {}  budget exhausted {}  watchdog ticks {}  deadline misses {}  packets rejected {}  agent restarts {}",
                 self.fallbacks,
                 self.budget_exhausted,
@@ -595,7 +593,7 @@ impl Metrics {
         if self.collision_events != self.collisions.len() as u64 {
             push(
                 out,
-                format!(
+                &format!(
                     "note: the log records {} collision events, the gaps show {} episodes",
                     self.collision_events,
                     self.collisions.len()

@@ -1,9 +1,10 @@
 //! The exact mixed-integer QP solver of the step problem.
 //!
 //! No crate on crates.io solves a mixed-integer QP in pure Rust, so the search is ours:
-//! [`bnb`] is a depth-first branch and bound over a [`NodeQp`] engine, [`step_solver`]
-//! ties it to the step problem (candidates are checked by [`crate::step::check`]
-//! before they count), and [`ClarabelNode`] is the reference engine.
+//! [`branch_and_bound`] is a depth-first branch and bound over a [`NodeQp`] engine,
+//! [`solve_step`] ties it to the step problem (candidates are checked by
+//! [`crate::step::check`] before they count), and [`ClarabelNode`] is the reference
+//! engine.
 
 mod active_set_node;
 mod bnb;

@@ -189,13 +189,16 @@ impl StepInstance {
 
 #[cfg(test)]
 mod tests {
+    /// Spoils one number of an instance.
+    type Spoil = fn(&mut super::StepInstance);
+
     /// A non-finite number (which JSON cannot carry, but a program can) is refused with
     /// the field that holds it; every other number of the instance passes.
     #[test]
     fn a_non_finite_number_is_named_by_its_field() {
         let inst = crate::corpus::corpus(1, 1, 7, 3).remove(0);
         assert_eq!(inst.validate(), Ok(()));
-        let cases: [(&str, fn(&mut super::StepInstance)); 6] = [
+        let cases: [(&str, Spoil); 6] = [
             ("x0[1]", |i| i.x0[1] = f64::NAN),
             ("v0", |i| i.v0 = f64::INFINITY),
             ("u_prev", |i| i.u_prev = f64::NEG_INFINITY),

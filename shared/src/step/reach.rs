@@ -119,10 +119,10 @@ impl Affine {
     /// self = 0 + s * self
     fn scale(&mut self, s: f64) {
         self.c = 0.0 + s * self.c;
-        for a in self.gu.iter_mut() {
+        for a in &mut self.gu {
             *a = 0.0 + s * *a;
         }
-        for a in self.gn.iter_mut() {
+        for a in &mut self.gn {
             *a = 0.0 + s * *a;
         }
     }
