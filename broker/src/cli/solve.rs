@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use platoon_shared::fallback::fallback;
 use platoon_shared::miqp::{
-    solve_step, solve_step_reference, SearchOptions, SearchStatus, SolveOptions,
+    solve_step, solve_step_reference, SearchOptions, SearchStatus, SolveOptions, StepOutcome,
 };
 use platoon_shared::step::mld::build;
 use platoon_shared::step::StepInstance;
@@ -56,6 +56,13 @@ pub fn run(
             source,
         })?;
     }
+    let report = result_json(&inst, &out, solve_time_us);
+    println!("{report}");
+    Ok(())
+}
+
+/// The JSON object `solve` prints for the outcome `out` of instance `inst`.
+fn result_json(inst: &StepInstance, out: &StepOutcome, solve_time_us: f64) -> Value {
     let status = match out.status {
         SearchStatus::Optimal => "optimal",
         SearchStatus::Infeasible => "infeasible",
@@ -66,7 +73,9 @@ pub fn run(
         "nodes": out.nodes,
         "solve_time_us": solve_time_us,
     });
-    let map = report.as_object_mut().expect("a JSON object");
+    let Value::Object(map) = &mut report else {
+        return report;
+    };
     match &out.solution {
         Some(sol) => {
             map.insert("objective".into(), json!(sol.objective));
@@ -95,6 +104,5 @@ pub fn run(
     if out.engine_trouble > 0 {
         map.insert("engine_trouble".into(), json!(out.engine_trouble));
     }
-    println!("{report}");
-    Ok(())
+    report
 }
