@@ -39,7 +39,7 @@ pub mod metrics;
 pub mod miqp;
 pub mod params;
 pub mod predictor;
-pub mod qp;
+pub use platoon_qp as qp;
 pub mod runlog;
 pub mod step;
 pub mod tick;

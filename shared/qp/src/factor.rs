@@ -613,7 +613,7 @@ mod tests {
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn avx_and_baseline_updates_are_bit_identical() {
-        if !crate::qp::simd::avx() {
+        if !crate::simd::avx() {
             return;
         }
         for n in [3, 9, 17, 40] {

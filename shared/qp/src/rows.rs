@@ -465,7 +465,7 @@ mod tests {
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn avx_and_baseline_products_are_bit_identical() {
-        if !crate::qp::simd::avx() {
+        if !crate::simd::avx() {
             return;
         }
         for (m, n) in [(23, 13), (40, 40), (9, 3), (50, 64)] {

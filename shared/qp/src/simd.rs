@@ -58,7 +58,7 @@ macro_rules! multiversion {
         $(#[$m])*
         $vis fn $name(&mut self $(, $a: $t)*) $(-> $r)? {
             #[cfg(target_arch = "x86_64")]
-            if $crate::qp::simd::avx() {
+            if $crate::simd::avx() {
                 // SAFETY: the CPU supports AVX (detected at run time just above).
                 return unsafe { self.$avx($($a),*) };
             }
@@ -74,7 +74,7 @@ macro_rules! multiversion {
         $(#[$m])*
         $vis fn $name(&self $(, $a: $t)*) $(-> $r)? {
             #[cfg(target_arch = "x86_64")]
-            if $crate::qp::simd::avx() {
+            if $crate::simd::avx() {
                 // SAFETY: the CPU supports AVX (detected at run time just above).
                 return unsafe { self.$avx($($a),*) };
             }

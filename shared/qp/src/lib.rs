@@ -141,6 +141,11 @@
 //! - R. A. Bartlett, L. T. Biegler, *QPSchur: a dual, active-set, Schur-complement
 //!   method for large-scale and structured convex quadratic programming*, Optimization
 //!   and Engineering 7 (2006) 5–32.
+//!
+//! The crate knows nothing of platoons: a problem is matrices and vectors, and it depends
+//! on no other crate of the workspace (`platoon-shared` re-exports it as `qp`).
+
+#![deny(missing_docs)]
 
 // factor.rs: Cholesky of H, the (J, R) factorisation and its Givens updates.
 // rows.rs: the constraint rows (dense, sparse, simple bounds), residuals, J'a.
