@@ -70,7 +70,7 @@ pub enum Command {
         /// What to run, and what to write.
         #[command(flatten)]
         run: args::RunArgs,
-        /// Write every step problem solved as DIR/t<tick>-v<vehicle>.json.
+        /// Write every step problem solved as DIR/tTICK-vVEHICLE.json (one file per tick and vehicle).
         #[arg(long, value_name = "DIR")]
         dump_instances: Option<PathBuf>,
     },

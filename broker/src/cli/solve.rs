@@ -85,7 +85,7 @@ fn result_json(inst: &StepInstance, out: &StepOutcome, solve_time_us: f64) -> Va
             map.insert("dd".into(), json!(sol.dd));
             map.insert("dv".into(), json!(sol.dv));
             map.insert("xi_E".into(), json!(sol.xi_big_e));
-            map.insert("w".into(), json!(sol.w(&inst)));
+            map.insert("w".into(), json!(sol.w(inst)));
             if out.status == SearchStatus::BudgetExhausted {
                 map.insert("incumbent".into(), Value::Bool(true));
             }
@@ -93,7 +93,7 @@ fn result_json(inst: &StepInstance, out: &StepOutcome, solve_time_us: f64) -> Va
         None => {
             map.insert("objective".into(), Value::Null);
             // What a vehicle would apply at this tick with no plan to fall back on.
-            let fb = fallback(&inst, 0, None);
+            let fb = fallback(inst, 0, None);
             map.insert(
                 "fallback".into(),
                 json!({"u": fb.u, "mode": fb.mode, "rule": format!("{:?}", fb.rule),

@@ -1,10 +1,10 @@
 //! The seed paper's figure of a run, as SVG: four stacked panels over a shared time axis.
 //!
-//! 1. gap d_i(t) [m] of every follower, with the collision threshold d = 0 dashed and every
+//! 1. gap d_i(t) (m) of every follower, with the collision threshold d = 0 dashed and every
 //!    collision episode marked by a red dashed vertical line and a red ring at the
 //!    offending gap;
-//! 2. speed v_i(t) [m/s] of every vehicle;
-//! 3. acceleration a_i(t) [m/s^2] of every vehicle;
+//! 2. speed v_i(t) (m/s) of every vehicle;
+//! 3. acceleration a_i(t) (m/s^2) of every vehicle;
 //! 4. emergency-braking flag xi_E of every follower, 0 or 1, drawn as steps over the tick
 //!    it was applied ([t ts, (t + 1) ts)) and lifted by [`EMERGENCY_OFFSET`] per follower
 //!    so that overlapping flags stay visible.

@@ -120,18 +120,25 @@ pub(super) fn encode<T: Serialize>(value: &T) -> Result<Vec<u8>, RunLogError> {
         .map_err(|e| invalid_input(format!("cannot encode record: {e}")))
 }
 
-/// The serde value of a whole payload; `Err` with a description if the payload is not
-/// exactly one value of `T`.
-pub(super) fn decode<T: DeserializeOwned>(payload: &[u8]) -> Result<T, String> {
+/// Why a payload is not exactly one value of the expected type.
+#[derive(Debug, thiserror::Error)]
+pub(super) enum DecodeError {
+    /// The value ends before the payload does.
+    #[error("{0} trailing bytes after the record")]
+    Trailing(usize),
+    /// The bytes are not a value of the type.
+    #[error("{0}")]
+    Bincode(#[from] bincode::error::DecodeError),
+}
+
+/// The serde value of a whole payload.
+pub(super) fn decode<T: DeserializeOwned>(payload: &[u8]) -> Result<T, DecodeError> {
     let config = bincode::config::standard().with_limit::<DECODE_LIMIT>();
-    match bincode::serde::decode_from_slice::<T, _>(payload, config) {
-        Ok((value, used)) if used == payload.len() => Ok(value),
-        Ok((_, used)) => Err(format!(
-            "{} trailing bytes after the record",
-            payload.len() - used
-        )),
-        Err(e) => Err(e.to_string()),
+    let (value, used) = bincode::serde::decode_from_slice::<T, _>(payload, config)?;
+    if used != payload.len() {
+        return Err(DecodeError::Trailing(payload.len() - used));
     }
+    Ok(value)
 }
 
 /// An `Io` error of kind `InvalidInput`, for misuse of the writer.

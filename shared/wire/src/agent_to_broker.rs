@@ -13,7 +13,7 @@ pub mod kind {
     pub const COMMAND: u8 = 2;
 }
 
-/// Solve status codes of a command: the run log's [`SolveStatus`] of a vehicle's own
+/// Solve status codes of a command: the run log's [`SolveStatus`](platoon_shared::runlog::SolveStatus) of a vehicle's own
 /// command, one byte on the wire (the watchdog's status is the clock's, never sent).
 pub mod status {
     use platoon_shared::runlog::SolveStatus;
