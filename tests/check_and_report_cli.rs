@@ -1,19 +1,9 @@
 //! `platoon check` and `platoon report` as scripts use them: exit codes, one-line errors
 //! naming file and field, truncated and garbage logs.
 
-use std::process::Command;
+mod common;
 
-fn platoon(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_platoon"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().expect("exited, not killed"),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+use common::platoon_output as platoon;
 
 #[test]
 fn every_paper_config_checks_ok() {

@@ -3,22 +3,13 @@
 //! in the config's words (no Rust type names) with exit code 2, and `check`, `sim` and
 //! `run` accept exactly the same configs (the config's bounds are the wire's).
 
+mod common;
+
 use std::path::Path;
-use std::process::Command;
 
 use platoon_shared::config::{self, Expect};
 
-fn platoon(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_platoon"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().expect("exited, not killed"),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+use common::platoon_output as platoon;
 
 /// The Rust type name in `message`, if any: a whole word (as regex `\b` delimits words)
 /// among `u8 u16 u32 u64 usize i32 i64 isize f32 f64`.

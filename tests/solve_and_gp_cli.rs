@@ -1,24 +1,15 @@
 //! `platoon solve` and `platoon gp` as outside scripts use them: JSON in, JSON out, exit
 //! codes 0 / 2 and a one-line error naming the field.
 
+mod common;
+
 use std::path::PathBuf;
-use std::process::Command;
 
 use serde_json::Value;
 
 const EXAMPLE: &str = include_str!("../shared/tests/data/interfaces_example.json");
 
-fn platoon(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_platoon"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().expect("exited, not killed by a signal"),
-        String::from_utf8(out.stdout).unwrap(),
-        String::from_utf8(out.stderr).unwrap(),
-    )
-}
+use common::platoon_output as platoon;
 
 fn write(dir: &tempfile::TempDir, name: &str, text: &str) -> PathBuf {
     let path = dir.path().join(name);

@@ -28,6 +28,16 @@ pub fn platoon() -> Command {
     Command::new(env!("CARGO_BIN_EXE_platoon"))
 }
 
+/// Runs `platoon ARGS` to the end: (exit code, stdout, stderr).
+pub fn platoon_output(args: &[&str]) -> (i32, String, String) {
+    let out = platoon().args(args).output().unwrap();
+    (
+        out.status.code().expect("exited, not killed by a signal"),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
 /// A launched `platoon run` whose stdout is read line by line.
 pub struct Launched {
     pub child: Child,
