@@ -119,12 +119,7 @@ pub fn numbers(file: &str, text: &str) -> Result<Vec<NumberAt>, ConfigError> {
     }
     fn walk_table(table: &DeTable<'_>, prefix: &str, out: &mut Vec<NumberAt>) {
         for (key, value) in table {
-            let component = key_component(key.get_ref());
-            let path = if prefix.is_empty() {
-                component
-            } else {
-                format!("{prefix}.{component}")
-            };
+            let path = child_path(prefix, key.get_ref());
             walk(value, &path, out);
         }
     }
@@ -239,12 +234,7 @@ fn check_shapes_table(
     first: &mut Option<(usize, String, String)>,
 ) {
     for (key, value) in table {
-        let component = key_component(key.get_ref());
-        let path = if prefix.is_empty() {
-            component
-        } else {
-            format!("{prefix}.{component}")
-        };
+        let path = child_path(prefix, key.get_ref());
         check_shapes_value(value, &path, first);
     }
 }
@@ -416,12 +406,7 @@ fn search_table<'a, 'i>(
     best: &mut Option<Hit<'a, 'i>>,
 ) {
     for (key, value) in table {
-        let component = key_component(key.get_ref());
-        let path = if prefix.is_empty() {
-            component
-        } else {
-            format!("{prefix}.{component}")
-        };
+        let path = child_path(prefix, key.get_ref());
         if contains(&key.span(), offset) || contains(&value.span(), offset) {
             consider(best, depth + 1, &path, value);
         }
@@ -486,6 +471,16 @@ fn normalise_key(key: &str) -> String {
         .join(".")
         .trim()
         .to_string()
+}
+
+/// The dotted path of `key` below `prefix` (`gp.levels`, or `vehicles` at the top).
+fn child_path(prefix: &str, key: &str) -> String {
+    let component = key_component(key);
+    if prefix.is_empty() {
+        component
+    } else {
+        format!("{prefix}.{component}")
+    }
 }
 
 #[cfg(test)]
