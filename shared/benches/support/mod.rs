@@ -20,7 +20,8 @@ pub fn case3_instances(dir: &Path) -> Vec<StepInstance> {
         .collect()
 }
 
-/// The `q` quantile of `sorted` (nearest rank, rounded).
+/// The `q` quantile of the ascending, non-empty `sorted`, by the project's one rule
+/// (nearest rank, [`platoon_shared::metrics::nearest_rank`]).
 pub fn percentile(sorted: &[f64], q: f64) -> f64 {
-    sorted[((sorted.len() as f64 - 1.0) * q).round() as usize]
+    platoon_shared::metrics::nearest_rank(sorted, q).unwrap_or(f64::NAN)
 }

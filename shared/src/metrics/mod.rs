@@ -11,7 +11,7 @@ pub mod report;
 pub mod summary;
 
 pub use episodes::{collisions_of, Collision, EpisodeTracker};
-pub use percentiles::Percentiles;
+pub use percentiles::{nearest_rank, Percentiles};
 pub use report::{
     mbc_packet_bytes, sampling_time, ChannelMetrics, FollowerMetrics, Metrics, StringStability,
     VehicleMetrics,

@@ -26,15 +26,16 @@ impl Percentiles {
         v.sort_by(f64::total_cmp);
         Self {
             samples: v.len() as u64,
-            p50: rank(&v, 0.5),
-            p99: rank(&v, 0.99),
+            p50: nearest_rank(&v, 0.5),
+            p99: nearest_rank(&v, 0.99),
             max: v.last().copied(),
         }
     }
 }
 
-/// The ⌈q·n⌉-th smallest of the sorted `sorted`.
-fn rank(sorted: &[f64], q: f64) -> Option<f64> {
+/// The `q` quantile (0 < q <= 1) of the ascending `sorted`: its ⌈q·n⌉-th smallest value;
+/// `None` when it is empty.
+pub fn nearest_rank(sorted: &[f64], q: f64) -> Option<f64> {
     let n = sorted.len();
     let k = ((n as f64 * q).ceil() as usize).clamp(1, n.max(1));
     sorted.get(k - 1).copied()
