@@ -138,13 +138,17 @@ fn wait_all(agents: &mut [Agent], timeout: Duration) -> bool {
     }
 }
 
-/// Stops what is still running: graceful wait, then SIGTERM, then SIGKILL.
+/// How long a process of the run is given to end after SIGTERM before SIGKILL.
+const STOP_GRACE: Duration = Duration::from_secs(2);
+
+/// Stops what is still running: `grace` to end by itself (vehicles end when the clock
+/// agent's shutdown tick reaches them), then SIGTERM, [`STOP_GRACE`], SIGKILL.
 fn stop(agents: &mut [Agent], grace: Duration) {
     if wait_all(agents, grace) {
         return;
     }
     agents.iter().for_each(|a| a.signal(libc::SIGTERM));
-    if wait_all(agents, Duration::from_secs(2)) {
+    if wait_all(agents, STOP_GRACE) {
         return;
     }
     agents.iter().for_each(|a| a.signal(libc::SIGKILL));
@@ -320,7 +324,7 @@ pub fn launch(options: &LaunchOptions, terminate: &AtomicBool) -> LaunchOutcome 
         &mut outcome,
     );
     let clock_status = clock.status;
-    stop(&mut vehicles, Duration::from_secs(3));
+    stop(&mut vehicles, STOP_GRACE);
     if outcome.failure.is_none()
         && !clock_status.is_some_and(|s| s.success())
         && !outcome.interrupted
@@ -344,10 +348,17 @@ fn supervise(
     outcome: &mut LaunchOutcome,
 ) {
     let mut restarts = Restarts::new(&options.plan.loaded.config.runtime, vehicles.len());
+    let mut stopping_since: Option<Instant> = None;
     while clock.poll().is_none() {
         if terminate.load(Ordering::Relaxed) && !outcome.interrupted {
             outcome.interrupted = true;
+            stopping_since = Some(Instant::now());
             clock.signal(libc::SIGTERM);
+        }
+        // A clock agent that does not end within the grace period is killed: the log
+        // keeps every tick it wrote, and nothing of the run may outlive the launcher.
+        if stopping_since.is_some_and(|at| at.elapsed() >= STOP_GRACE) {
+            clock.signal(libc::SIGKILL);
         }
         for (i, v) in vehicles.iter_mut().enumerate() {
             if v.status.is_some() {

@@ -118,13 +118,19 @@ impl RunArgs {
             .out
             .clone()
             .unwrap_or_else(|| PathBuf::from("runs").join(format!("{run_id}.log")));
-        check_output("--out", &out)?;
+        let inputs = [self.config.as_path()];
+        check_output("--out", &out, &inputs)?;
         if let Some(svg) = &self.svg {
             check_extension("--svg", svg, "svg")?;
-            check_output("--svg", svg)?;
+            check_output("--svg", svg, &inputs)?;
         }
         if let Some(csv) = &self.csv {
-            check_output("--csv", csv)?;
+            check_output("--csv", csv, &inputs)?;
+        }
+        for (flag, path) in [("--svg", &self.svg), ("--csv", &self.csv)] {
+            if path.as_deref().is_some_and(|p| same_file(p, &out)) {
+                return Err(InputError::flag(flag, "is the run log (--out) itself").into());
+            }
         }
         Ok(Resolved {
             seed: self.seed.unwrap_or(loaded.config.seed),
@@ -175,6 +181,9 @@ pub(super) fn ticks_of_duration(
             "{d} s is not a whole number of ticks (ts = {ts} s)"
         )));
     };
+    if ticks < 1.0 {
+        return Err(bad(format!("{d} s is less than one tick (ts = {ts} s)")));
+    }
     if ticks > MAX_TICKS as f64 {
         return Err(bad(format!("{d} s is more than {MAX_TICKS} ticks")));
     }
@@ -201,14 +210,30 @@ fn check_extension(flag: &str, path: &Path, ext: &str) -> Result<(), CliError> {
     .into())
 }
 
-/// `path` can be written: its folder exists (or is created) and the file can be
-/// created there. A probe file that did not exist before is removed again.
-fn check_output(flag: &str, path: &Path) -> Result<(), CliError> {
+/// Whether `a` and `b` name the same file (both exist and resolve to one path, or are
+/// the same path as written).
+pub(super) fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => a == b,
+    }
+}
+
+/// `path` can be written and is none of the `inputs`: its folder exists (or is
+/// created) and the file can be created there. A probe file that did not exist before
+/// is removed again.
+pub(super) fn check_output(flag: &str, path: &Path, inputs: &[&Path]) -> Result<(), CliError> {
     let bad = |why: String| -> CliError {
         InputError::flag(flag, format!("{}: {why}", path.display())).into()
     };
     if path.is_dir() {
         return Err(bad("is a folder".into()));
+    }
+    if let Some(input) = inputs.iter().find(|input| same_file(path, input)) {
+        return Err(bad(format!(
+            "is the input {}; it would be overwritten",
+            input.display()
+        )));
     }
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent)
@@ -226,22 +251,14 @@ fn check_output(flag: &str, path: &Path) -> Result<(), CliError> {
     Ok(())
 }
 
-/// A run id unique on this machine: the config's name and 32 bits from the clock and
-/// the process id. (Ids never enter the trajectory or its digest.)
+/// A run id unique on this machine: the config's name (by the one rule of
+/// [`platoon_wire::names::run_id_for`]) and 32 bits from the clock and the process id.
+/// (Ids never enter the trajectory or its digest.)
 pub fn new_run_id(config: &Path) -> String {
     let stem = config
         .file_stem()
-        .and_then(|s| s.to_str())
-        .unwrap_or("run")
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' {
-                c
-            } else {
-                '-'
-            }
-        })
-        .collect::<String>();
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let nanos = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_nanos())
@@ -249,5 +266,5 @@ pub fn new_run_id(config: &Path) -> String {
     let mut x = (nanos as u64) ^ (u64::from(std::process::id()) << 32);
     x = (x ^ (x >> 33)).wrapping_mul(0xff51_afd7_ed55_8ccd);
     x ^= x >> 33;
-    format!("{stem}-{:08x}", x as u32)
+    platoon_wire::names::run_id_for(&stem, x as u32)
 }

@@ -2,6 +2,7 @@
 
 use std::path::Path;
 
+use platoon_shared::config::MAX_GP_WINDOW;
 use platoon_shared::gp::{fit, GpFitOptions};
 use serde::Deserialize;
 use serde_json::json;
@@ -34,6 +35,17 @@ pub fn run(file: &Path) -> Result<(), CliError> {
     let input: GpInput = read_json(file)?;
     if input.times.is_empty() {
         return Err(InputError::new(file, "times", "needs at least one sample").into());
+    }
+    if input.times.len() > MAX_GP_WINDOW {
+        return Err(InputError::new(
+            file,
+            "times",
+            format!(
+                "has {} samples; a GP window holds at most {MAX_GP_WINDOW} (the bound of gp.window)",
+                input.times.len()
+            ),
+        )
+        .into());
     }
     if input.speeds.len() != input.times.len() {
         return Err(InputError::new(

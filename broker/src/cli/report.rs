@@ -17,6 +17,12 @@ use crate::report::{self, csv, figure, ReportError};
 /// JSON object line of the metrics instead), writes the SVG figure to `svg` and the CSV
 /// table to `csv` if given.
 pub fn run(log: &Path, svg: Option<&Path>, csv: Option<&Path>, json: bool) -> Result<(), CliError> {
+    for (flag, path) in [("--svg", svg), ("--csv", csv)] {
+        if path.is_some_and(|p| super::args::same_file(p, log)) {
+            let why = format!("{}: is the run log being reported", log.display());
+            return Err(InputError::flag(flag, why).into());
+        }
+    }
     let rep = report::report(log).map_err(|e| input_error(log, &e))?;
     if let Some(warning) = rep.truncation_warning(log) {
         eprintln!("platoon: warning: {warning}");

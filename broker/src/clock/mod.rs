@@ -21,7 +21,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use platoon_shared::metrics::Percentiles;
-use platoon_shared::runlog::RunHeader;
+use platoon_shared::runlog::{Event, RunHeader};
 use platoon_shared::tick::Platoon;
 
 use crate::plan::RunPlan;
@@ -68,7 +68,7 @@ pub fn run(options: &ClockOptions, terminate: &AtomicBool) -> Result<ClockReport
     barrier::wait_ready(&ports, &mut slots, start_timeout, terminate)?;
 
     let mut platoon = Platoon::new(c, plan.seed);
-    let pacing = Pacing::new(plan, c.ts);
+    let mut pacing = Pacing::new(plan, c.ts);
     let hang_timeout = supervise::hang_timeout(c.runtime.hang_timeout);
     let mut executed = 0;
     let mut interrupted = false;
@@ -78,7 +78,18 @@ pub fn run(options: &ClockOptions, terminate: &AtomicBool) -> Result<ClockReport
             interrupted = true;
             break;
         }
-        let tick_start = pacing.wait_for(tick);
+        let mut events = Vec::new();
+        let tick_start = match pacing.wait_for(tick, terminate) {
+            Wait::Due(at) => at,
+            Wait::Stalled { at, seconds } => {
+                events.push(Event::Stall { seconds });
+                at
+            }
+            Wait::Terminated => {
+                interrupted = true;
+                break;
+            }
+        };
         let start = platoon.begin();
         for (i, slot) in slots.iter_mut().enumerate() {
             barrier::admit(&ports, i, slot, platoon.controller(i))?;
@@ -86,7 +97,6 @@ pub fn run(options: &ClockOptions, terminate: &AtomicBool) -> Result<ClockReport
         let published = Instant::now();
         ports.publish_tick(tick, &start.readings, &start.inbox)?;
         let deadline = pacing.deadline(tick_start, hang_timeout);
-        let mut events = Vec::new();
         let replies = barrier::collect(
             &ports,
             &plan.run_id,
@@ -115,31 +125,82 @@ pub fn run(options: &ClockOptions, terminate: &AtomicBool) -> Result<ClockReport
 }
 
 /// When ticks start and by when their commands are due.
+///
+/// In real time, tick t is due at `anchor + t · period`. A host that stalls the clock
+/// agent (SIGSTOP, a swapped-out process) would leave every tick after the stall with a
+/// deadline already past, and the whole platoon on the watchdog until the schedule had
+/// caught up; so a tick found more than one period late re-anchors the schedule at
+/// itself, and the stall is reported once.
 struct Pacing {
     realtime: bool,
     period: Duration,
-    started: Instant,
+    anchor: Instant,
+    /// The tick the anchor belongs to.
+    anchor_tick: u64,
 }
+
+/// What waiting for a tick gave.
+enum Wait {
+    /// The tick is due now (at this instant).
+    Due(Instant),
+    /// The tick was more than a period late; the schedule restarts from it.
+    Stalled {
+        /// Its new start.
+        at: Instant,
+        /// How late it was (s).
+        seconds: f64,
+    },
+    /// A shutdown signal arrived while waiting.
+    Terminated,
+}
+
+/// Longest sleep between two looks at the termination flag.
+const WAIT_SLICE: Duration = Duration::from_millis(20);
 
 impl Pacing {
     fn new(plan: &RunPlan, ts: f64) -> Self {
+        // ts and rate are validated (ts <= 3600 s, rate >= 0.001): the period is finite.
+        let period = Duration::try_from_secs_f64(ts / plan.rate).unwrap_or(Duration::MAX);
         Self {
             realtime: plan.realtime,
-            period: Duration::from_secs_f64(ts / plan.rate.max(1e-9)),
-            started: Instant::now(),
+            period,
+            anchor: Instant::now(),
+            anchor_tick: 0,
         }
     }
 
-    /// Waits until `tick` is due (real time) and returns its start.
-    fn wait_for(&self, tick: u64) -> Instant {
+    /// Waits until `tick` is due (real time), in slices that watch `terminate`.
+    fn wait_for(&mut self, tick: u64, terminate: &AtomicBool) -> Wait {
         if !self.realtime {
-            return Instant::now();
+            return Wait::Due(Instant::now());
         }
-        let due = self.started + self.period.mul_f64(tick as f64);
-        if let Some(wait) = due.checked_duration_since(Instant::now()) {
-            std::thread::sleep(wait);
+        let ticks = u32::try_from(tick - self.anchor_tick).unwrap_or(u32::MAX);
+        let due = self
+            .period
+            .checked_mul(ticks)
+            .and_then(|d| self.anchor.checked_add(d))
+            .unwrap_or_else(Instant::now);
+        loop {
+            if terminate.load(Ordering::Relaxed) {
+                return Wait::Terminated;
+            }
+            let now = Instant::now();
+            let Some(left) = due.checked_duration_since(now) else {
+                break;
+            };
+            std::thread::sleep(left.min(WAIT_SLICE));
         }
-        due
+        let late = Instant::now().saturating_duration_since(due);
+        if late <= self.period {
+            return Wait::Due(due);
+        }
+        let at = Instant::now();
+        self.anchor = at;
+        self.anchor_tick = tick;
+        Wait::Stalled {
+            at,
+            seconds: late.as_secs_f64(),
+        }
     }
 
     /// The deadline of the commands of a tick that started at `tick_start`.

@@ -171,6 +171,8 @@ pub struct Metrics {
     pub agent_restarts: u64,
     /// `CommandRejected` events.
     pub commands_rejected: u64,
+    /// `Stall` events (a real-time clock agent re-anchored after a stall).
+    pub stalls: u64,
     /// `Collision` events as logged (compare with `collisions`).
     pub collision_events: u64,
 }
@@ -293,6 +295,7 @@ struct Counts {
     agent_restarts: u64,
     collision_events: u64,
     commands_rejected: u64,
+    stalls: u64,
 }
 
 impl Counts {
@@ -319,6 +322,7 @@ impl Counts {
                     Event::PacketRejected { .. } => c.packets_rejected += 1,
                     Event::AgentRestart { .. } => c.agent_restarts += 1,
                     Event::CommandRejected { .. } => c.commands_rejected += 1,
+                    Event::Stall { .. } => c.stalls += 1,
                     Event::Note { .. } => {}
                 }
             }
@@ -404,6 +408,7 @@ impl Metrics {
             packets_rejected: counts.packets_rejected,
             agent_restarts: counts.agent_restarts,
             commands_rejected: counts.commands_rejected,
+            stalls: counts.stalls,
             collision_events: counts.collision_events,
         }
     }

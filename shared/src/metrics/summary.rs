@@ -40,6 +40,8 @@ pub struct Summary {
     pub packets_rejected: u64,
     /// Commands not applied because they failed the tick's check.
     pub commands_rejected: u64,
+    /// Times a real-time clock agent was stalled by more than a tick and re-anchored.
+    pub stalls: u64,
     /// Solve-time percentiles over every vehicle and tick (microseconds).
     pub solve_time_us: Percentiles,
     /// SHA-256 of the deterministic content.
@@ -73,6 +75,7 @@ pub struct SummaryBuilder {
     packets_delivered: u64,
     packets_rejected: u64,
     commands_rejected: u64,
+    stalls: u64,
     solve_times: Vec<f64>,
 }
 
@@ -118,6 +121,7 @@ impl SummaryBuilder {
                 Event::PacketRejected { .. } => self.packets_rejected += 1,
                 Event::AgentRestart { .. } => self.agent_restarts += 1,
                 Event::CommandRejected { .. } => self.commands_rejected += 1,
+                Event::Stall { .. } => self.stalls += 1,
                 Event::Collision { .. } | Event::Note { .. } => {}
             }
         }
@@ -141,6 +145,7 @@ impl SummaryBuilder {
             packets_delivered: self.packets_delivered,
             packets_rejected: self.packets_rejected,
             commands_rejected: self.commands_rejected,
+            stalls: self.stalls,
             solve_time_us: Percentiles::nearest_rank(&self.solve_times),
             trajectory_digest: identity.digest,
             seed: identity.seed,

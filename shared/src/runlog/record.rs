@@ -159,6 +159,12 @@ pub enum Event {
         /// The text.
         text: String,
     },
+    /// The clock agent was stalled (real time): the tick started `seconds` late, and the
+    /// schedule restarted from it.
+    Stall {
+        /// How late the tick was (s).
+        seconds: f64,
+    },
     /// A vehicle's command was not applied (not a finite input within its bounds, or
     /// unreadable); the watchdog drove the vehicle instead.
     CommandRejected {

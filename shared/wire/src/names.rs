@@ -58,10 +58,36 @@ pub fn run_of_telemetry(service_name: &str) -> Option<&str> {
 /// Whether `id` can be a run id: 1 to 64 characters of [a-z0-9-].
 pub fn valid_run_id(id: &str) -> bool {
     !id.is_empty()
-        && id.len() <= 64
+        && id.len() <= MAX_RUN_ID
         && id
             .bytes()
             .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-')
+}
+
+/// Most characters of a run id.
+pub const MAX_RUN_ID: usize = 64;
+
+/// The run id of a run of the config named `stem` (its file name without extension),
+/// made unique by `nonce`: the stem in lower case with every other character than
+/// [a-z0-9-] replaced by `-` (runs of them folded into one), cut so that the id keeps
+/// its 8-digit hex suffix within [`MAX_RUN_ID`]; `run` when nothing of the stem is left.
+/// Always a [`valid_run_id`].
+pub fn run_id_for(stem: &str, nonce: u32) -> String {
+    let mut clean = String::new();
+    for c in stem.chars().flat_map(char::to_lowercase) {
+        let c = if c.is_ascii_lowercase() || c.is_ascii_digit() {
+            c
+        } else {
+            '-'
+        };
+        if !(c == '-' && (clean.is_empty() || clean.ends_with('-'))) {
+            clean.push(c);
+        }
+    }
+    clean.truncate(MAX_RUN_ID - 9);
+    let stem = clean.trim_end_matches('-');
+    let stem = if stem.is_empty() { "run" } else { stem };
+    format!("{stem}-{nonce:08x}")
 }
 
 /// iceoryx2 node name of a run's clock agent (vehicles watch it to notice its death).
@@ -77,6 +103,33 @@ pub fn vehicle_node(run_id: &str, id: u32) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_config_name_gives_a_valid_run_id_with_its_suffix() {
+        let long = "x".repeat(200);
+        let odd = [
+            "Case3",
+            "case3-dh-dhsmpc",
+            "my run (copy)",
+            "Ünïcödé-Läuf",
+            "a__b..c",
+            "---",
+            "",
+            "日本語",
+            &long,
+            "UPPER-CASE-60-CHARACTERS-UPPER-CASE-60-CHARACTERS-UPPER-CASE",
+        ];
+        for stem in odd {
+            let id = run_id_for(stem, 0xdead_beef);
+            assert!(valid_run_id(&id), "{stem:?} -> {id:?}");
+            assert!(id.ends_with("-deadbeef"), "{id}");
+            assert!(!id.contains("--"), "{id}");
+        }
+        assert_eq!(run_id_for("Case3", 1), "case3-00000001");
+        assert_eq!(run_id_for("my run (copy)", 2), "my-run-copy-00000002");
+        assert_eq!(run_id_for("日本語", 3), "run-00000003");
+        assert_eq!(run_id_for(&long, 4).len(), MAX_RUN_ID);
+    }
 
     #[test]
     fn telemetry_names_round_trip_and_others_are_not_runs() {

@@ -1,0 +1,211 @@
+//! Defects an adversarial probe of the runtime found, each reproduced from outside: a
+//! clock agent that would not stop, a stalled real-time clock that caught up blind, run
+//! ids the monitor could not see, flags that ran zero ticks, outputs that overwrote their
+//! inputs, and an unbounded GP window.
+
+mod common;
+
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+
+use common::{
+    config, eventually, launch, one_platoon_at_a_time, platoon, platoon_output, processes_with,
+};
+
+fn signal(pid: u32, sig: i32) {
+    // SAFETY: kill(2) on a process of the run under test.
+    unsafe {
+        libc::kill(pid as i32, sig);
+    }
+}
+
+fn clock_pid(run_id: &str) -> Option<u32> {
+    processes_with(run_id)
+        .into_iter()
+        .find(|(_, _, c)| c.contains(" clock "))
+        .map(|(pid, _, _)| pid)
+}
+
+#[test]
+fn sigterm_stops_a_slow_real_time_run_at_once_and_leaves_nothing() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    // One tick per 100 s of wall time: before, the clock slept through SIGTERM.
+    let launched = launch(
+        &config("case1-dhmpc"),
+        &dir.path().join("slow.log"),
+        &["--realtime", "--rate", "0.001", "--duration", "1"],
+    );
+    let run_id = launched.run_id.clone();
+    assert!(eventually(Duration::from_secs(10), || clock_pid(&run_id).is_some()));
+    std::thread::sleep(Duration::from_millis(500));
+    let asked = Instant::now();
+    signal(launched.child.id(), libc::SIGTERM);
+    let (code, summary) = launched.finish();
+    assert_eq!(code, 130, "{summary}");
+    assert!(
+        asked.elapsed() < Duration::from_secs(5),
+        "{:?}",
+        asked.elapsed()
+    );
+    assert!(
+        eventually(Duration::from_secs(3), || processes_with(&run_id)
+            .is_empty()),
+        "{:?}",
+        processes_with(&run_id)
+    );
+}
+
+#[test]
+fn a_stalled_real_time_clock_reanchors_instead_of_missing_every_deadline() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let launched = launch(
+        &config("case1-dhmpc"),
+        &dir.path().join("stall.log"),
+        &["--realtime", "--duration", "6"],
+    );
+    let run_id = launched.run_id.clone();
+    let ticking = eventually(Duration::from_secs(10), || {
+        platoon_files::read_log(&dir.path().join("stall.log")).is_ok_and(|l| l.ticks.len() >= 10)
+    });
+    assert!(ticking);
+    let clock = clock_pid(&run_id).expect("a clock agent");
+    signal(clock, libc::SIGSTOP);
+    std::thread::sleep(Duration::from_secs(3));
+    signal(clock, libc::SIGCONT);
+    let (code, summary) = launched.finish();
+    assert_eq!(code, 0, "{summary}");
+    assert_eq!(summary["ticks"], 60);
+    assert!(summary["stalls"].as_u64().unwrap() >= 1, "{summary}");
+    // Before: about 290 misses (every vehicle on the watchdog for some 30 ticks). Now at
+    // most one tick's worth.
+    let misses = summary["deadline_misses"].as_u64().unwrap();
+    assert!(misses <= 10, "{misses} deadline misses: {summary}");
+}
+
+#[test]
+fn odd_config_names_give_valid_run_ids_that_run() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(config("case1-dhmpc")).unwrap();
+    let long = format!("{}.toml", "Long".repeat(50));
+    for name in [
+        "Case3.toml",
+        "my run (copy).toml",
+        "Ünïcödé Läuf.toml",
+        long.as_str(),
+    ] {
+        let path = dir.path().join(name);
+        std::fs::write(&path, &text).unwrap();
+        let log = dir.path().join("odd.log");
+        let args = [path.to_str().unwrap(), "--duration", "1", "--json", "--out"];
+        for sub in ["sim", "run"] {
+            let out = platoon()
+                .arg(sub)
+                .args(args)
+                .arg(&log)
+                .stdin(Stdio::null())
+                .output()
+                .unwrap();
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(0), "{sub} {name}: {stderr}");
+            let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+            let id = summary["run_id"].as_str().unwrap();
+            assert!(platoon_wire::names::valid_run_id(id), "{name}: {id}");
+        }
+    }
+}
+
+#[test]
+fn a_duration_shorter_than_one_tick_is_refused() {
+    for value in ["1e-12", "0.04"] {
+        let (code, _, stderr) =
+            platoon_output(&["sim", &config("case1-dhmpc"), "--duration", value]);
+        assert_eq!(code, 2, "{value}: {stderr}");
+        assert!(stderr.contains("--duration"), "{stderr}");
+    }
+}
+
+#[test]
+fn outputs_never_overwrite_inputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("s.toml");
+    let text = std::fs::read_to_string(config("case1-dhmpc")).unwrap();
+    std::fs::write(&cfg, &text).unwrap();
+    let cfg_str = cfg.to_str().unwrap();
+    for flag in ["--out", "--svg", "--csv"] {
+        let mut args = vec!["sim", cfg_str, "--duration", "1"];
+        let same = dir.path().join(".").join("s.toml");
+        let same = same.to_str().unwrap().to_string();
+        args.extend([flag, same.as_str()]);
+        if flag == "--svg" {
+            // An SVG name that is the config through a link.
+            let link = dir.path().join("s.svg");
+            std::os::unix::fs::symlink(&cfg, &link).unwrap();
+            args.pop();
+            args.push(link.to_str().unwrap());
+            let (code, _, stderr) = platoon_output(&args);
+            assert_eq!(code, 2, "{flag}: {stderr}");
+            std::fs::remove_file(&link).unwrap();
+        } else {
+            let (code, _, stderr) = platoon_output(&args);
+            assert_eq!(code, 2, "{flag}: {stderr}");
+            assert!(
+                stderr.contains(flag) && stderr.contains("overwritten"),
+                "{stderr}"
+            );
+        }
+        assert_eq!(
+            std::fs::read_to_string(&cfg).unwrap(),
+            text,
+            "{flag}: the config is intact"
+        );
+    }
+    let log = dir.path().join("run.log");
+    let (code, _, _) = platoon_output(&[
+        "sim",
+        cfg_str,
+        "--duration",
+        "1",
+        "--out",
+        log.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0);
+    let before = std::fs::read(&log).unwrap();
+    for flag in ["--svg", "--csv"] {
+        let (code, _, stderr) =
+            platoon_output(&["report", log.to_str().unwrap(), flag, log.to_str().unwrap()]);
+        assert_eq!(code, 2, "{flag}: {stderr}");
+        assert!(stderr.contains(flag), "{stderr}");
+    }
+    assert_eq!(std::fs::read(&log).unwrap(), before, "the log is intact");
+}
+
+#[test]
+fn the_gp_window_is_bounded_like_the_config_and_the_wire() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |n: usize| {
+        let times: Vec<f64> = (0..n).map(|i| i as f64 * 0.1).collect();
+        let speeds: Vec<f64> = (0..n).map(|i| 20.0 - 0.01 * i as f64).collect();
+        let file = dir.path().join(format!("w{n}.json"));
+        let text = serde_json::json!({"times": times, "speeds": speeds, "query": [0.5]});
+        std::fs::write(&file, text.to_string()).unwrap();
+        file
+    };
+    let ok = write(platoon_shared::config::MAX_GP_WINDOW);
+    let (code, _, stderr) = platoon_output(&["gp", ok.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    let big = write(300);
+    let started = Instant::now();
+    let (code, _, stderr) = platoon_output(&["gp", big.to_str().unwrap()]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains("times") && stderr.contains("16"),
+        "{stderr}"
+    );
+    assert!(
+        started.elapsed() < Duration::from_secs(2),
+        "refused, not fitted"
+    );
+}
