@@ -285,3 +285,41 @@ fn non_finite_and_out_of_bounds_commands_are_driven_by_the_watchdog_and_logged()
     }
     assert_nothing_left(&run_id);
 }
+
+/// A vehicle killed and its new process killed again at once (before it could say
+/// READY): two restarts, and the summary counts both.
+#[test]
+fn a_restart_killed_before_it_attached_is_counted_too() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("twice.log");
+    let launched = launch(
+        &config("case1-dhmpc"),
+        &log,
+        &["--realtime", "--duration", "6"],
+    );
+    let run_id = launched.run_id.clone();
+    assert!(eventually(Duration::from_secs(10), || {
+        platoon_files::read_log(&log).is_ok_and(|l| l.ticks.len() >= 10)
+    }));
+    let first = vehicle_pids(&run_id)
+        .into_iter()
+        .find(|(_, id)| *id == 3)
+        .expect("vehicle 3")
+        .0;
+    sigkill(first);
+    let mut second = None;
+    assert!(eventually(Duration::from_secs(5), || {
+        second = vehicle_pids(&run_id)
+            .into_iter()
+            .find(|(p, id)| *id == 3 && *p != first)
+            .map(|(p, _)| p);
+        second.is_some()
+    }));
+    sigkill(second.unwrap());
+    let (code, summary) = launched.finish();
+    assert_eq!(code, 0, "{summary}");
+    assert_eq!(summary["agent_restarts"], 2, "{summary}");
+    assert_eq!(summary["ticks"], 60);
+    assert_nothing_left(&run_id);
+}

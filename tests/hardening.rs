@@ -209,3 +209,40 @@ fn the_gp_window_is_bounded_like_the_config_and_the_wire() {
         "refused, not fitted"
     );
 }
+
+#[test]
+fn json_errors_name_a_field_once_and_never_echo_a_huge_value() {
+    let dir = tempfile::tempdir().unwrap();
+    let example = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/shared/tests/data/interfaces_example.json"
+    );
+    let text = std::fs::read_to_string(example).unwrap();
+    let body = text.trim_end().trim_end_matches('}');
+    let huge_key = "k".repeat(100_000);
+    let huge_value = "v".repeat(1 << 20);
+    let cases = [
+        ("unknown", format!("{body}, \"bogus\": 1}}"), "bogus"),
+        ("cut", text[..text.find("\"v0\"").unwrap()].to_string(), ""),
+        ("huge-key", format!("{body}, \"{huge_key}\": 1}}"), "kkkk"),
+        (
+            "huge-value",
+            text.replacen("\"v0\": 21.4", &format!("\"v0\": \"{huge_value}\""), 1),
+            "v0",
+        ),
+    ];
+    for (name, input, field) in cases {
+        let file = dir.path().join(format!("{name}.json"));
+        std::fs::write(&file, input).unwrap();
+        let (code, stdout, stderr) = platoon_output(&["solve", file.to_str().unwrap()]);
+        assert_eq!(code, 2, "{name}: {stderr}");
+        assert!(stdout.is_empty());
+        assert_eq!(stderr.trim_end().lines().count(), 1, "{name}");
+        assert!(stderr.len() < 400, "{name}: {} bytes", stderr.len());
+        assert!(stderr.contains(field), "{name}: {stderr}");
+        assert!(
+            !stderr.contains("bogus.bogus") && !stderr.contains(".?"),
+            "{name}: {stderr}"
+        );
+    }
+}

@@ -55,7 +55,12 @@ impl InputError {
     }
 }
 
-/// Joins a serde path and a field named in a serde message (`missing field `x``).
+/// Most characters of a field name or of a quoted value echoed into an error line.
+const ECHO_LIMIT: usize = 60;
+
+/// Joins a serde path and a field named in a serde message (`missing field `x``), naming
+/// the field once (serde's path may end in it already) and dropping the `?` segments
+/// serde uses where the input ended.
 fn field_of(path: &str, message: &str) -> String {
     let named = ["missing field `", "unknown field `", "duplicate field `"]
         .iter()
@@ -63,12 +68,54 @@ fn field_of(path: &str, message: &str) -> String {
             let rest = message.strip_prefix(prefix)?;
             rest.split('`').next()
         });
-    match (path, named) {
-        ("." | "", Some(name)) => name.to_string(),
-        (p, Some(name)) => format!("{p}.{name}"),
-        (".", None) => String::new(),
-        (p, None) => p.to_string(),
+    let path = path
+        .split('.')
+        .filter(|s| !s.is_empty() && *s != "?")
+        .collect::<Vec<_>>();
+    let mut field = path.join(".");
+    if let Some(name) = named.filter(|n| path.last() != Some(n)) {
+        if !field.is_empty() {
+            field.push('.');
+        }
+        field.push_str(name);
     }
+    cut(&field)
+}
+
+/// `s` cut to [`ECHO_LIMIT`] characters, marked with `...` when cut.
+fn cut(s: &str) -> String {
+    if s.chars().count() <= ECHO_LIMIT {
+        s.to_string()
+    } else {
+        format!("{}...", s.chars().take(ECHO_LIMIT).collect::<String>())
+    }
+}
+
+/// `text` with every quoted value (between backticks or double quotes) longer than
+/// [`ECHO_LIMIT`] characters cut.
+fn shorten(text: &str) -> String {
+    let mut out = String::with_capacity(text.len().min(4 * ECHO_LIMIT));
+    let mut quoted: Option<(char, String)> = None;
+    for c in text.chars() {
+        match &mut quoted {
+            Some((q, inside)) if c == *q => {
+                out.push_str(&cut(inside));
+                out.push(c);
+                quoted = None;
+            }
+            Some((_, inside)) => inside.push(c),
+            None => {
+                out.push(c);
+                if c == '`' || c == '"' {
+                    quoted = Some((c, String::new()));
+                }
+            }
+        }
+    }
+    if let Some((_, inside)) = quoted {
+        out.push_str(&cut(&inside));
+    }
+    out
 }
 
 /// Reads and parses the JSON file at `path` into `T`.
@@ -86,7 +133,7 @@ pub fn parse_json<T: DeserializeOwned>(path: &Path, text: &str) -> Result<T, Inp
         let inner = e.into_inner();
         let message = inner.to_string();
         let field = field_of(&field_path, &message);
-        InputError::new(path, field, message)
+        InputError::new(path, field, shorten(&message))
     })
 }
 
@@ -103,5 +150,32 @@ mod tests {
         assert_eq!(field_of(".", "missing field `x0` at line 1"), "x0");
         assert_eq!(field_of("levels[3]", "invalid type: string"), "levels[3]");
         assert_eq!(field_of(".", "expected value at line 1 column 1"), "");
+    }
+
+    #[test]
+    fn a_field_is_named_once_and_long_echoes_are_cut() {
+        assert_eq!(
+            field_of("bogus", "unknown field `bogus`, expected one of"),
+            "bogus"
+        );
+        assert_eq!(
+            field_of("params.?", "EOF while parsing an object"),
+            "params"
+        );
+        assert_eq!(field_of("params.?", "missing field `tau`"), "params.tau");
+        let long = "k".repeat(100_000);
+        let field = field_of(&long, &format!("unknown field `{long}`"));
+        assert_eq!(field.len(), super::ECHO_LIMIT + 3);
+        let message = super::shorten(&format!("invalid value: `{}` here", "v".repeat(10_000)));
+        assert!(
+            message.len() < 90 && message.ends_with("...` here"),
+            "{message}"
+        );
+        let message = super::shorten(&format!("string \"{}\", expected", "w".repeat(1 << 20)));
+        assert!(
+            message.len() < 90 && message.ends_with("...\", expected"),
+            "{message}"
+        );
+        assert_eq!(super::shorten("a `short` \"one\""), "a `short` \"one\"");
     }
 }

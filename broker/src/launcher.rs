@@ -315,7 +315,7 @@ pub fn launch(options: &LaunchOptions, terminate: &AtomicBool) -> LaunchOutcome 
             }
         }
     }
-    supervise(
+    let restarts = supervise(
         options,
         terminate,
         (&exe, &config),
@@ -332,13 +332,18 @@ pub fn launch(options: &LaunchOptions, terminate: &AtomicBool) -> LaunchOutcome 
         outcome.failure = Some(LaunchError::Clock(clock_status));
     }
     cleanup_stale_resources(&options.plan.run_id);
-    outcome.summary = summarise(options, started.elapsed().as_secs_f64());
+    outcome.summary = summarise(options, started.elapsed().as_secs_f64()).map(|mut s| {
+        // The clock logs a restart when the new process says READY; one killed before
+        // that is a restart all the same, and the launcher counted it.
+        s.agent_restarts = s.agent_restarts.max(restarts);
+        s
+    });
     outcome
 }
 
 /// Supervises until the clock agent is done: a vehicle process that fails is restarted
 /// under the restart policy, and its new incarnation takes its state over from the clock
-/// agent; a signal stops the run through the clock agent.
+/// agent; a signal stops the run through the clock agent. Returns the restarts made.
 fn supervise(
     options: &LaunchOptions,
     terminate: &AtomicBool,
@@ -346,7 +351,7 @@ fn supervise(
     clock: &mut Agent,
     vehicles: &mut [Agent],
     outcome: &mut LaunchOutcome,
-) {
+) -> u64 {
     let mut restarts = Restarts::new(&options.plan.loaded.config.runtime, vehicles.len());
     let mut stopping_since: Option<Instant> = None;
     while clock.poll().is_none() {
@@ -385,6 +390,7 @@ fn supervise(
         }
         std::thread::sleep(Duration::from_millis(10));
     }
+    restarts.count.iter().map(|&n| u64::from(n)).sum()
 }
 
 /// Creating a node makes iceoryx2 remove the resources of dead nodes (a killed agent's).
