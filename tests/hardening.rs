@@ -246,3 +246,29 @@ fn json_errors_name_a_field_once_and_never_echo_a_huge_value() {
         );
     }
 }
+
+#[test]
+fn numerical_trouble_is_not_reported_as_infeasible() {
+    let dir = tempfile::tempdir().unwrap();
+    let example = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/shared/tests/data/interfaces_example.json"
+    );
+    let mut inst: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(example).unwrap()).unwrap();
+    inst["params"]["q_prob"] = serde_json::json!(1e308);
+    let file = dir.path().join("huge-weight.json");
+    std::fs::write(&file, inst.to_string()).unwrap();
+    let (code, stdout, stderr) = platoon_output(&["solve", file.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    let out: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
+    assert!(out["engine_trouble"].as_u64().unwrap() > 0, "{out}");
+    assert_eq!(
+        out["status"], "numerical_error",
+        "not proven infeasible: {out}"
+    );
+    assert!(
+        out["fallback"].is_object(),
+        "what a vehicle would apply: {out}"
+    );
+}

@@ -67,6 +67,7 @@ fn result_json(inst: &StepInstance, out: &StepOutcome, solve_time_us: f64) -> Va
         SearchStatus::Optimal => "optimal",
         SearchStatus::Infeasible => "infeasible",
         SearchStatus::BudgetExhausted => "budget_exhausted",
+        SearchStatus::NumericalError => "numerical_error",
     };
     let mut report = json!({
         "status": status,

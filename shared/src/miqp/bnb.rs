@@ -47,6 +47,9 @@ pub enum SearchStatus {
     Infeasible,
     /// The node budget ran out first (an incumbent may exist).
     BudgetExhausted,
+    /// No feasible point was found, but the engine could not decide some relaxations
+    /// (numerical trouble): infeasibility is not proven.
+    NumericalError,
 }
 
 /// Result of a search.
@@ -375,6 +378,7 @@ pub fn branch_and_bound<Q: NodeQp, C: Candidates>(
     let status = match (status, &search.best) {
         (SearchStatus::BudgetExhausted, _) => SearchStatus::BudgetExhausted,
         (_, Some(_)) => SearchStatus::Optimal,
+        (_, None) if search.trouble > 0 => SearchStatus::NumericalError,
         (_, None) => SearchStatus::Infeasible,
     };
     SearchOutcome {
