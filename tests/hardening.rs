@@ -272,3 +272,39 @@ fn numerical_trouble_is_not_reported_as_infeasible() {
         "what a vehicle would apply: {out}"
     );
 }
+
+#[test]
+fn a_damaged_length_field_is_corruption_not_truncation() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("flip.log");
+    let (code, _, stderr) = platoon_output(&[
+        "sim",
+        &config("case1-dhmpc"),
+        "--duration",
+        "5",
+        "--out",
+        log.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let mut bytes = std::fs::read(&log).unwrap();
+    // Frames after the 12-byte preamble: kind (1), length (4, LE), CRC (4), payload.
+    let mut frames = Vec::new();
+    let mut pos = 12;
+    while pos < bytes.len() {
+        frames.push(pos);
+        let len = u32::from_le_bytes(bytes[pos + 1..pos + 5].try_into().unwrap()) as usize;
+        pos += 9 + len;
+    }
+    assert!(frames.len() > 30, "header, 50 ticks, footer");
+    // One flipped bit in the length of the second tick frame: 49 intact frames behind it.
+    let at = frames[2];
+    bytes[at + 3] ^= 0x10;
+    std::fs::write(&log, &bytes).unwrap();
+    let (code, stdout, stderr) = platoon_output(&["report", log.to_str().unwrap()]);
+    assert_eq!(code, 2, "{stdout}{stderr}");
+    assert!(
+        stderr.contains(&at.to_string()),
+        "names the byte offset {at}: {stderr}"
+    );
+    assert!(!stderr.contains("truncated"), "{stderr}");
+}

@@ -155,6 +155,8 @@ pub(super) enum Next<'a> {
     Cut {
         /// Where the incomplete frame starts.
         offset: usize,
+        /// Its kind and declared payload length, when its frame header is complete.
+        declared: Option<(Kind, usize)>,
     },
     /// A complete frame whose CRC matches.
     Frame {
@@ -182,7 +184,10 @@ pub(super) fn next_frame(bytes: &[u8], pos: usize) -> Result<Next<'_>, RunLogErr
         return Ok(Next::End);
     }
     let Some(head) = rest.get(..FRAME_HEADER_LEN) else {
-        return Ok(Next::Cut { offset: pos });
+        return Ok(Next::Cut {
+            offset: pos,
+            declared: None,
+        });
     };
     let corrupt = |what: String| RunLogError::Corrupt {
         offset: pos as u64,
@@ -201,7 +206,10 @@ pub(super) fn next_frame(bytes: &[u8], pos: usize) -> Result<Next<'_>, RunLogErr
     }
     let len = len as usize;
     let Some(payload) = rest.get(FRAME_HEADER_LEN..FRAME_HEADER_LEN + len) else {
-        return Ok(Next::Cut { offset: pos });
+        return Ok(Next::Cut {
+            offset: pos,
+            declared: Some((kind, len)),
+        });
     };
     let actual = crc32(payload);
     if actual != crc {
@@ -253,7 +261,10 @@ mod tests {
         }
         assert_eq!(next_frame(&buf, 14).unwrap(), Next::End);
         for cut in 1..buf.len() {
-            assert_eq!(next_frame(&buf[..cut], 0).unwrap(), Next::Cut { offset: 0 });
+            assert!(matches!(
+                next_frame(&buf[..cut], 0).unwrap(),
+                Next::Cut { offset: 0, .. }
+            ));
         }
     }
 

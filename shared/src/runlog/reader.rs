@@ -36,6 +36,21 @@ pub fn read_bytes(bytes: &[u8]) -> Result<RunLog, RunLogError> {
     let mut digest = TrajectoryDigest::new();
     loop {
         let (offset, kind, payload, next) = match next_frame(bytes, pos)? {
+            Next::Cut {
+                offset,
+                declared: Some((kind, len)),
+            } if len > max_record_len(&header) => {
+                return Err(corrupt(
+                    offset,
+                    format!(
+                        "{} frame declares {len} payload bytes, more than a record of a \
+                         {}-vehicle run can hold ({}): a damaged length, not a cut",
+                        kind.name(),
+                        header.vehicles,
+                        max_record_len(&header)
+                    ),
+                ));
+            }
             Next::End | Next::Cut { .. } => {
                 return Ok(RunLog {
                     header,
@@ -86,6 +101,13 @@ pub fn read_bytes(bytes: &[u8]) -> Result<RunLog, RunLogError> {
             }
         }
     }
+}
+
+/// The most payload bytes a tick record or footer of the run of `header` can take: far
+/// above a real record (about 100 bytes per vehicle, delivery and event), far below the
+/// lengths a damaged length field declares.
+pub fn max_record_len(header: &RunHeader) -> usize {
+    64 * 1024 + 16 * 1024 * header.vehicles as usize
 }
 
 fn corrupt(offset: usize, what: String) -> RunLogError {
