@@ -8,7 +8,7 @@
 
 use std::path::{Path, PathBuf};
 
-use platoon_shared::config::validate::whole_ticks;
+use platoon_shared::config::validate::{run_ticks, TicksError};
 use platoon_shared::config::{LoadedConfig, MAX_TICKS};
 
 use super::CliError;
@@ -172,22 +172,16 @@ pub(super) fn ticks_of_duration(
         return Ok(loaded.config.ticks());
     };
     let ts = loaded.config.ts;
-    let bad = |why: String| CliError::from(InputError::flag("--duration", why));
-    if !(d.is_finite() && d > 0.0) {
-        return Err(bad(format!("{d} is not a positive number of seconds")));
-    }
-    let Some(ticks) = whole_ticks(d, ts) else {
-        return Err(bad(format!(
-            "{d} s is not a whole number of ticks (ts = {ts} s)"
-        )));
+    let why = match run_ticks(d, ts) {
+        Ok(ticks) => return Ok(ticks),
+        Err(TicksError::NotFinite | TicksError::NotPositive) => {
+            format!("{d} is not a positive number of seconds")
+        }
+        Err(TicksError::UnderOneTick) => format!("{d} s is less than one tick (ts = {ts} s)"),
+        Err(TicksError::NotWhole) => format!("{d} s is not a whole number of ticks (ts = {ts} s)"),
+        Err(TicksError::TooMany) => format!("{d} s is more than {MAX_TICKS} ticks"),
     };
-    if ticks < 1.0 {
-        return Err(bad(format!("{d} s is less than one tick (ts = {ts} s)")));
-    }
-    if ticks > MAX_TICKS as f64 {
-        return Err(bad(format!("{d} s is more than {MAX_TICKS} ticks")));
-    }
-    Ok(loaded.config.ticks_for(Some(d)))
+    Err(InputError::flag("--duration", why).into())
 }
 
 /// `path` ends in `.ext` (case-insensitive); the only format written for `flag`.

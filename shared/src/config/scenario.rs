@@ -110,14 +110,8 @@ impl ScenarioConfig {
     /// Control ticks of a complete run, round(duration / ts) (a validated config's
     /// duration is a whole number of ticks).
     pub fn ticks(&self) -> u64 {
-        self.ticks_for(None)
-    }
-
-    /// Control ticks of a run of `duration` seconds (the config's when `None`),
-    /// round(duration / ts).
-    pub fn ticks_for(&self, duration: Option<f64>) -> u64 {
         // `as` saturates and maps NaN to 0, so no input panics here.
-        (duration.unwrap_or(self.duration) / self.ts).round() as u64
+        (self.duration / self.ts).round() as u64
     }
 
     /// Number of followers (vehicles minus the leader).

@@ -52,6 +52,45 @@ pub fn whole_ticks(seconds: f64, ts: f64) -> Option<f64> {
     ok.then_some(rounded)
 }
 
+/// Why a time in seconds is not a number of ticks (see [`ticks_of`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TicksError {
+    /// NaN or infinite.
+    NotFinite,
+    /// Zero or negative.
+    NotPositive,
+    /// Less than one tick.
+    UnderOneTick,
+    /// Not a whole number of ticks (within [`WHOLE_TICKS_TOLERANCE`]).
+    NotWhole,
+    /// More than [`MAX_TICKS`] ticks (only [`run_ticks`] checks it).
+    TooMany,
+}
+
+/// The ticks of `ts` in `seconds`: a finite, positive time of at least one tick that is
+/// a whole number of ticks. The one rule for `duration`, `comm_period` and `--duration`.
+pub fn ticks_of(seconds: f64, ts: f64) -> Result<f64, TicksError> {
+    if !seconds.is_finite() {
+        return Err(TicksError::NotFinite);
+    }
+    if seconds <= 0.0 {
+        return Err(TicksError::NotPositive);
+    }
+    if seconds / ts < 1.0 - WHOLE_TICKS_TOLERANCE {
+        return Err(TicksError::UnderOneTick);
+    }
+    whole_ticks(seconds, ts).ok_or(TicksError::NotWhole)
+}
+
+/// The ticks of a run of `seconds` ([`ticks_of`], and at most [`MAX_TICKS`]).
+pub fn run_ticks(seconds: f64, ts: f64) -> Result<u64, TicksError> {
+    let ticks = ticks_of(seconds, ts)?;
+    if ticks > MAX_TICKS as f64 {
+        return Err(TicksError::TooMany);
+    }
+    Ok(ticks as u64)
+}
+
 /// A number for a message: plain decimal when short, scientific when huge or tiny (so
 /// that `1e300` is not printed with 300 digits).
 pub fn show(x: f64) -> String {
@@ -132,23 +171,16 @@ impl ScenarioConfig {
         seconds("tau", self.tau, 0.0, true)?;
         HORIZON.check("horizon", self.horizon as u64)?;
         seconds("ts", self.ts, 0.0, false)?;
-        let ticks = self.whole_ticks("duration", self.duration)?;
-        require(
-            ticks <= MAX_TICKS as f64,
-            "duration",
-            format!(
-                "must be at most {MAX_TICKS} ticks ({} s at ts = {} s)",
-                show(MAX_TICKS as f64 * self.ts),
-                show(self.ts)
-            ),
-        )?;
+        let duration = run_ticks(self.duration, self.ts).map(drop);
+        self.ticks_field("duration", self.duration, duration)?;
         number(
             "loss",
             self.loss,
             (0.0..1.0).contains(&self.loss),
             "must be in [0, 1)",
         )?;
-        self.whole_ticks("comm_period", self.comm_period)?;
+        let period = ticks_of(self.comm_period, self.ts).map(drop);
+        self.ticks_field("comm_period", self.comm_period, period)?;
         seconds("comm_period", self.comm_period, 0.0, false)?;
         number(
             "initial_speed",
@@ -158,22 +190,29 @@ impl ScenarioConfig {
         )
     }
 
-    /// Checks that `x` (the value of `field`, in seconds) is positive, at least one tick
-    /// and a whole number of ticks; returns the ticks. `ts` must be valid.
-    fn whole_ticks(&self, field: &str, x: f64) -> Result<f64, FieldError> {
+    /// The config's message for `field`, of `x` seconds, when the tick rule refused it.
+    /// `ts` must be valid.
+    fn ticks_field(
+        &self,
+        field: &str,
+        x: f64,
+        ticks: Result<(), TicksError>,
+    ) -> Result<(), FieldError> {
         let ts = show(self.ts);
-        number(field, x, x > 0.0, "must be > 0")?;
-        require(
-            x / self.ts >= 1.0 - WHOLE_TICKS_TOLERANCE,
-            field,
-            format!("must be at least one tick (ts = {ts} s)"),
-        )?;
-        whole_ticks(x, self.ts).ok_or_else(|| {
-            FieldError::new(
-                field,
-                format!("{} s is not a whole number of ticks (ts = {ts} s)", show(x)),
-            )
-        })
+        let message = match ticks {
+            Ok(_) => return Ok(()),
+            Err(TicksError::NotFinite) => "must be a finite number".to_string(),
+            Err(TicksError::NotPositive) => "must be > 0".to_string(),
+            Err(TicksError::UnderOneTick) => format!("must be at least one tick (ts = {ts} s)"),
+            Err(TicksError::NotWhole) => {
+                format!("{} s is not a whole number of ticks (ts = {ts} s)", show(x))
+            }
+            Err(TicksError::TooMany) => format!(
+                "must be at most {MAX_TICKS} ticks ({} s at ts = {ts} s)",
+                show(MAX_TICKS as f64 * self.ts)
+            ),
+        };
+        Err(FieldError::new(field, message))
     }
 
     fn validate_vehicle(&self) -> Result<(), FieldError> {
