@@ -247,30 +247,79 @@ fn json_errors_name_a_field_once_and_never_echo_a_huge_value() {
     }
 }
 
+/// An edit of a JSON instance.
+type Edit<'a> = &'a dyn Fn(&mut serde_json::Value);
+
+/// Values with no physical meaning are refused by name before any solve (1e308 used to
+/// overflow the solver and be reported as infeasible); values at the ends of the
+/// physical ranges still solve, with a status the search proved.
 #[test]
-fn numerical_trouble_is_not_reported_as_infeasible() {
+fn step_instances_are_bounded_as_configs_are() {
     let dir = tempfile::tempdir().unwrap();
     let example = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/shared/tests/data/interfaces_example.json"
     );
-    let mut inst: serde_json::Value =
+    let base: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(example).unwrap()).unwrap();
-    inst["params"]["q_prob"] = serde_json::json!(1e308);
-    let file = dir.path().join("huge-weight.json");
-    std::fs::write(&file, inst.to_string()).unwrap();
-    let (code, stdout, stderr) = platoon_output(&["solve", file.to_str().unwrap()]);
-    assert_eq!(code, 0, "{stderr}");
-    let out: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
-    assert!(out["engine_trouble"].as_u64().unwrap() > 0, "{out}");
-    assert_eq!(
-        out["status"], "numerical_error",
-        "not proven infeasible: {out}"
-    );
-    assert!(
-        out["fallback"].is_object(),
-        "what a vehicle would apply: {out}"
-    );
+    let solve = |name: &str, edit: &dyn Fn(&mut serde_json::Value)| {
+        let mut inst = base.clone();
+        edit(&mut inst);
+        let file = dir.path().join(format!("{name}.json"));
+        std::fs::write(&file, inst.to_string()).unwrap();
+        platoon_output(&["solve", file.to_str().unwrap()])
+    };
+    let refused: [(&str, Edit, &str); 5] = [
+        (
+            "q-prob",
+            &|i| i["params"]["q_prob"] = 1e308.into(),
+            "params.q_prob: must be in [0, 1000000]",
+        ),
+        (
+            "level",
+            &|i| i["levels"][3][0] = (-1e308).into(),
+            "levels[3][0]: must be in [-100, 100]",
+        ),
+        (
+            "length",
+            &|i| i["params"]["d_standstill"] = 1e308.into(),
+            "params.d_standstill: must be in [0, 100]",
+        ),
+        (
+            "accel",
+            &|i| i["pred_accel"][0] = 1e6.into(),
+            "pred_accel[0]: must be in [-20, 20]",
+        ),
+        (
+            "tau",
+            &|i| i["params"]["tau"] = 1e308.into(),
+            "params.tau: must be in [0, 10]",
+        ),
+    ];
+    for (name, edit, message) in refused {
+        let (code, stdout, stderr) = solve(name, edit);
+        assert_eq!(code, 2, "{name}: {stderr}");
+        assert!(stdout.is_empty(), "{name}");
+        assert!(stderr.trim_end().ends_with(message), "{name}: {stderr}");
+    }
+    let at_the_limits: [(&str, Edit); 3] = [
+        ("weights", &|i| {
+            i["params"]["q_prob"] = 1e6.into();
+            i["params"]["q_diag"] = serde_json::json!([1e6, 1e6, 1e6]);
+        }),
+        ("levels", &|i| {
+            i["levels"][6] = serde_json::json!([-100.0, 0.0, 100.0]);
+        }),
+        ("accel", &|i| {
+            i["pred_accel"] = serde_json::json!(vec![20.0; 7]);
+        }),
+    ];
+    for (name, edit) in at_the_limits {
+        let (code, stdout, stderr) = solve(name, edit);
+        assert_eq!(code, 0, "{name}: {stderr}");
+        let out: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
+        assert_eq!(out["status"], "optimal", "{name}: {out}");
+    }
 }
 
 #[test]

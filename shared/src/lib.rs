@@ -24,7 +24,8 @@
 //!   the actuator watchdog that drives a vehicle without a valid command.
 //! - [`tick`]: one tick of the whole platoon, the step every run loop calls.
 //! - [`metrics`]: the run summary and the report's metrics, from the tick records.
-//! - [`config`]: scenario configs, parsed from their text and validated.
+//! - [`config`]: scenario configs, parsed from their text and validated against the
+//!   physical ranges of [`limits`].
 //! - [`runlog`]: the run log's records, framing and digest.
 //! - [`corpus`]: seeded step problems for tests and benchmarks.
 
@@ -35,6 +36,7 @@ pub mod config;
 pub mod corpus;
 pub mod fallback;
 pub mod gp;
+pub mod limits;
 pub mod metrics;
 pub mod miqp;
 pub mod params;

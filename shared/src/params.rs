@@ -7,6 +7,10 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::limits::{
+    show, MAX_ACCELERATION, MAX_DISTANCE, MAX_JERK, MAX_SPEED, MAX_TIME_GAP, MAX_TS, MAX_WEIGHT,
+    MIN_LN_P_HAT,
+};
 use crate::step::FieldError;
 
 /// Parameters of one vehicle's step problem, as in `interfaces.md` (`params`).
@@ -94,16 +98,10 @@ impl StepParams {
         self.u_max - self.u_min
     }
 
-    /// Checks every field; `prefix` is prepended to field names in the error (`params.`).
+    /// Checks every field against its physical range ([`limits`](crate::limits));
+    /// `prefix` is prepended to field names in the error (`params.`).
     pub fn validate(&self, prefix: &str) -> Result<(), FieldError> {
         let field = |name: &str| format!("{prefix}{name}");
-        let finite = |name: &str, x: f64| {
-            if x.is_finite() {
-                Ok(())
-            } else {
-                Err(FieldError::new(field(name), "must be a finite number"))
-            }
-        };
         let check = |ok: bool, name: &str, what: &str| {
             if ok {
                 Ok(())
@@ -116,49 +114,103 @@ impl StepParams {
             "horizon",
             &format!("must be between 1 and {MAX_HORIZON}"),
         )?;
-        for (name, x) in [
-            ("ts", self.ts),
-            ("tau", self.tau),
-            ("f", self.f),
-            ("d_standstill", self.d_standstill),
-            ("d_min", self.d_min),
-            ("v_low", self.v_low),
-            ("v_max", self.v_max),
-            ("a_min", self.a_min),
-            ("a_max", self.a_max),
-            ("u_min", self.u_min),
-            ("u_max", self.u_max),
-            ("jerk_min", self.jerk_min()),
-            ("jerk_max", self.jerk_max()),
-            ("q_prob", self.q_prob),
-            ("ln_p_hat", self.ln_p_hat),
-            ("eps", self.eps),
-        ] {
-            finite(name, x)?;
+        for (name, x, range) in self.ranges() {
+            check(x.is_finite(), name, "must be a finite number")?;
+            check(range.contains(x), name, &range.describe())?;
         }
         for (j, q) in self.q_diag.iter().enumerate() {
-            finite(&format!("q_diag[{j}]"), *q)?;
-            check(*q >= 0.0, &format!("q_diag[{j}]"), "must be >= 0")?;
+            let name = format!("q_diag[{j}]");
+            let range = Range::closed(0.0, MAX_WEIGHT);
+            check(q.is_finite(), &name, "must be a finite number")?;
+            check(range.contains(*q), &name, &range.describe())?;
         }
-        check(self.ts > 0.0, "ts", "must be > 0")?;
-        check(self.tau >= 0.0, "tau", "must be >= 0")?;
-        check(self.f > 0.0, "f", "must be > 0")?;
-        check(self.d_standstill >= 0.0, "d_standstill", "must be >= 0")?;
-        check(self.d_min >= 0.0, "d_min", "must be >= 0")?;
-        check(self.v_low >= 0.0, "v_low", "must be >= 0")?;
         check(self.v_max > self.v_low, "v_max", "must be > v_low")?;
         check(self.a_max > self.a_min, "a_max", "must be > a_min")?;
         check(self.u_max > self.u_min, "u_max", "must be > u_min")?;
-        check(self.jerk_min() <= 0.0, "jerk_min", "must be <= 0")?;
-        check(self.jerk_max() >= 0.0, "jerk_max", "must be >= 0")?;
-        check(self.q_prob >= 0.0, "q_prob", "must be >= 0")?;
-        check(
-            self.ln_p_hat <= 0.0,
-            "ln_p_hat",
-            "must be <= 0 (a log-probability)",
-        )?;
-        check(self.eps > 0.0 && self.eps < 1.0, "eps", "must be in (0, 1)")?;
         Ok(())
+    }
+
+    /// Every scalar field with its value and physical range, in declaration order.
+    fn ranges(&self) -> [(&'static str, f64, Range); 16] {
+        let closed = Range::closed;
+        [
+            ("ts", self.ts, Range::above(0.0, MAX_TS)),
+            ("tau", self.tau, closed(0.0, MAX_TIME_GAP)),
+            // ts f <= 1 within the config's tolerance: beyond it the drive line overshoots.
+            ("f", self.f, Range::above(0.0, (1.0 + 1e-9) / self.ts)),
+            ("d_standstill", self.d_standstill, closed(0.0, MAX_DISTANCE)),
+            ("d_min", self.d_min, closed(0.0, MAX_DISTANCE)),
+            ("v_low", self.v_low, closed(0.0, MAX_SPEED)),
+            ("v_max", self.v_max, Range::above(0.0, MAX_SPEED)),
+            ("a_min", self.a_min, closed(-MAX_ACCELERATION, 0.0)),
+            ("a_max", self.a_max, closed(0.0, MAX_ACCELERATION)),
+            ("u_min", self.u_min, closed(-MAX_ACCELERATION, 0.0)),
+            ("u_max", self.u_max, closed(0.0, MAX_ACCELERATION)),
+            ("jerk_min", self.jerk_min(), closed(-MAX_JERK, 0.0)),
+            ("jerk_max", self.jerk_max(), closed(0.0, MAX_JERK)),
+            ("q_prob", self.q_prob, closed(0.0, MAX_WEIGHT)),
+            ("ln_p_hat", self.ln_p_hat, closed(MIN_LN_P_HAT, 0.0)),
+            ("eps", self.eps, Range::open(0.0, 1.0)),
+        ]
+    }
+}
+
+/// A range of a scalar field: `[lo, hi]`, `(lo, hi]` or `(lo, hi)`.
+#[derive(Clone, Copy, Debug)]
+struct Range {
+    lo: f64,
+    hi: f64,
+    lo_open: bool,
+    hi_open: bool,
+}
+
+impl Range {
+    fn closed(lo: f64, hi: f64) -> Self {
+        Self {
+            lo,
+            hi,
+            lo_open: false,
+            hi_open: false,
+        }
+    }
+
+    fn above(lo: f64, hi: f64) -> Self {
+        Self {
+            lo_open: true,
+            ..Self::closed(lo, hi)
+        }
+    }
+
+    fn open(lo: f64, hi: f64) -> Self {
+        Self {
+            hi_open: true,
+            ..Self::above(lo, hi)
+        }
+    }
+
+    fn contains(&self, x: f64) -> bool {
+        let above = if self.lo_open {
+            x > self.lo
+        } else {
+            x >= self.lo
+        };
+        let below = if self.hi_open {
+            x < self.hi
+        } else {
+            x <= self.hi
+        };
+        above && below
+    }
+
+    /// `must be in (0, 10]`.
+    fn describe(&self) -> String {
+        format!(
+            "must be in {}{}, {}{}",
+            if self.lo_open { "(" } else { "[" },
+            show(self.lo),
+            show(self.hi),
+            if self.hi_open { ")" } else { "]" },
+        )
     }
 }
 

@@ -31,3 +31,20 @@ fn interfaces_example_matches_the_independent_solver() {
     verify(&inst, &sol, FEASIBILITY_TOLERANCE).unwrap();
     eprintln!("nodes {}", out.nodes);
 }
+
+/// Weights far outside the physical ranges make the relaxations undecidable: the search
+/// says so (`NumericalError`) instead of claiming infeasibility it has not proven, and
+/// the instance's own validation refuses such a weight before any solve.
+#[test]
+fn undecidable_relaxations_are_a_numerical_error_not_infeasibility() {
+    use platoon_shared::miqp::{solve_step, SearchStatus, SolveOptions};
+    let mut inst = example();
+    inst.params.q_prob = 1e308;
+    let err = inst.validate().unwrap_err();
+    assert_eq!(err.field, "params.q_prob");
+    assert_eq!(err.message, "must be in [0, 1000000]");
+    let out = solve_step(&inst, &SolveOptions::default());
+    assert!(out.engine_trouble > 0, "{out:?}");
+    assert_eq!(out.status, SearchStatus::NumericalError);
+    assert!(out.solution.is_none());
+}

@@ -19,6 +19,11 @@
 
 use super::fields::{GP_MAX_ITERATIONS, GP_WINDOW, HORIZON, MAX_RESTARTS, NODE_BUDGET, VEHICLES};
 use super::ScenarioConfig;
+pub use crate::limits::show;
+use crate::limits::{
+    MAX_ACCELERATION, MAX_DISTANCE, MAX_GRADIENT_TOLERANCE, MAX_JERK, MAX_LEVEL_Z, MAX_SPEED,
+    MAX_TIME_GAP, MAX_TS, MAX_VARIANCE, MAX_WEIGHT,
+};
 use crate::step::FieldError;
 
 /// The most vehicles a scenario may have (the leader included); the wire's
@@ -91,16 +96,6 @@ pub fn run_ticks(seconds: f64, ts: f64) -> Result<u64, TicksError> {
     Ok(ticks as u64)
 }
 
-/// A number for a message: plain decimal when short, scientific when huge or tiny (so
-/// that `1e300` is not printed with 300 digits).
-pub fn show(x: f64) -> String {
-    if x != 0.0 && x.is_finite() && !(1e-4..1e9).contains(&x.abs()) {
-        format!("{x:e}")
-    } else {
-        format!("{x}")
-    }
-}
-
 /// `Err` naming `field` unless `ok`.
 fn require(ok: bool, field: &str, message: impl Into<String>) -> Result<(), FieldError> {
     if ok {
@@ -114,6 +109,21 @@ fn require(ok: bool, field: &str, message: impl Into<String>) -> Result<(), Fiel
 fn number(field: &str, x: f64, ok: bool, message: &str) -> Result<(), FieldError> {
     require(x.is_finite(), field, "must be a finite number")?;
     require(ok, field, message)
+}
+
+/// `Err` naming `field` unless `x` is finite and in `[lo, hi]` ("must be in [0, 100] m").
+fn within(field: &str, x: f64, [lo, hi]: [f64; 2], unit: &str) -> Result<(), FieldError> {
+    let unit = if unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {unit}")
+    };
+    number(
+        field,
+        x,
+        (lo..=hi).contains(&x),
+        &format!("must be in [{}, {}]{unit}", show(lo), show(hi)),
+    )
 }
 
 /// Checks an ordered pair of positive bounds `[lower, upper]` named `field`.
@@ -168,9 +178,14 @@ impl ScenarioConfig {
 
     fn validate_top_level(&self) -> Result<(), FieldError> {
         VEHICLES.check("vehicles", self.vehicles as u64)?;
-        seconds("tau", self.tau, 0.0, true)?;
+        within("tau", self.tau, [0.0, MAX_TIME_GAP], "s")?;
         HORIZON.check("horizon", self.horizon as u64)?;
-        seconds("ts", self.ts, 0.0, false)?;
+        number(
+            "ts",
+            self.ts,
+            self.ts > 0.0 && self.ts <= MAX_TS,
+            &format!("must be in (0, {}] s", show(MAX_TS)),
+        )?;
         let duration = run_ticks(self.duration, self.ts).map(drop);
         self.ticks_field("duration", self.duration, duration)?;
         number(
@@ -217,12 +232,12 @@ impl ScenarioConfig {
 
     fn validate_vehicle(&self) -> Result<(), FieldError> {
         let v = &self.vehicle;
-        number("vehicle.length", v.length, v.length >= 0.0, "must be >= 0")?;
-        number(
+        within("vehicle.length", v.length, [0.0, MAX_DISTANCE], "m")?;
+        within(
             "vehicle.d_standstill",
             v.d_standstill,
-            v.d_standstill >= 0.0,
-            "must be >= 0",
+            [0.0, MAX_DISTANCE],
+            "m",
         )?;
         number("vehicle.f", v.f, v.f > 0.0, "must be > 0")?;
         // a+ = (1 - ts f) a + ts f u is a convex combination of a and u only when
@@ -237,48 +252,44 @@ impl ScenarioConfig {
         )?;
         // The vehicles start with a = 0 and u_prev = 0 (formulation section 6), so 0 must
         // lie within both pairs of bounds.
-        number(
+        let (lower, upper) = ([-MAX_ACCELERATION, 0.0], [0.0, MAX_ACCELERATION]);
+        within(
             "vehicle.a_min",
             v.a_min,
-            v.a_min <= 0.0,
-            "must be <= 0 (vehicles start at a = 0)",
+            lower,
+            "m/s^2 (vehicles start at a = 0)",
         )?;
-        number(
+        within("vehicle.a_max", v.a_max, upper, "m/s^2")?;
+        require(
+            v.a_max > v.a_min,
             "vehicle.a_max",
-            v.a_max,
-            v.a_max >= 0.0 && v.a_max > v.a_min,
-            "must be >= 0 and > vehicle.a_min",
+            "must be > vehicle.a_min",
         )?;
-        number(
+        within(
             "vehicle.u_min",
             v.u_min,
-            v.u_min <= 0.0,
-            "must be <= 0 (vehicles start at u = 0)",
+            lower,
+            "m/s^2 (vehicles start at u = 0)",
         )?;
-        number(
+        within("vehicle.u_max", v.u_max, upper, "m/s^2")?;
+        require(
+            v.u_max > v.u_min,
             "vehicle.u_max",
-            v.u_max,
-            v.u_max >= 0.0 && v.u_max > v.u_min,
-            "must be >= 0 and > vehicle.u_min",
+            "must be > vehicle.u_min",
         )?;
+        within("vehicle.jerk_min", v.jerk_min, [-MAX_JERK, 0.0], "m/s^3")?;
+        within("vehicle.jerk_max", v.jerk_max, [0.0, MAX_JERK], "m/s^3")?;
         number(
-            "vehicle.jerk_min",
-            v.jerk_min,
-            v.jerk_min <= 0.0,
-            "must be <= 0",
-        )?;
-        number(
-            "vehicle.jerk_max",
-            v.jerk_max,
-            v.jerk_max >= 0.0,
-            "must be >= 0",
-        )?;
-        number("vehicle.v_max", v.v_max, v.v_max > 0.0, "must be > 0")
+            "vehicle.v_max",
+            v.v_max,
+            v.v_max > 0.0 && v.v_max <= MAX_SPEED,
+            &format!("must be in (0, {}] m/s", show(MAX_SPEED)),
+        )
     }
 
     fn validate_mpc(&self) -> Result<(), FieldError> {
         let m = &self.mpc;
-        number("mpc.d_min", m.d_min, m.d_min >= 0.0, "must be >= 0")?;
+        within("mpc.d_min", m.d_min, [0.0, MAX_DISTANCE], "m")?;
         number(
             "mpc.v_low",
             m.v_low,
@@ -290,10 +301,10 @@ impl ScenarioConfig {
             ("mpc.q_leader", m.q_leader),
         ] {
             for (j, x) in q.iter().enumerate() {
-                number(&format!("{name}[{j}]"), *x, *x >= 0.0, "must be >= 0")?;
+                within(&format!("{name}[{j}]"), *x, [0.0, MAX_WEIGHT], "")?;
             }
         }
-        number("mpc.q_prob", m.q_prob, m.q_prob >= 0.0, "must be >= 0")?;
+        within("mpc.q_prob", m.q_prob, [0.0, MAX_WEIGHT], "")?;
         number(
             "mpc.p_hat_per_step",
             m.p_hat_per_step,
@@ -314,16 +325,35 @@ impl ScenarioConfig {
         GP_WINDOW.check("gp.window", g.window as u64)?;
         positive_bounds("gp.lengthscale", g.lengthscale)?;
         seconds("gp.lengthscale[1]", g.lengthscale[1], 0.0, false)?;
-        positive_bounds("gp.signal_var", g.signal_var)?;
-        positive_bounds("gp.noise_var", g.noise_var)?;
-        number(
+        for (name, bounds) in [
+            ("gp.signal_var", g.signal_var),
+            ("gp.noise_var", g.noise_var),
+        ] {
+            positive_bounds(name, bounds)?;
+            within(
+                &format!("{name}[1]"),
+                bounds[1],
+                [0.0, MAX_VARIANCE],
+                "(m/s)^2",
+            )?;
+        }
+        within(
             "gp.gradient_tolerance",
             g.gradient_tolerance,
-            g.gradient_tolerance >= 0.0,
-            "must be >= 0",
+            [0.0, MAX_GRADIENT_TOLERANCE],
+            "",
         )?;
         GP_MAX_ITERATIONS.check("gp.max_iterations", g.max_iterations as u64)?;
-        g.levels.validate("gp.levels.")
+        g.levels.validate("gp.levels.")?;
+        for (j, z) in g.levels.z.iter().enumerate() {
+            within(
+                &format!("gp.levels.z[{j}]"),
+                *z,
+                [-MAX_LEVEL_Z, MAX_LEVEL_Z],
+                "standard deviations",
+            )?;
+        }
+        Ok(())
     }
 
     fn validate_leader(&self) -> Result<(), FieldError> {

@@ -20,6 +20,7 @@ mod solution;
 
 use serde::{Deserialize, Serialize};
 
+use crate::limits::{show, MAX_ACCELERATION, MAX_SPACING_ERROR, MAX_SPEED};
 pub use crate::params::StepParams;
 pub use solution::StepSolution;
 
@@ -97,24 +98,40 @@ fn finite(x: f64, name: impl FnOnce() -> String) -> Result<(), FieldError> {
     }
 }
 
+/// `Ok` if `x` is finite and in `[lo, hi]`, else the error for the field `name()` names.
+fn bounded(x: f64, [lo, hi]: [f64; 2], name: impl Fn() -> String) -> Result<(), FieldError> {
+    finite(x, &name)?;
+    if (lo..=hi).contains(&x) {
+        Ok(())
+    } else {
+        Err(FieldError::new(
+            name(),
+            format!("must be in [{}, {}]", show(lo), show(hi)),
+        ))
+    }
+}
+
 impl StepInstance {
     /// Horizon N.
     pub fn horizon(&self) -> usize {
         self.params.horizon
     }
 
-    /// Checks every field against `interfaces.md` (lengths, finiteness, probabilities).
+    /// Checks every field against `interfaces.md` (lengths, finiteness, probabilities)
+    /// and the physical ranges of [`limits`](crate::limits).
     pub fn validate(&self) -> Result<(), FieldError> {
         self.params.validate("params.")?;
         let n = self.horizon();
-        for (j, x) in self.x0.iter().enumerate() {
-            finite(*x, || format!("x0[{j}]"))?;
+        let (acceleration, speed) = (
+            [-MAX_ACCELERATION, MAX_ACCELERATION],
+            [-MAX_SPEED, MAX_SPEED],
+        );
+        let x0_ranges = [[-MAX_SPACING_ERROR, MAX_SPACING_ERROR], speed, acceleration];
+        for (j, (x, range)) in self.x0.iter().zip(x0_ranges).enumerate() {
+            bounded(*x, range, || format!("x0[{j}]"))?;
         }
-        finite(self.v0, || "v0".into())?;
-        if self.v0 < 0.0 {
-            return Err(FieldError::new("v0", "must be >= 0"));
-        }
-        finite(self.u_prev, || "u_prev".into())?;
+        bounded(self.v0, [0.0, MAX_SPEED], || "v0".into())?;
+        bounded(self.u_prev, acceleration, || "u_prev".into())?;
         if self.xi_e_prev > 1 {
             return Err(FieldError::new("xi_E_prev", "must be 0 or 1"));
         }
@@ -132,7 +149,7 @@ impl StepInstance {
         length("levels", self.levels.len())?;
         length("probs", self.probs.len())?;
         for (k, a) in self.pred_accel.iter().enumerate() {
-            finite(*a, || format!("pred_accel[{k}]"))?;
+            bounded(*a, acceleration, || format!("pred_accel[{k}]"))?;
         }
         for k in 0..n {
             let (levels, probs) = (&self.levels[k], &self.probs[k]);
@@ -153,7 +170,7 @@ impl StepInstance {
                 ));
             }
             for (j, x) in levels.iter().enumerate() {
-                finite(*x, || format!("levels[{k}][{j}]"))?;
+                bounded(*x, speed, || format!("levels[{k}][{j}]"))?;
             }
             for (j, p) in probs.iter().enumerate() {
                 finite(*p, || format!("probs[{k}][{j}]"))?;
