@@ -58,6 +58,9 @@ pub enum LaunchError {
         /// The window (s).
         window: f64,
     },
+    /// This user's iceoryx2 folder or files are not private (another user's, or open).
+    #[error(transparent)]
+    NotPrivate(#[from] platoon_wire::iox::IoxError),
     /// The clock agent failed.
     #[error("the clock agent exited with {}", .0.map_or("no status".to_string(), |s| s.to_string()))]
     Clock(Option<ExitStatus>),
@@ -292,6 +295,10 @@ pub fn launch(options: &LaunchOptions, terminate: &AtomicBool) -> LaunchOutcome 
             return outcome;
         }
     };
+    if let Err(e) = platoon_wire::private::prepare() {
+        outcome.failure = Some(e.into());
+        return outcome;
+    }
     let config = options.plan.loaded.path.display().to_string();
     let mut clock = match Agent::spawn("clock agent".into(), &exe, &clock_args(options, &config)) {
         Ok(a) => a,

@@ -72,6 +72,10 @@ pub fn files_with(needle: &str) -> Vec<PathBuf> {
     }
     let mut out = Vec::new();
     walk(Path::new("/dev/shm"), needle, &mut out);
-    walk(Path::new(platoon_wire::names::IOX_ROOT), needle, &mut out);
+    walk(
+        Path::new(&platoon_wire::names::iox_root()),
+        needle,
+        &mut out,
+    );
     out
 }

@@ -18,7 +18,8 @@ use iceoryx2::service::port_factory::{event as event_factory, publish_subscribe 
 
 use crate::agent_to_broker::CommandMsg;
 use crate::broker_to_agent::{HandoverMsg, TickMsg};
-use crate::names::{self, Channel, IOX_PREFIX, IOX_ROOT};
+use crate::names::{self, Channel};
+use crate::private;
 use crate::telemetry::TelemetryMsg;
 use crate::MAX_VEHICLES;
 
@@ -55,27 +56,32 @@ pub fn failed<E: std::fmt::Debug>(what: &'static str) -> impl Fn(E) -> IoxError 
     }
 }
 
-/// The project's iceoryx2 config: fixed prefix, fixed root folder, defaults otherwise.
+/// The project's iceoryx2 config: this user's prefix and root folder
+/// ([`names::iox_prefix`], [`names::iox_root`]), defaults otherwise.
 pub fn config() -> Config {
     let mut config = Config::default();
-    config.global.prefix = FileName::new(IOX_PREFIX.as_bytes()).expect("a valid prefix");
+    // Both are short ASCII (a number inside fixed text), well within iceoryx2's limits.
+    config.global.prefix = FileName::new(names::iox_prefix().as_bytes()).expect("a valid prefix");
     config
         .global
-        .set_root_path(&Path::new(IOX_ROOT.as_bytes()).expect("a valid root path"));
+        .set_root_path(&Path::new(names::iox_root().as_bytes()).expect("a valid root path"));
     config
 }
 
 /// A node named `name` with iceoryx2's signal handling off: the launcher owns signals.
 ///
+/// Before the node exists, this user's root folder is made (or found) private and the
+/// management segment checked; after, the segment is made 0600 ([`private`]).
 /// iceoryx2's own log is set to errors only (its warnings about cleaning up after a dead
 /// process are expected events here); `IOX2_LOG_LEVEL` overrides that.
 pub fn node(name: &str) -> Result<Node<ipc::Service>, IoxError> {
     set_log_level_from_env_or(LogLevel::Error);
+    private::prepare()?;
     let node_name = NodeName::new(name).map_err(|e| IoxError {
         what: format!("node name {name}"),
         detail: format!("{e:?}"),
     })?;
-    NodeBuilder::new()
+    let node = NodeBuilder::new()
         .name(&node_name)
         .config(&config())
         .signal_handling_mode(SignalHandlingMode::Disabled)
@@ -83,7 +89,9 @@ pub fn node(name: &str) -> Result<Node<ipc::Service>, IoxError> {
         .map_err(|e| IoxError {
             what: format!("node {name}"),
             detail: format!("{e:?}"),
-        })
+        })?;
+    private::restrict_management_segment();
+    Ok(node)
 }
 
 fn service_name(run_id: &str, channel: Channel) -> Result<ServiceName, IoxError> {

@@ -20,6 +20,7 @@ pub mod iox;
 pub mod memory;
 pub mod names;
 pub mod packet;
+pub mod private;
 pub mod process;
 pub mod state;
 pub mod telemetry;

@@ -1,14 +1,23 @@
-//! Names of a run's services.
+//! Names of a run's services and of the folders and files iceoryx2 keeps them in.
 //!
-//! One fixed iceoryx2 prefix for the whole project (a new prefix leaves a management file
-//! behind for good, so prefixes are never per run) and the run id inside every service
-//! name: runs never collide, a monitor finds every live run by listing the services of
-//! the prefix, and nothing of a run outlives it.
+//! One iceoryx2 prefix and one root folder per user (a new prefix leaves a management
+//! file behind for good, so prefixes are never per run; per user, so that no user's
+//! process opens another user's file, see [`private`](crate::private)) and the run id
+//! inside every service name: runs never collide, a monitor finds every live run of its
+//! user by listing the services of the prefix, and nothing of a run outlives it.
 
-/// The iceoryx2 prefix of every platoon file.
-pub const IOX_PREFIX: &str = "platoon_";
-/// iceoryx2's root folder for platoon (static service configs, node files, sockets).
-pub const IOX_ROOT: &str = "/tmp/platoon-iceoryx2/";
+use crate::private::euid;
+
+/// The iceoryx2 prefix of every platoon file of this user: `platoon_u<uid>_`.
+pub fn iox_prefix() -> String {
+    format!("platoon_u{}_", euid())
+}
+
+/// iceoryx2's root folder for this user's runs (static service configs, node files,
+/// sockets): `/tmp/platoon-<uid>/`, mode 0700.
+pub fn iox_root() -> String {
+    format!("/tmp/platoon-{}/", euid())
+}
 
 /// The services of one run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
