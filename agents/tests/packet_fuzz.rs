@@ -106,3 +106,33 @@ proptest! {
         }
     }
 }
+
+/// What every controller kind really sends is accepted by the receiving process, also
+/// when the configured GP box excludes the spec's first start (1, 100, 1e-2): a DHMPC
+/// vehicle sent that start unclamped, its follower's process refused it, and `run`
+/// drifted from `sim` (found by the config fuzz test).
+#[test]
+fn packets_real_senders_make_pass_the_receivers_check() {
+    use platoon_shared::config::parse;
+    use platoon_shared::vehicle::{VehicleController, VehicleSetup};
+    use platoon_shared::world::{World, WorldSetup};
+    for controller in ["dhmpc", "dhsmpc", "dh-dhsmpc"] {
+        for gp in [
+            "",
+            "signal_var = [1e-300, 1e-300]",
+            "lengthscale = [3600.0, 3600.0]\nnoise_var = [1e4, 1e4]",
+        ] {
+            let text = format!("controller = \"{controller}\"\n[gp]\n{gp}\n");
+            let config = parse(std::path::Path::new("c.toml"), &text).unwrap();
+            let world = World::new(WorldSetup::from_config(&config));
+            let mut sender = VehicleController::new(VehicleSetup::from_config(&config, 0));
+            let Some(packet) = sender.step(&world.reading(0, 0), None).packet else {
+                continue; // a failed fit sends nothing, in sim and run alike
+            };
+            let wire = WirePacket::from_packet(&packet).unwrap();
+            let bounds = config.gp_fit_options().bounds;
+            let accepted = accept_packet(&wire, 1, 1, config.horizon, &bounds);
+            assert_eq!(accepted.ok(), Some(packet), "{controller}, {gp:?}");
+        }
+    }
+}

@@ -260,8 +260,9 @@ impl VehicleController {
     /// The MBC packet of `tick`: the horizon and the GP model of the own speed window.
     ///
     /// Only controllers that use the GP fit it; a DHMPC vehicle sends its window with the
-    /// first start of the spec's list as hyper-parameters (its follower ignores the
-    /// model). A fit that fails sends no packet.
+    /// first start of the spec's list, clamped into the configured box, as
+    /// hyper-parameters (its follower ignores the model, but a receiving process refuses
+    /// hyper-parameters outside the box). A fit that fails sends no packet.
     fn packet(&self, tick: u64, horizon: Vec<f64>) -> Option<MbcPacket> {
         let s = &self.setup;
         let w = self.state.speed_window.len();
@@ -272,7 +273,7 @@ impl VehicleController {
         let hyper = if s.kind.uses_gp() {
             fit(&times, &speeds, &s.gp_fit).ok()?.hyper
         } else {
-            *default_starts().first()?
+            s.gp_fit.bounds.clamp(*default_starts().first()?)
         };
         Some(MbcPacket {
             sender: s.id,
