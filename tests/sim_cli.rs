@@ -67,6 +67,36 @@ fn the_same_config_and_seed_give_the_same_log_bytes_and_digest() {
     assert_eq!(log.ticks.len(), 120);
 }
 
+/// The vehicles of a tick are solved in parallel: the log bytes (solve times masked) do
+/// not depend on the number of threads.
+#[test]
+fn the_thread_count_changes_nothing_but_the_wall_time() {
+    let dir = tempfile::tempdir().unwrap();
+    let logs: Vec<PathBuf> = ["1", "2", "3"]
+        .iter()
+        .map(|n| {
+            let log = tmp(&dir, &format!("threads{n}.log"));
+            let s = sim(
+                CASE3,
+                &log,
+                &["--duration", "12", "--seed", "8", "--threads", n],
+            );
+            assert_eq!(s["ticks"], 120);
+            log
+        })
+        .collect();
+    let one = canonical_bytes(&logs[0]);
+    for log in &logs[1..] {
+        assert!(canonical_bytes(log) == one, "{}", log.display());
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_platoon"))
+        .args(["sim", CASE3, "--threads", "0"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--threads"));
+}
+
 #[test]
 fn other_seeds_give_other_delivery_patterns() {
     let dir = tempfile::tempdir().unwrap();

@@ -9,11 +9,13 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
+use rayon::prelude::*;
+
 use platoon_shared::config::LoadedConfig;
 use platoon_shared::metrics::{RunIdentity, Summary, SummaryBuilder};
 use platoon_shared::runlog::{self, RunHeader};
 use platoon_shared::step::StepInstance;
-use platoon_shared::tick::{Platoon, Reply, TickStart, VehicleCommand};
+use platoon_shared::tick::{Platoon, Reply, TickError, TickStart, VehicleCommand};
 use platoon_shared::vehicle::{VehicleController, VehicleSetup};
 
 /// How to run a simulation.
@@ -31,6 +33,8 @@ pub struct SimOptions {
     pub run_id: String,
     /// Show a progress bar (on a terminal).
     pub progress: bool,
+    /// Threads that solve the vehicles of a tick (at least 1).
+    pub threads: usize,
 }
 
 /// Why a simulation stopped short.
@@ -43,6 +47,17 @@ pub enum SimError {
         path: String,
         /// The cause.
         source: runlog::RunLogError,
+    },
+    /// The plant left the finite numbers (the log keeps every tick before it).
+    #[error("{0}")]
+    World(#[from] TickError),
+    /// The solver threads could not be started.
+    #[error("cannot start {threads} solver threads: {detail}")]
+    Threads {
+        /// Threads asked for.
+        threads: usize,
+        /// The cause.
+        detail: String,
     },
     /// An instance could not be dumped.
     #[error("instance dump {path}: {source}")]
@@ -75,6 +90,13 @@ pub fn run(
             source,
         })?;
     }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(options.threads.max(1))
+        .build()
+        .map_err(|e| SimError::Threads {
+            threads: options.threads,
+            detail: e.to_string(),
+        })?;
     let mut platoon = Platoon::new(c, options.seed);
     let mut controllers: Vec<VehicleController> = (0..c.vehicles)
         .map(|i| VehicleController::new(VehicleSetup::from_config(c, i as u32)))
@@ -87,9 +109,16 @@ pub fn run(
             break;
         }
         let start = platoon.begin();
-        let replies =
-            step_controllers(&mut controllers, &start, options.dump_instances.as_deref())?;
-        let record = platoon.finish(start, replies, Vec::new());
+        let dump = options.dump_instances.as_deref();
+        let replies = pool.install(|| step_controllers(&mut controllers, &start, dump))?;
+        let record = match platoon.finish(start, replies, Vec::new()) {
+            Ok(record) => record,
+            Err(e) => {
+                // The ticks already recorded stay readable: close the log first.
+                log.finish().map_err(log_err)?;
+                return Err(SimError::World(e));
+            }
+        };
         summary.add(&record);
         log.write_tick(&record).map_err(log_err)?;
         if let Some(bar) = &bar {
@@ -115,31 +144,43 @@ pub fn run(
     }))
 }
 
-/// Every controller's step for the tick `start` began, as the tick's replies.
+/// Every controller's reply to `start`, solved in parallel on the current rayon pool.
+/// Each controller reads only its own reading and packet, so the replies (collected in
+/// vehicle order) do not depend on the number of threads.
 fn step_controllers(
     controllers: &mut [VehicleController],
     start: &TickStart,
     dump_dir: Option<&Path>,
 ) -> Result<Vec<Reply>, SimError> {
-    let mut replies = Vec::with_capacity(controllers.len());
-    for (i, controller) in controllers.iter_mut().enumerate() {
-        let began = Instant::now();
-        let out = controller.step(&start.readings[i], start.inbox[i].clone());
-        let solve_time_us = began.elapsed().as_secs_f64() * 1e6;
-        if let Some(dir) = dump_dir {
-            dump(dir, start.tick, i, &out.instance)?;
-        }
-        replies.push(Reply::command(VehicleCommand {
-            u: out.command.u,
-            mode: out.command.mode,
-            status: out.command.status,
-            nodes: out.command.nodes,
-            solve_time_us,
-            packet: out.packet,
-            state: controller.state().clone(),
-        }));
+    controllers
+        .par_iter_mut()
+        .enumerate()
+        .map(|(i, controller)| step_controller(i, controller, start, dump_dir))
+        .collect()
+}
+
+/// Vehicle `i`'s reply to `start`.
+fn step_controller(
+    i: usize,
+    controller: &mut VehicleController,
+    start: &TickStart,
+    dump_dir: Option<&Path>,
+) -> Result<Reply, SimError> {
+    let began = Instant::now();
+    let out = controller.step(&start.readings[i], start.inbox[i].clone());
+    let solve_time_us = began.elapsed().as_secs_f64() * 1e6;
+    if let Some(dir) = dump_dir {
+        dump(dir, start.tick, i, &out.instance)?;
     }
-    Ok(replies)
+    Ok(Reply::command(VehicleCommand {
+        u: out.command.u,
+        mode: out.command.mode,
+        status: out.command.status,
+        nodes: out.command.nodes,
+        solve_time_us,
+        packet: out.packet,
+        state: controller.state().clone(),
+    }))
 }
 
 fn dump(dir: &Path, tick: u64, vehicle: usize, instance: &StepInstance) -> Result<(), SimError> {

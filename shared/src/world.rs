@@ -39,6 +39,18 @@ pub struct Body {
     pub accel: f64,
 }
 
+/// A quantity of the world that stopped being a finite number.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error("vehicle {vehicle}: {quantity} is not a finite number ({value})")]
+pub struct NonFinite {
+    /// The vehicle (0 = leader).
+    pub vehicle: u32,
+    /// What it is: `position`, `speed`, `acceleration` or `gap`.
+    pub quantity: &'static str,
+    /// The value (NaN or an infinity).
+    pub value: f64,
+}
+
 /// All vehicles' plants.
 #[derive(Clone, Debug)]
 pub struct World {
@@ -105,6 +117,30 @@ impl World {
             v: me.speed,
             a: me.accel,
         }
+    }
+
+    /// `Err` naming the first vehicle and quantity (position, speed, acceleration, gap)
+    /// that is not a finite number. Every valid config keeps the world finite (its
+    /// physical ranges see to that); this is the tripwire that stops a run before a NaN
+    /// reaches the controllers, the log or the metrics.
+    pub fn check_finite(&self) -> Result<(), NonFinite> {
+        for (i, body) in self.bodies.iter().enumerate() {
+            let gap = self.gap(i).unwrap_or(0.0);
+            let quantities = [
+                ("position", body.position),
+                ("speed", body.speed),
+                ("acceleration", body.accel),
+                ("gap", gap),
+            ];
+            if let Some((quantity, value)) = quantities.into_iter().find(|(_, x)| !x.is_finite()) {
+                return Err(NonFinite {
+                    vehicle: i as u32,
+                    quantity,
+                    value,
+                });
+            }
+        }
+        Ok(())
     }
 
     /// Applies one input per vehicle for one tick; returns the collisions that began.
@@ -186,6 +222,28 @@ mod tests {
             assert_eq!(b.speed, 0.0);
             assert!(b.accel >= 0.0);
         }
+    }
+
+    #[test]
+    fn a_world_that_leaves_the_finite_numbers_names_the_vehicle_and_quantity() {
+        let mut w = World::new(WorldSetup {
+            initial_speed: 1e307,
+            tau: 0.0,
+            ..setup()
+        });
+        assert_eq!(w.check_finite(), Ok(()));
+        // Every position grows by ts v = 1e306 a tick; the leader, furthest ahead, is the
+        // first to overflow (after about 180 ticks).
+        for _ in 0..300 {
+            w.step(&[0.0, 0.0, 0.0]);
+        }
+        let err = w.check_finite().unwrap_err();
+        assert_eq!((err.vehicle, err.quantity), (0, "position"));
+        assert!(err.value.is_infinite());
+        assert_eq!(
+            err.to_string(),
+            "vehicle 0: position is not a finite number (inf)"
+        );
     }
 
     #[test]

@@ -73,6 +73,10 @@ pub enum Command {
         /// Write every step problem solved as DIR/tTICK-vVEHICLE.json (one file per tick and vehicle).
         #[arg(long, value_name = "DIR")]
         dump_instances: Option<PathBuf>,
+        /// Solve the vehicles of a tick on this many threads (default: the machine's
+        /// cores); the trajectory does not depend on it.
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..=1024))]
+        threads: Option<u16>,
     },
     /// Run the platoon with one OS process per vehicle under a clock agent.
     Run {
@@ -110,7 +114,8 @@ pub fn run(command: Command) -> i32 {
         Command::Sim {
             run,
             dump_instances,
-        } => sim::run(&run, dump_instances),
+            threads,
+        } => sim::run(&run, dump_instances, threads.map(usize::from)),
         Command::Run {
             run: args,
             realtime,

@@ -8,10 +8,19 @@ use super::conclude::conclude;
 use super::CliError;
 use crate::sim::{self, SimOptions};
 
-/// Runs `platoon sim`; returns the exit code.
-pub fn run(args: &RunArgs, dump_instances: Option<PathBuf>) -> Result<i32, CliError> {
+/// Runs `platoon sim` on `threads` threads (default: the machine's cores); returns the
+/// exit code.
+pub fn run(
+    args: &RunArgs,
+    dump_instances: Option<PathBuf>,
+    threads: Option<usize>,
+) -> Result<i32, CliError> {
     let resolved = args.resolve()?;
+    let threads = threads.unwrap_or_else(|| {
+        std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
+    });
     let options = SimOptions {
+        threads,
         seed: resolved.seed,
         ticks: resolved.ticks,
         out: resolved.out.clone(),

@@ -1,6 +1,7 @@
 //! Why the clock agent stopped a run.
 
 use platoon_shared::runlog::RunLogError;
+use platoon_shared::tick::TickError;
 use platoon_wire::iox::IoxError;
 use platoon_wire::WireError;
 
@@ -21,6 +22,9 @@ pub enum ClockError {
         /// The cause.
         source: RunLogError,
     },
+    /// The plant left the finite numbers (the log keeps every tick before it).
+    #[error("{0}")]
+    World(#[from] TickError),
     /// Vehicle agents did not attach in time.
     #[error("vehicle agents {absent} did not attach within {seconds:.1} s")]
     Attach {

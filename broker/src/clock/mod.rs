@@ -108,7 +108,15 @@ pub fn run(options: &ClockOptions, terminate: &AtomicBool) -> Result<ClockReport
         )?;
         barrier_us.push(published.elapsed().as_secs_f64() * 1e6);
         supervise::watch_silence(&mut slots, &replies, tick_start, hang_timeout, &mut events);
-        let record = platoon.finish(start, replies, events);
+        let record = match platoon.finish(start, replies, events) {
+            Ok(record) => record,
+            Err(e) => {
+                // The ticks already recorded stay readable; the vehicles are told to stop.
+                ports.publish_shutdown()?;
+                log.finish().map_err(log_err)?;
+                return Err(ClockError::World(e));
+            }
+        };
         log.write_tick(&record).map_err(log_err)?;
         ports.publish_telemetry(&record, false)?;
         executed += 1;

@@ -30,7 +30,17 @@ use crate::predictor::MbcPacket;
 use crate::runlog::{Delivery, Event, LinkEvent, SolveStatus, TickRecord, VehicleTick};
 use crate::vehicle::{Mode, SensorReading, VehicleController, VehicleSetup};
 use crate::watchdog::{watchdog, WatchdogInput};
-use crate::world::{World, WorldSetup};
+use crate::world::{NonFinite, World, WorldSetup};
+
+/// A tick whose plant update left the finite numbers.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error("tick {tick}: {source}")]
+pub struct TickError {
+    /// The tick.
+    pub tick: u64,
+    /// The quantity that is not finite.
+    pub source: NonFinite,
+}
 
 /// What every vehicle gets at the start of a tick.
 #[derive(Clone, Debug, PartialEq)]
@@ -164,12 +174,15 @@ impl Platoon {
     /// the tick appends its own (deadline misses, rejected commands, collisions).
     ///
     /// A reply list shorter than the platoon counts the absent vehicles as missing.
+    ///
+    /// `Err` when the plant left the finite numbers (only a config outside the physical
+    /// ranges can do that): the tick is not recorded and the run must stop.
     pub fn finish(
         &mut self,
         start: TickStart,
         replies: Vec<Reply>,
         mut events: Vec<Event>,
-    ) -> TickRecord {
+    ) -> Result<TickRecord, TickError> {
         let tick = start.tick;
         let mut replies = replies.into_iter();
         let mut rows = Vec::with_capacity(self.len());
@@ -179,18 +192,21 @@ impl Platoon {
         }
         let inputs: Vec<f64> = self.vehicles.iter().map(|v| v.applied.0).collect();
         events.extend(self.world.step(&inputs));
+        self.world
+            .check_finite()
+            .map_err(|source| TickError { tick, source })?;
         let vehicles = rows
             .into_iter()
             .enumerate()
             .map(|(i, row)| self.vehicle_tick(i, tick, &start.deliveries, &row))
             .collect();
         self.next_tick = tick + 1;
-        TickRecord {
+        Ok(TickRecord {
             tick,
             vehicles,
             deliveries: start.deliveries,
             events,
-        }
+        })
     }
 
     /// Applies vehicle `i`'s reply: its command if it passes the check, the watchdog's

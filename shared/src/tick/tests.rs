@@ -51,7 +51,7 @@ fn a_packet_sent_at_t_is_delivered_at_the_start_of_t_plus_1() {
     );
     assert!(start.inbox.iter().all(Option::is_none));
     let replies = controller_replies(&mut ctl, &start);
-    platoon.finish(start, replies, Vec::new());
+    platoon.finish(start, replies, Vec::new()).unwrap();
     let start = platoon.begin();
     assert_eq!(start.tick, 1);
     assert_eq!(start.deliveries.len(), 2, "one per follower");
@@ -72,7 +72,7 @@ fn a_silent_sender_loses_its_delivery_and_the_record_says_so() {
     let start = platoon.begin();
     let mut replies = controller_replies(&mut ctl, &start);
     replies[0] = Reply::Missing;
-    platoon.finish(start, replies, Vec::new());
+    platoon.finish(start, replies, Vec::new()).unwrap();
     let start = platoon.begin();
     let from_leader = start
         .deliveries
@@ -100,7 +100,7 @@ fn non_finite_and_out_of_bounds_commands_are_driven_by_the_watchdog_and_logged()
         if let Reply::Command(cmd) = &mut replies[2] {
             cmd.u = bad;
         }
-        let record = platoon.finish(start, replies, Vec::new());
+        let record = platoon.finish(start, replies, Vec::new()).unwrap();
         let v = &record.vehicles[2];
         assert_eq!(v.status, SolveStatus::Watchdog, "u = {bad}");
         // Tick 0 of the watchdog holds the previous input (0 at the start).
@@ -140,7 +140,7 @@ fn a_claimed_watchdog_status_or_an_unreadable_reply_is_rejected_and_rounding_is_
         if let Reply::Command(cmd) = &mut replies[1] {
             (cmd.u, cmd.status) = (u, status);
         }
-        let record = platoon.finish(start, replies, Vec::new());
+        let record = platoon.finish(start, replies, Vec::new()).unwrap();
         let v = &record.vehicles[1];
         assert_eq!(v.status != SolveStatus::Watchdog, applied, "{u} {status:?}");
         if applied {
@@ -151,7 +151,7 @@ fn a_claimed_watchdog_status_or_an_unreadable_reply_is_rejected_and_rounding_is_
     let start = platoon.begin();
     let mut replies = controller_replies(&mut controllers(&c), &start);
     replies[2] = Reply::Unreadable("mode 7 is neither 0 nor 1".into());
-    let record = platoon.finish(start, replies, Vec::new());
+    let record = platoon.finish(start, replies, Vec::new()).unwrap();
     assert_eq!(record.vehicles[2].status, SolveStatus::Watchdog);
     let reason = record.events.iter().find_map(|e| match e {
         Event::CommandRejected { vehicle: 2, reason } => Some(reason.as_str()),
@@ -172,13 +172,15 @@ fn the_watchdog_holds_then_brakes_and_the_shadow_keeps_sensing() {
         if tick >= 2 {
             replies[2] = Reply::Missing;
         }
-        let record = platoon.finish(
-            start,
-            replies,
-            vec![Event::Note {
-                text: "mine".into(),
-            }],
-        );
+        let record = platoon
+            .finish(
+                start,
+                replies,
+                vec![Event::Note {
+                    text: "mine".into(),
+                }],
+            )
+            .unwrap();
         assert_eq!(
             record.events[0],
             Event::Note {
@@ -222,7 +224,7 @@ fn the_same_replies_give_the_same_bits() {
         for _ in 0..c.ticks() {
             let start = platoon.begin();
             let replies = controller_replies(&mut ctl, &start);
-            digest.update(&platoon.finish(start, replies, Vec::new()));
+            digest.update(&platoon.finish(start, replies, Vec::new()).unwrap());
         }
         digest.hex()
     };
@@ -234,11 +236,33 @@ fn a_short_reply_list_counts_the_absent_vehicles_as_missing() {
     let c = config();
     let mut platoon = Platoon::new(&c, 1);
     let start = platoon.begin();
-    let record = platoon.finish(start, Vec::new(), Vec::new());
+    let record = platoon.finish(start, Vec::new(), Vec::new()).unwrap();
     assert!(record
         .vehicles
         .iter()
         .all(|v| v.status == SolveStatus::Watchdog));
     assert_eq!(record.vehicles.len(), 3);
     assert_eq!(platoon.next_tick(), 1);
+}
+
+/// A platoon pushed outside the physical ranges (a config the validator would refuse)
+/// stops at the tick whose plant left the finite numbers, naming vehicle and quantity.
+#[test]
+fn a_tick_that_leaves_the_finite_numbers_is_an_error() {
+    let config = ScenarioConfig {
+        initial_speed: f64::MAX,
+        ..ScenarioConfig::default()
+    };
+    assert!(config.validate().is_err());
+    let mut platoon = Platoon::new(&config, 1);
+    let err = (0..100)
+        .find_map(|_| {
+            let start = platoon.begin();
+            platoon.finish(start, Vec::new(), Vec::new()).err()
+        })
+        .expect("the positions overflow");
+    assert_eq!(err.source.quantity, "position");
+    assert!(err
+        .to_string()
+        .starts_with(&format!("tick {}: vehicle ", err.tick)));
 }
