@@ -13,7 +13,7 @@ const PINNED: [(&str, &str); 6] = [
     ),
     (
         "case1-dhsmpc",
-        "1448f670464af8dfa099e2dcf72e5a9729b68ff6fb00140fd1bb1e8fcb9b5f14",
+        "98b4347ee9e32c29fe67ca176361a48f9ea007083c0661d65ed67cfaae987cef",
     ),
     (
         "case2-dhmpc",
@@ -21,7 +21,7 @@ const PINNED: [(&str, &str); 6] = [
     ),
     (
         "case2-dhsmpc",
-        "12cff9e6fbe40b93636b8fa51caed4770acbceb832d7b4cc94a5166d372224f5",
+        "597564cb680bddf4d60376b486ae4bf5f8f7b042295fa76f4de5b6b70c42cda3",
     ),
     (
         "case3-dhmpc",
@@ -29,7 +29,7 @@ const PINNED: [(&str, &str); 6] = [
     ),
     (
         "case3-dh-dhsmpc",
-        "c0dcef2312534d34f41b83893178b59f8cb70d2aab984730ac15f7f3825adadf",
+        "fa8760a508a1187696e7e2d48c7ee7791a7cc4dface5314e5986752f927cc55f",
     ),
 ];
 

@@ -145,3 +145,85 @@ pub fn corpus(seed: u64, count: usize, horizon: usize, n_levels: usize) -> Vec<S
         .map(|i| instance(&mut rng, horizon, n_levels, REGIMES[i % REGIMES.len()]))
         .collect()
 }
+
+/// A GP training window: sample times (relative to the newest, in seconds) and speeds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GpWindow {
+    /// Sample times, oldest first, the newest at 0.
+    pub times: Vec<f64>,
+    /// Speeds (m/s), one per time.
+    pub speeds: Vec<f64>,
+}
+
+/// The kind of speed trace a generated GP window samples.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WindowKind {
+    /// Constant speed (the likelihood's optimum sits on bounds).
+    Steady,
+    /// Constant acceleration.
+    Ramp,
+    /// Steady, then braking from a random sample on: the windows that bend and whose
+    /// likelihood has several local optima.
+    BrakingOnset,
+    /// Braking to a standstill: speeds clamped at zero.
+    Standstill,
+    /// A smooth curve with measurement noise.
+    Noisy,
+    /// Independent speeds: no smooth explanation.
+    Rough,
+}
+
+/// Every window kind, in the order [`gp_windows`] cycles through them.
+pub const WINDOW_KINDS: [WindowKind; 6] = [
+    WindowKind::Steady,
+    WindowKind::Ramp,
+    WindowKind::BrakingOnset,
+    WindowKind::Standstill,
+    WindowKind::Noisy,
+    WindowKind::Rough,
+];
+
+/// One window of `kind` with `len` samples `dt` apart.
+pub fn gp_window(rng: &mut Rng, kind: WindowKind, len: usize, dt: f64) -> GpWindow {
+    let times: Vec<f64> = (0..len)
+        .map(|i| (i as f64 - (len - 1) as f64) * dt)
+        .collect();
+    let v0 = rng.uniform(0.5, 33.0);
+    let a = rng.uniform(-6.0, 2.0);
+    let onset = rng.below(len as u64) as f64;
+    let noise = 10f64.powf(rng.uniform(-3.0, -1.0));
+    let speeds = (0..len).map(|i| {
+        let t = i as f64 * dt;
+        match kind {
+            WindowKind::Steady => v0,
+            WindowKind::Ramp => v0 + a * t,
+            WindowKind::BrakingOnset => v0 - a.abs() * dt * (i as f64 - onset).max(0.0),
+            WindowKind::Standstill => (v0.min(3.0) - a.abs() * t).max(0.0),
+            WindowKind::Noisy => v0 + a * t + 0.3 * a * t * t + noise * rng.uniform(-1.0, 1.0),
+            WindowKind::Rough => rng.uniform(0.0, 30.0),
+        }
+    });
+    GpWindow {
+        times,
+        speeds: speeds.collect(),
+    }
+}
+
+/// A seeded corpus of `count` GP windows, cycling through [`WINDOW_KINDS`]; every
+/// window has five samples (the spec's), 0.1 s apart (cases 1 and 2) or 1 s apart
+/// (case 3), a few of them fewer samples (a run's first ticks) or other spacings.
+pub fn gp_windows(seed: u64, count: usize) -> Vec<GpWindow> {
+    let mut rng = Rng(seed);
+    (0..count)
+        .map(|i| {
+            let kind = WINDOW_KINDS[i % WINDOW_KINDS.len()];
+            let (len, dt) = match rng.below(10) {
+                0 => (1 + rng.below(4) as usize, 0.1),
+                1 => (5, rng.uniform(0.05, 2.0)),
+                2..=5 => (5, 0.1),
+                _ => (5, 1.0),
+            };
+            gp_window(&mut rng, kind, len, dt)
+        })
+        .collect()
+}

@@ -19,6 +19,7 @@ use super::kernel::GpHyper;
 use super::likelihood::value_and_gradient_in;
 use super::optimizer::{minimize_in_box, QuasiNewtonOptions};
 use super::posterior::{validate_data, GpPosterior};
+use super::search::fit_profiled;
 use super::GpError;
 
 /// Box of the hyper-parameter search, in natural units, as `(lower, upper)` pairs
@@ -77,7 +78,7 @@ impl GpBounds {
     }
 
     /// The box in `theta = ln(...)` coordinates.
-    fn log_box(&self) -> ([f64; 3], [f64; 3]) {
+    pub(crate) fn log_box(&self) -> ([f64; 3], [f64; 3]) {
         let [l, s, n] = self.pairs().map(|(pair, _)| pair);
         (
             [l.0.ln(), s.0.ln(), n.0.ln()],
@@ -87,7 +88,7 @@ impl GpBounds {
 
     /// The hyper-parameters at `theta`, with components on a bound mapped to the bound's
     /// exact natural value.
-    fn hyper_at(&self, theta: &[f64; 3]) -> GpHyper {
+    pub(crate) fn hyper_at(&self, theta: &[f64; 3]) -> GpHyper {
         let (lo, hi) = self.log_box();
         let pairs = self.pairs().map(|(pair, _)| pair);
         let component = |i: usize| {
@@ -165,18 +166,64 @@ pub struct GpFit {
     pub log_marginal_likelihood: f64,
     /// The posterior at `hyper`.
     pub posterior: GpPosterior,
-    /// Index (in the start list) of the start that gave the kept optimum.
-    pub start_index: usize,
+    /// Index (in the start list) of the start that gave the kept optimum; `None` for the
+    /// profiled search of [`fit`], which has no start list.
+    pub start_index: Option<usize>,
 }
 
-/// Fits the hyper-parameters by maximum marginal likelihood from every start of
-/// [`default_starts`]; the best is kept, the earliest on a tie within 1e-9.
+/// Fits the hyper-parameters by maximum marginal likelihood: a grid over the box with
+/// the signal variance profiled out, its best local maxima polished by a bounded Newton
+/// method (the formulation's section 4 in `docs/formulation.md` gives the details).
+///
+/// The result reaches at least the likelihood of [`fit_reference`] (the spec's 33
+/// starts) within `1e-6 max(1, |L|)`, hence at least the likelihood at every start; it is
+/// a pure function of the window and the options. Windows of more than sixteen samples
+/// take [`fit_reference`]. Errors as [`fit_reference`].
+pub fn fit(times: &[f64], speeds: &[f64], options: &GpFitOptions) -> Result<GpFit, GpError> {
+    validate_fit_input(times, speeds, options)?;
+    let Some(hyper) = fit_profiled(times, speeds, options) else {
+        return fit_reference(times, speeds, options);
+    };
+    match GpPosterior::new(times, speeds, hyper) {
+        Ok(posterior) => Ok(GpFit {
+            hyper,
+            log_marginal_likelihood: posterior.log_marginal_likelihood(),
+            posterior,
+            start_index: None,
+        }),
+        Err(_) => fit_reference(times, speeds, options),
+    }
+}
+
+/// The spec's fit, kept as the reference the fast [`fit`] is checked against: the
+/// bounded quasi-Newton method from every start of [`default_starts`], the best kept,
+/// the earliest on a tie within 1e-9.
 ///
 /// The returned likelihood is at least the likelihood at every start (clamped into the
 /// box). Errors: those of [`GpPosterior::new`] on the data, [`GpError::InvalidBounds`],
 /// [`GpError::InvalidOptions`], and [`GpError::NoValidStart`] if no start can be evaluated.
-pub fn fit(times: &[f64], speeds: &[f64], options: &GpFitOptions) -> Result<GpFit, GpError> {
+pub fn fit_reference(
+    times: &[f64],
+    speeds: &[f64],
+    options: &GpFitOptions,
+) -> Result<GpFit, GpError> {
     fit_with_starts(times, speeds, options, &default_starts())
+}
+
+/// Checks the window and the options of a fit.
+fn validate_fit_input(
+    times: &[f64],
+    speeds: &[f64],
+    options: &GpFitOptions,
+) -> Result<(), GpError> {
+    validate_data(times, speeds)?;
+    options.bounds.validate()?;
+    if options.gradient_tolerance.is_nan() || options.gradient_tolerance < 0.0 {
+        return Err(GpError::InvalidOptions {
+            what: "gradient_tolerance",
+        });
+    }
+    Ok(())
 }
 
 /// Absolute likelihood difference within which two optima tie (the earlier start wins).
@@ -189,13 +236,7 @@ pub fn fit_with_starts(
     options: &GpFitOptions,
     starts: &[GpHyper],
 ) -> Result<GpFit, GpError> {
-    validate_data(times, speeds)?;
-    options.bounds.validate()?;
-    if options.gradient_tolerance.is_nan() || options.gradient_tolerance < 0.0 {
-        return Err(GpError::InvalidOptions {
-            what: "gradient_tolerance",
-        });
-    }
+    validate_fit_input(times, speeds, options)?;
     if starts.is_empty() {
         return Err(GpError::InvalidOptions { what: "starts" });
     }
@@ -238,7 +279,7 @@ pub fn fit_with_starts(
         hyper,
         log_marginal_likelihood: posterior.log_marginal_likelihood(),
         posterior,
-        start_index,
+        start_index: Some(start_index),
     })
 }
 
@@ -327,7 +368,7 @@ mod tests {
         let (m05, s05) = f.posterior.predict(0.5);
         let (m10, s10) = f.posterior.predict(1.0);
         eprintln!(
-            "{speeds:?}: {:?} lml {:.9} start {} mean {m05:.7} / {m10:.7} std {s05:.7} / {s10:.7}",
+            "{speeds:?}: {:?} lml {:.9} start {:?} mean {m05:.7} / {m10:.7} std {s05:.7} / {s10:.7}",
             f.hyper, f.log_marginal_likelihood, f.start_index
         );
         let h = [f.hyper.lengthscale, f.hyper.signal_var, f.hyper.noise_var];

@@ -20,22 +20,30 @@
 //!   because the box spans five orders of magnitude in `sigma_f^2` and six in `sigma_n^2`.
 //! - **Optimiser** ([`optimizer`]): a projected BFGS with an active set (an L-BFGS-B
 //!   equivalent for three variables), deterministic, monotone from its start.
-//! - **Fit** ([`mod@fit`]): the spec's fixed list of 33 starts, best kept, earliest on a tie.
-//!   The likelihood of a five-point window that bends has several local optima; the fixed
-//!   list is what makes two implementations land on the same one.
+//! - **Fit** ([`mod@fit`]): the spec's fixed list of 33 starts, best kept, earliest on a tie,
+//!   is the reference ([`fit_reference`]). The likelihood of a five-point window that
+//!   bends has several local optima; the fixed list is what makes two implementations
+//!   land on the same one. The fit the controllers use ([`fit()`]) profiles the signal
+//!   variance out and searches the remaining two dimensions globally (a grid, its best
+//!   local maxima polished): some forty times faster, and never a lower likelihood than
+//!   the reference's.
 //!
 //! Everything is pure: no I/O, no clock, no randomness. Bad numbers (empty windows,
 //! mismatched lengths, NaN, non-positive hyper-parameters) come back as [`GpError`],
 //! never as a panic.
 
+mod dense;
 mod evaluation;
 pub mod fit;
 pub mod kernel;
 pub mod likelihood;
+mod newton;
 pub mod optimizer;
 pub mod posterior;
+mod profile;
+mod search;
 
-pub use fit::{default_starts, fit, fit_with_starts, GpBounds, GpFit, GpFitOptions};
+pub use fit::{default_starts, fit, fit_reference, fit_with_starts, GpBounds, GpFit, GpFitOptions};
 pub use kernel::GpHyper;
 pub use likelihood::log_marginal_likelihood_and_gradient;
 pub use posterior::GpPosterior;

@@ -62,11 +62,11 @@ pub struct BoxMinimum<const N: usize> {
 }
 
 /// Armijo constant of the line search.
-const ARMIJO_C1: f64 = 1e-4;
+pub(super) const ARMIJO_C1: f64 = 1e-4;
 /// Halvings of the step before a line search gives up.
-const MAX_HALVINGS: usize = 60;
+pub(super) const MAX_HALVINGS: usize = 60;
 /// A step whose relative decrease is below this is round-off: no progress.
-const RELATIVE_DECREASE_FLOOR: f64 = 4.0 * f64::EPSILON;
+pub(super) const RELATIVE_DECREASE_FLOOR: f64 = 4.0 * f64::EPSILON;
 
 /// Minimises `f` over the box `[lower, upper]` from `x0` (projected into the box first).
 ///
@@ -147,7 +147,14 @@ where
         let mut accepted = None;
         if !b_is_identity {
             if let Some(d) = free_subspace_step(&b, &g, &free).filter(|d| dot(&g, d) < 0.0) {
-                accepted = line_search(&mut f, &x, fx, &g, &d, &project, &mut evaluations);
+                accepted = line_search(
+                    &mut f,
+                    (&x, fx, &g),
+                    &d,
+                    &project,
+                    MAX_HALVINGS,
+                    &mut evaluations,
+                );
             }
             if accepted.is_none() {
                 b = identity::<N>();
@@ -156,7 +163,14 @@ where
         }
         if accepted.is_none() {
             let d = steepest_descent(&g, &free);
-            accepted = line_search(&mut f, &x, fx, &g, &d, &project, &mut evaluations);
+            accepted = line_search(
+                &mut f,
+                (&x, fx, &g),
+                &d,
+                &project,
+                MAX_HALVINGS,
+                &mut evaluations,
+            );
         }
         let Some((xt, ft, gt)) = accepted else {
             return Some(finish(
@@ -215,7 +229,7 @@ where
 }
 
 /// Evaluates `f`, rejecting non-finite values or gradients.
-fn evaluate<const N: usize, F>(f: &mut F, x: &[f64; N]) -> Option<(f64, [f64; N])>
+pub(super) fn evaluate<const N: usize, F>(f: &mut F, x: &[f64; N]) -> Option<(f64, [f64; N])>
 where
     F: FnMut(&[f64; N]) -> Option<(f64, [f64; N])>,
 {
@@ -228,13 +242,12 @@ where
 }
 
 /// Projected backtracking line search along `d` from `x`.
-fn line_search<const N: usize, F, P>(
+pub(super) fn line_search<const N: usize, F, P>(
     f: &mut F,
-    x: &[f64; N],
-    fx: f64,
-    g: &[f64; N],
+    (x, fx, g): (&[f64; N], f64, &[f64; N]),
     d: &[f64; N],
     project: &P,
+    max_halvings: usize,
     evaluations: &mut usize,
 ) -> Option<([f64; N], f64, [f64; N])>
 where
@@ -242,7 +255,7 @@ where
     P: Fn([f64; N]) -> [f64; N],
 {
     let mut a = 1.0;
-    for _ in 0..MAX_HALVINGS {
+    for _ in 0..max_halvings {
         let mut trial = *x;
         for i in 0..N {
             trial[i] += a * d[i];
@@ -268,7 +281,7 @@ where
 
 /// Solves `B_ff d_f = -g_f` by Cholesky on the free block; held components are zero.
 /// `None` if the free block is not positive definite.
-fn free_subspace_step<const N: usize>(
+pub(super) fn free_subspace_step<const N: usize>(
     b: &[[f64; N]; N],
     g: &[f64; N],
     free: &[bool; N],
@@ -331,7 +344,7 @@ fn free_subspace_step<const N: usize>(
 
 /// Steepest descent on the free variables, scaled so that its largest component is at
 /// most 1 (a unit step in log space is already a factor e in the parameter).
-fn steepest_descent<const N: usize>(g: &[f64; N], free: &[bool; N]) -> [f64; N] {
+pub(super) fn steepest_descent<const N: usize>(g: &[f64; N], free: &[bool; N]) -> [f64; N] {
     let gmax = (0..N)
         .filter(|&i| free[i])
         .map(|i| g[i].abs())

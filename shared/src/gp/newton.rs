@@ -1,0 +1,246 @@
+//! A bounded Newton minimiser: the active set and line search of
+//! [`super::optimizer`], with the exact Hessian in place of the BFGS approximation.
+//!
+//! Why: the GP likelihood in `theta` is badly scaled (the joint scale of `sigma_f^2` and
+//! `sigma_n^2` is steep, the length scale often flat), so BFGS needs some forty
+//! evaluations to build its curvature from a nearby start. With the analytic Hessian,
+//! Newton's method converges quadratically from a grid point in a handful. Where the free
+//! block of the Hessian is not positive definite (away from a maximum) it is shifted
+//! until it is (Levenberg); where even that yields no acceptable step, the projected
+//! steepest descent is tried, as in the quasi-Newton method. Monotone and deterministic.
+
+use std::cell::Cell;
+
+use super::optimizer::{
+    evaluate, free_subspace_step, line_search, steepest_descent, BoxMinimum, QuasiNewtonOptions,
+    Termination, MAX_HALVINGS, RELATIVE_DECREASE_FLOOR,
+};
+
+/// Halvings of a Newton step before the line search gives up (a step the quadratic
+/// model gets right needs none; one that 2^-8 of it does not make acceptable is off).
+const NEWTON_HALVINGS: usize = 8;
+
+/// Projected-gradient norm below which a failed plain Newton step is taken for round-off.
+const ROUND_OFF_GRADIENT: f64 = 1e-4;
+
+/// Shifts tried, in order, on the Hessian's free block when it is not positive definite,
+/// relative to its largest diagonal entry.
+const SHIFTS: [f64; 6] = [0.0, 1e-8, 1e-6, 1e-4, 1e-2, 1.0];
+
+/// Minimises `f` over the box `[lower, upper]` from `x0` (projected into the box first),
+/// with `f` giving the value, gradient and Hessian (`None` where it cannot be evaluated:
+/// such a point counts as infinitely bad). Returns `None` only if `f` fails at the
+/// projected start or the box is empty. Stops as [`super::optimizer::minimize_in_box`].
+pub(crate) fn newton_in_box<const N: usize, F>(
+    mut f: F,
+    x0: [f64; N],
+    lower: [f64; N],
+    upper: [f64; N],
+    options: &QuasiNewtonOptions,
+) -> Option<BoxMinimum<N>>
+where
+    F: FnMut(&[f64; N]) -> Option<(f64, [f64; N], [[f64; N]; N])>,
+{
+    if (0..N).any(|i| lower[i].is_nan() || upper[i].is_nan() || lower[i] > upper[i]) {
+        return None;
+    }
+    let project = |x: [f64; N]| {
+        let mut p = x;
+        for i in 0..N {
+            p[i] = p[i].clamp(lower[i], upper[i]);
+        }
+        p
+    };
+    let mut x = project(x0);
+    // The line search sees value and gradient; the Hessian of the last point evaluated
+    // (the accepted one, since the search stops there) is kept aside.
+    let hessian = Cell::new([[0.0; N]; N]);
+    let mut value_and_gradient = |x: &[f64; N]| {
+        let (v, g, h) = f(x)?;
+        h.iter().flatten().all(|e| e.is_finite()).then(|| {
+            hessian.set(h);
+            (v, g)
+        })
+    };
+    let (mut fx, mut g) = evaluate(&mut value_and_gradient, &x)?;
+    let mut h = hessian.get();
+    let mut evaluations = 1;
+    let mut iterations = 0;
+    loop {
+        let (pg_norm, free) = projected_gradient(&x, &g, &lower, &upper);
+        let termination = if pg_norm <= options.gradient_tolerance {
+            Some(Termination::GradientTolerance)
+        } else if iterations >= options.max_iterations {
+            Some(Termination::IterationLimit)
+        } else {
+            None
+        };
+        if let Some(termination) = termination {
+            return Some(BoxMinimum {
+                x,
+                value: fx,
+                gradient: g,
+                iterations,
+                evaluations,
+                termination,
+            });
+        }
+        let newton = newton_step(&h, &g, &free);
+        let mut accepted = newton.and_then(|(d, _)| {
+            let from = (&x, fx, &g);
+            line_search(
+                &mut value_and_gradient,
+                from,
+                &d,
+                &project,
+                NEWTON_HALVINGS,
+                &mut evaluations,
+            )
+        });
+        // Close to a minimum, a Newton step of the plain (positive definite) Hessian that
+        // no halving makes acceptable means the point is one up to round-off: no
+        // fallback then (it would spend its halvings on noise).
+        let at_round_off =
+            pg_norm <= ROUND_OFF_GRADIENT && matches!(newton, Some((_, shifted)) if !shifted);
+        if accepted.is_none() && !at_round_off {
+            let d = steepest_descent(&g, &free);
+            let from = (&x, fx, &g);
+            accepted = line_search(
+                &mut value_and_gradient,
+                from,
+                &d,
+                &project,
+                MAX_HALVINGS,
+                &mut evaluations,
+            );
+        }
+        let Some((xt, ft, gt)) = accepted else {
+            return Some(BoxMinimum {
+                x,
+                value: fx,
+                gradient: g,
+                iterations,
+                evaluations,
+                termination: Termination::NoProgress,
+            });
+        };
+        iterations += 1;
+        let decrease = fx - ft;
+        let scale = fx.abs().max(ft.abs()).max(1.0);
+        (x, fx, g, h) = (xt, ft, gt, hessian.get());
+        if decrease <= RELATIVE_DECREASE_FLOOR * scale {
+            return Some(BoxMinimum {
+                x,
+                value: fx,
+                gradient: g,
+                iterations,
+                evaluations,
+                termination: Termination::NoProgress,
+            });
+        }
+    }
+}
+
+/// The inf-norm of the projected gradient and the free set (a variable on a bound whose
+/// gradient points out of the box is held).
+fn projected_gradient<const N: usize>(
+    x: &[f64; N],
+    g: &[f64; N],
+    lower: &[f64; N],
+    upper: &[f64; N],
+) -> (f64, [bool; N]) {
+    let mut norm: f64 = 0.0;
+    let mut free = [false; N];
+    for i in 0..N {
+        norm = norm.max(((x[i] - g[i]).clamp(lower[i], upper[i]) - x[i]).abs());
+        free[i] = !((x[i] <= lower[i] && g[i] > 0.0) || (x[i] >= upper[i] && g[i] < 0.0));
+    }
+    (norm, free)
+}
+
+/// The Newton direction on the free block, the Hessian shifted by the first of
+/// [`SHIFTS`] that makes it positive definite and the direction one of descent, and
+/// whether it had to be shifted.
+fn newton_step<const N: usize>(
+    h: &[[f64; N]; N],
+    g: &[f64; N],
+    free: &[bool; N],
+) -> Option<([f64; N], bool)> {
+    let largest = (0..N)
+        .filter(|&i| free[i])
+        .map(|i| h[i][i].abs())
+        .fold(0.0f64, f64::max)
+        .max(f64::MIN_POSITIVE);
+    SHIFTS.iter().find_map(|shift| {
+        let mut shifted = *h;
+        for (i, row) in shifted.iter_mut().enumerate() {
+            row[i] += shift * largest;
+        }
+        free_subspace_step(&shifted, g, free)
+            .filter(|d| d.iter().zip(g).map(|(di, gi)| di * gi).sum::<f64>() < 0.0)
+            .map(|d| (d, *shift != 0.0))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn options() -> QuasiNewtonOptions {
+        QuasiNewtonOptions {
+            gradient_tolerance: 1e-10,
+            max_iterations: 200,
+        }
+    }
+
+    /// Rosenbrock's function with its exact Hessian.
+    fn rosenbrock(x: &[f64; 2]) -> Option<(f64, [f64; 2], [[f64; 2]; 2])> {
+        let [a, b] = *x;
+        let v = (1.0 - a).powi(2) + 100.0 * (b - a * a).powi(2);
+        let g = [
+            -2.0 * (1.0 - a) - 400.0 * a * (b - a * a),
+            200.0 * (b - a * a),
+        ];
+        let h = [
+            [2.0 - 400.0 * (b - a * a) + 800.0 * a * a, -400.0 * a],
+            [-400.0 * a, 200.0],
+        ];
+        Some((v, g, h))
+    }
+
+    #[test]
+    fn newton_finds_the_rosenbrock_minimum_in_few_steps() {
+        let r = newton_in_box(rosenbrock, [-1.2, 1.0], [-5.0; 2], [5.0; 2], &options()).unwrap();
+        assert!(
+            (r.x[0] - 1.0).abs() < 1e-8 && (r.x[1] - 1.0).abs() < 1e-8,
+            "{r:?}"
+        );
+        assert!(r.iterations < 40, "{r:?}");
+    }
+
+    #[test]
+    fn newton_holds_an_active_bound() {
+        // The unconstrained minimum (1, 1) lies outside the box a <= 0.5.
+        let r = newton_in_box(rosenbrock, [-1.2, 1.0], [-5.0; 2], [0.5, 5.0], &options()).unwrap();
+        assert_eq!(r.x[0], 0.5);
+        assert!((r.x[1] - 0.25).abs() < 1e-8, "{r:?}");
+        assert_eq!(r.termination, Termination::GradientTolerance);
+    }
+
+    #[test]
+    fn newton_is_monotone_from_a_saddle_region() {
+        // f = a^4 - a^2 + b^2 has a maximum in a (a = 0): the Hessian there is indefinite.
+        let f = |x: &[f64; 2]| {
+            let [a, b] = *x;
+            Some((
+                a.powi(4) - a * a + b * b,
+                [4.0 * a.powi(3) - 2.0 * a, 2.0 * b],
+                [[12.0 * a * a - 2.0, 0.0], [0.0, 2.0]],
+            ))
+        };
+        let start = [0.01, 1.0];
+        let r = newton_in_box(f, start, [-3.0; 2], [3.0; 2], &options()).unwrap();
+        assert!(r.value <= f(&start).unwrap().0);
+        assert!((r.x[0].abs() - 0.5f64.sqrt()).abs() < 1e-8, "{r:?}");
+    }
+}
