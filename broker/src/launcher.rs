@@ -400,8 +400,15 @@ fn supervise(
     restarts.count.iter().map(|&n| u64::from(n)).sum()
 }
 
-/// Creating a node makes iceoryx2 remove the resources of dead nodes (a killed agent's).
+/// Creating a node makes iceoryx2 remove the resources of dead nodes (a killed agent's);
+/// what it cannot see (a node killed while it was being created) goes by
+/// [`platoon_wire::private::remove_orphaned_node_details`].
 fn cleanup_stale_resources(run_id: &str) {
+    cleanup_dead_nodes(run_id);
+    platoon_wire::private::remove_orphaned_node_details(Duration::from_secs(1));
+}
+
+fn cleanup_dead_nodes(run_id: &str) {
     // A few rounds: a process reaped a moment ago may not be registered dead yet.
     for _ in 0..3 {
         match platoon_wire::iox::node(&format!("platoon-launcher-{run_id}")) {

@@ -130,6 +130,48 @@ pub fn restrict_management_segment() {
     }
 }
 
+/// Removes the node-details folders of this user's root that no node owns, older than
+/// `min_age`; returns how many.
+///
+/// iceoryx2 writes a node's details (`nodes/<id>/`) before its monitoring token
+/// (`nodes/<prefix><id>.node_monitor`) and finds dead nodes by their tokens, so a process
+/// killed between the two leaves a folder no cleanup ever sees. `min_age` keeps a node
+/// that is being created right now (the two writes are microseconds apart) out of reach.
+pub fn remove_orphaned_node_details(min_age: std::time::Duration) -> usize {
+    let nodes = Path::new(&names::iox_root()).join("nodes");
+    let Ok(entries) = fs::read_dir(&nodes) else {
+        return 0;
+    };
+    let names: Vec<String> = entries
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .collect();
+    let token_of = |id: &str| format!("{}{id}.node_monitor", names::iox_prefix());
+    let mut removed = 0;
+    for id in names
+        .iter()
+        .filter(|n| n.bytes().all(|b| b.is_ascii_digit()))
+    {
+        if names.contains(&token_of(id)) {
+            continue;
+        }
+        let folder = nodes.join(id);
+        let old_enough = fs::symlink_metadata(&folder)
+            .and_then(|m| m.modified())
+            .ok()
+            .and_then(|t| t.elapsed().ok())
+            .is_some_and(|age| age >= min_age);
+        if old_enough && is_own_folder(&folder) && fs::remove_dir_all(&folder).is_ok() {
+            removed += 1;
+        }
+    }
+    removed
+}
+
+/// A real folder (not a link) of this user.
+fn is_own_folder(path: &Path) -> bool {
+    fs::symlink_metadata(path).is_ok_and(|m| m.is_dir() && m.uid() == euid())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -177,5 +219,35 @@ mod tests {
             let err = ensure_private_root(Path::new("/")).unwrap_err();
             assert!(err.detail.contains("belongs to user 0"), "{err}");
         }
+    }
+
+    #[test]
+    fn orphaned_node_details_are_removed_and_owned_ones_kept() {
+        // The real root of this user: a folder with a token is kept, one without is
+        // removed once old enough, a fresh one is kept.
+        prepare().unwrap();
+        let nodes = Path::new(&names::iox_root()).join("nodes");
+        fs::create_dir_all(&nodes).unwrap();
+        let orphan = nodes.join("900000000000000000000000000000001");
+        let owned = nodes.join("900000000000000000000000000000002");
+        for dir in [&orphan, &owned] {
+            fs::create_dir_all(dir).unwrap();
+            fs::write(dir.join("x.details"), b"").unwrap();
+        }
+        let token = nodes.join(format!(
+            "{}900000000000000000000000000000002.node_monitor",
+            names::iox_prefix()
+        ));
+        fs::write(&token, b"").unwrap();
+        assert_eq!(
+            remove_orphaned_node_details(std::time::Duration::from_secs(3600)),
+            0
+        );
+        assert!(orphan.exists(), "too young to be taken for an orphan");
+        remove_orphaned_node_details(std::time::Duration::ZERO);
+        assert!(!orphan.exists());
+        assert!(owned.exists());
+        fs::remove_dir_all(&owned).unwrap();
+        fs::remove_file(&token).unwrap();
     }
 }
