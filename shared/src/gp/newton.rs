@@ -12,8 +12,9 @@
 use std::cell::Cell;
 
 use super::optimizer::{
-    evaluate, free_subspace_step, line_search, steepest_descent, BoxMinimum, QuasiNewtonOptions,
-    Termination, MAX_HALVINGS, RELATIVE_DECREASE_FLOOR,
+    evaluate, free_subspace_step, line_search, project_into, projected_gradient, start_in_box,
+    steepest_descent, BoxMinimum, QuasiNewtonOptions, Termination, MAX_HALVINGS,
+    RELATIVE_DECREASE_FLOOR,
 };
 
 /// Halvings of a Newton step before the line search gives up (a step the quadratic
@@ -30,7 +31,7 @@ const SHIFTS: [f64; 6] = [0.0, 1e-8, 1e-6, 1e-4, 1e-2, 1.0];
 /// Minimises `f` over the box `[lower, upper]` from `x0` (projected into the box first),
 /// with `f` giving the value, gradient and Hessian (`None` where it cannot be evaluated:
 /// such a point counts as infinitely bad). Returns `None` only if `f` fails at the
-/// projected start or the box is empty. Stops as [`super::optimizer::minimize_in_box`].
+/// projected start, the start is not finite or the box is empty. Stops as [`super::optimizer::minimize_in_box`].
 pub(crate) fn newton_in_box<const N: usize, F>(
     mut f: F,
     x0: [f64; N],
@@ -41,17 +42,8 @@ pub(crate) fn newton_in_box<const N: usize, F>(
 where
     F: FnMut(&[f64; N]) -> Option<(f64, [f64; N], [[f64; N]; N])>,
 {
-    if (0..N).any(|i| lower[i].is_nan() || upper[i].is_nan() || lower[i] > upper[i]) {
-        return None;
-    }
-    let project = |x: [f64; N]| {
-        let mut p = x;
-        for i in 0..N {
-            p[i] = p[i].clamp(lower[i], upper[i]);
-        }
-        p
-    };
-    let mut x = project(x0);
+    let project = |x: [f64; N]| project_into(x, &lower, &upper);
+    let mut x = start_in_box(x0, &lower, &upper)?;
     // The line search sees value and gradient; the Hessian of the last point evaluated
     // (the accepted one, since the search stops there) is kept aside.
     let hessian = Cell::new([[0.0; N]; N]);
@@ -66,6 +58,16 @@ where
     let mut h = hessian.get();
     let mut evaluations = 1;
     let mut iterations = 0;
+    let finish = |x, value, gradient, iterations, evaluations, termination| {
+        Some(BoxMinimum {
+            x,
+            value,
+            gradient,
+            iterations,
+            evaluations,
+            termination,
+        })
+    };
     loop {
         let (pg_norm, free) = projected_gradient(&x, &g, &lower, &upper);
         let termination = if pg_norm <= options.gradient_tolerance {
@@ -76,14 +78,7 @@ where
             None
         };
         if let Some(termination) = termination {
-            return Some(BoxMinimum {
-                x,
-                value: fx,
-                gradient: g,
-                iterations,
-                evaluations,
-                termination,
-            });
+            return finish(x, fx, g, iterations, evaluations, termination);
         }
         let newton = newton_step(&h, &g, &free);
         let mut accepted = newton.and_then(|(d, _)| {
@@ -115,47 +110,16 @@ where
             );
         }
         let Some((xt, ft, gt)) = accepted else {
-            return Some(BoxMinimum {
-                x,
-                value: fx,
-                gradient: g,
-                iterations,
-                evaluations,
-                termination: Termination::NoProgress,
-            });
+            return finish(x, fx, g, iterations, evaluations, Termination::NoProgress);
         };
         iterations += 1;
         let decrease = fx - ft;
         let scale = fx.abs().max(ft.abs()).max(1.0);
         (x, fx, g, h) = (xt, ft, gt, hessian.get());
         if decrease <= RELATIVE_DECREASE_FLOOR * scale {
-            return Some(BoxMinimum {
-                x,
-                value: fx,
-                gradient: g,
-                iterations,
-                evaluations,
-                termination: Termination::NoProgress,
-            });
+            return finish(x, fx, g, iterations, evaluations, Termination::NoProgress);
         }
     }
-}
-
-/// The inf-norm of the projected gradient and the free set (a variable on a bound whose
-/// gradient points out of the box is held).
-fn projected_gradient<const N: usize>(
-    x: &[f64; N],
-    g: &[f64; N],
-    lower: &[f64; N],
-    upper: &[f64; N],
-) -> (f64, [bool; N]) {
-    let mut norm: f64 = 0.0;
-    let mut free = [false; N];
-    for i in 0..N {
-        norm = norm.max(((x[i] - g[i]).clamp(lower[i], upper[i]) - x[i]).abs());
-        free[i] = !((x[i] <= lower[i] && g[i] > 0.0) || (x[i] >= upper[i] && g[i] < 0.0));
-    }
-    (norm, free)
 }
 
 /// The Newton direction on the free block, the Hessian shifted by the first of

@@ -62,7 +62,7 @@ pub struct BoxMinimum<const N: usize> {
 }
 
 /// Armijo constant of the line search.
-pub(super) const ARMIJO_C1: f64 = 1e-4;
+const ARMIJO_C1: f64 = 1e-4;
 /// Halvings of the step before a line search gives up.
 pub(super) const MAX_HALVINGS: usize = 60;
 /// A step whose relative decrease is below this is round-off: no progress.
@@ -83,20 +83,8 @@ pub fn minimize_in_box<const N: usize, F>(
 where
     F: FnMut(&[f64; N]) -> Option<(f64, [f64; N])>,
 {
-    if (0..N).any(|i| lower[i].is_nan() || upper[i].is_nan() || lower[i] > upper[i]) {
-        return None;
-    }
-    let project = |x: [f64; N]| -> [f64; N] {
-        let mut p = x;
-        for i in 0..N {
-            p[i] = p[i].clamp(lower[i], upper[i]);
-        }
-        p
-    };
-    let mut x = project(x0);
-    if x.iter().any(|v| !v.is_finite()) {
-        return None;
-    }
+    let project = |x: [f64; N]| project_into(x, &lower, &upper);
+    let mut x = start_in_box(x0, &lower, &upper)?;
     let (mut fx, mut g) = evaluate(&mut f, &x)?;
     let mut evaluations = 1;
     let mut b = identity::<N>();
@@ -113,15 +101,7 @@ where
     };
 
     loop {
-        // Projected gradient and active set.
-        let mut pg_norm: f64 = 0.0;
-        let mut free = [false; N];
-        for i in 0..N {
-            let pg = (x[i] - g[i]).clamp(lower[i], upper[i]) - x[i];
-            pg_norm = pg_norm.max(pg.abs());
-            let held = (x[i] <= lower[i] && g[i] > 0.0) || (x[i] >= upper[i] && g[i] < 0.0);
-            free[i] = !held;
-        }
+        let (pg_norm, free) = projected_gradient(&x, &g, &lower, &upper);
         if pg_norm <= options.gradient_tolerance {
             return Some(finish(
                 x,
@@ -226,6 +206,50 @@ where
             ));
         }
     }
+}
+
+/// `x` clamped into the box `[lower, upper]`.
+pub(super) fn project_into<const N: usize>(
+    x: [f64; N],
+    lower: &[f64; N],
+    upper: &[f64; N],
+) -> [f64; N] {
+    let mut p = x;
+    for i in 0..N {
+        p[i] = p[i].clamp(lower[i], upper[i]);
+    }
+    p
+}
+
+/// The start `x0` projected into the box, or `None` if the box is empty (or has a NaN
+/// bound) or the projected start is not finite.
+pub(super) fn start_in_box<const N: usize>(
+    x0: [f64; N],
+    lower: &[f64; N],
+    upper: &[f64; N],
+) -> Option<[f64; N]> {
+    if (0..N).any(|i| lower[i].is_nan() || upper[i].is_nan() || lower[i] > upper[i]) {
+        return None;
+    }
+    let x = project_into(x0, lower, upper);
+    x.iter().all(|v| v.is_finite()).then_some(x)
+}
+
+/// The inf-norm of the projected gradient `P(x - g) - x` and the free set (a variable on
+/// a bound whose gradient points out of the box is held).
+pub(super) fn projected_gradient<const N: usize>(
+    x: &[f64; N],
+    g: &[f64; N],
+    lower: &[f64; N],
+    upper: &[f64; N],
+) -> (f64, [bool; N]) {
+    let mut norm: f64 = 0.0;
+    let mut free = [false; N];
+    for i in 0..N {
+        norm = norm.max(((x[i] - g[i]).clamp(lower[i], upper[i]) - x[i]).abs());
+        free[i] = !((x[i] <= lower[i] && g[i] > 0.0) || (x[i] >= upper[i] && g[i] < 0.0));
+    }
+    (norm, free)
 }
 
 /// Evaluates `f`, rejecting non-finite values or gradients.

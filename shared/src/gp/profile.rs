@@ -98,26 +98,25 @@ impl<const M: usize> Profile<M> {
 
     /// The length scale at `ln ell = a`: a bound's exact value on a bound.
     fn lengthscale(&self, a: f64) -> f64 {
-        let (lo, hi) = self.bounds.lengthscale;
-        if a <= self.lower[0] {
-            lo
-        } else if a >= self.upper[0] {
-            hi
-        } else {
-            a.exp().clamp(lo, hi)
-        }
+        Self::in_box(a, self.lower[0], self.upper[0], self.bounds.lengthscale)
     }
 
     /// The noise ratio at `ln r = b`: a bound's exact value on a bound.
     fn ratio(&self, b: f64) -> f64 {
         let lo = self.bounds.noise_var.0 / self.bounds.signal_var.1;
         let hi = self.bounds.noise_var.1 / self.bounds.signal_var.0;
-        if b <= self.lower[1] {
+        Self::in_box(b, self.lower[1], self.upper[1], (lo, hi))
+    }
+
+    /// `exp(t)` for `t` in the log box `[ln_lo, ln_hi]` of the natural box `(lo, hi)`:
+    /// the bound's exact value at or beyond a bound, clamped into the box inside it.
+    fn in_box(t: f64, ln_lo: f64, ln_hi: f64, (lo, hi): (f64, f64)) -> f64 {
+        if t <= ln_lo {
             lo
-        } else if b >= self.upper[1] {
+        } else if t >= ln_hi {
             hi
         } else {
-            b.exp().clamp(lo, hi)
+            t.exp().clamp(lo, hi)
         }
     }
 
@@ -209,12 +208,16 @@ impl<const M: usize> Profile<M> {
         let hyper = self.bounds.hyper_at(theta);
         let (sf2, sn2) = (hyper.signal_var, hyper.noise_var);
         let (r_matrix, dr) = self.kernel(hyper.lengthscale);
-        let mut c = zero::<M>();
+        // C_2 = sf2 R is the latent part of C.
+        let mut c2 = zero::<M>();
         for i in 0..n {
             for j in 0..n {
-                c[i][j] = sf2 * r_matrix[i][j];
+                c2[i][j] = sf2 * r_matrix[i][j];
             }
-            c[i][i] += sn2;
+        }
+        let mut c = c2;
+        for (i, row) in c.iter_mut().enumerate().take(n) {
+            row[i] += sn2;
         }
         let mut chol = zero::<M>();
         cholesky_with_jitter(&c, n, &mut chol)?;
@@ -229,17 +232,15 @@ impl<const M: usize> Profile<M> {
         let mut inverse = zero::<M>();
         inverse_from_cholesky(&chol, n, &mut inverse);
 
-        // C_1 and C_11 (C_2 is sf2 R, C_12 = C_1).
+        // C_1 and C_11 (C_12 = C_1).
         let inv_ell2 = 1.0 / (hyper.lengthscale * hyper.lengthscale);
         let mut c1 = zero::<M>();
         let mut c11 = zero::<M>();
-        let mut c2 = zero::<M>();
         for i in 0..n {
             for j in 0..n {
                 let u = self.squared_gaps[i][j] * inv_ell2;
                 c1[i][j] = sf2 * dr[i][j];
                 c11[i][j] = sf2 * r_matrix[i][j] * (u * u - 2.0 * u);
-                c2[i][j] = sf2 * r_matrix[i][j];
             }
         }
         let half_trace_w = |m: &Square<M>| {

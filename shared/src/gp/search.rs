@@ -9,9 +9,10 @@
 //! only 4.6 wide in log units); its best local maxima are then polished, in the spec's
 //! coordinates and within the spec's box, by a bounded Newton method with the exact
 //! Hessian ([`super::newton`]): all of them to a loose tolerance, which ranks them, then
-//! those that could still win to the spec's gradient tolerance. The result is the best polished point: it reaches at least the
-//! likelihood the 33 starts reach (the test corpus checks that on every window), and it
-//! is a pure function of the window, bit for bit.
+//! those that could still win to the spec's gradient tolerance. The result is the best
+//! polished point: it reaches at least the likelihood the 33 starts reach (the test
+//! corpus checks that on every window), and it is a pure function of the window, bit for
+//! bit.
 
 use super::fit::GpFitOptions;
 use super::kernel::GpHyper;
