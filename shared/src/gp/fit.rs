@@ -229,7 +229,8 @@ fn validate_fit_input(
 /// Absolute likelihood difference within which two optima tie (the earlier start wins).
 const TIE_TOLERANCE: f64 = 1e-9;
 
-/// As [`fit`], from the given starts (each clamped into the box) instead of the spec's.
+/// As [`fit_reference`], from the given starts (each clamped into the box) instead of the
+/// spec's.
 pub fn fit_with_starts(
     times: &[f64],
     speeds: &[f64],
