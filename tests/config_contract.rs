@@ -98,7 +98,7 @@ fn the_documented_type_errors_read_as_the_docs_say() {
             "vehicles-negative",
             "vehicles = -1\n",
             "vehicles",
-            "expected an integer from 1 to 64",
+            "expected an integer from 1 to 256",
         ),
         (
             "vehicle-array",
@@ -148,7 +148,7 @@ fn check_sim_and_run_accept_exactly_the_same_configs() {
     for (name, text, field) in [
         ("window-17", "[gp]\nwindow = 17\n", "gp.window"),
         ("window-64", "[gp]\nwindow = 64\n", "gp.window"),
-        ("vehicles-65", "vehicles = 65\n", "vehicles"),
+        ("vehicles-257", "vehicles = 257\n", "vehicles"),
         ("horizon-33", "horizon = 33\n", "horizon"),
         ("comm-period", "comm_period = 0.15\n", "comm_period"),
         ("duration", "duration = 60.05\n", "duration"),

@@ -14,7 +14,7 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
 use iceoryx2_bb_container::vector::StaticVec;
 use platoon_agents::monitor::{live_runs, run_to, MonitorArgs};
-use platoon_wire::iox::{self, RunServices};
+use platoon_wire::iox::{self, RunLimits, RunServices};
 use platoon_wire::telemetry::{TelemetryEntry, TelemetryMsg};
 use platoon_wire::FORMAT_VERSION;
 
@@ -64,7 +64,7 @@ struct FakeClock {
 impl FakeClock {
     fn start(run_id: &str) -> Self {
         let node = iox::node("test-fake-clock").unwrap();
-        let services = RunServices::open(&node, run_id).unwrap();
+        let services = RunServices::open(&node, run_id, RunLimits::new(10)).unwrap();
         let publisher = services.telemetry.publisher_builder().create().unwrap();
         let notifier = services
             .telemetry_event
@@ -240,7 +240,7 @@ fn fake_clock_child() {
         return;
     };
     let node = iox::node(CHILD_NODE).unwrap();
-    let services = RunServices::open(&node, &run).unwrap();
+    let services = RunServices::open(&node, &run, RunLimits::new(10)).unwrap();
     let publisher = services.telemetry.publisher_builder().create().unwrap();
     let notifier = services
         .telemetry_event

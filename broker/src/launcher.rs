@@ -61,6 +61,9 @@ pub enum LaunchError {
     /// This user's iceoryx2 folder or files are not private (another user's, or open).
     #[error(transparent)]
     NotPrivate(#[from] platoon_wire::iox::IoxError),
+    /// The open-files limit is below what the run needs.
+    #[error(transparent)]
+    OpenFiles(#[from] platoon_wire::process::OpenFilesLimit),
     /// The clock agent failed.
     #[error("the clock agent exited with {}", .0.map_or("no status".to_string(), |s| s.to_string()))]
     Clock(Option<ExitStatus>),
@@ -165,7 +168,12 @@ pub fn own_executable() -> Result<PathBuf, LaunchError> {
 
 /// The command line of vehicle `i`'s process of `incarnation` (the first one carries
 /// the test fault of `options`, if any).
-fn vehicle_args(options: &LaunchOptions, config: &str, i: usize, incarnation: u64) -> Vec<String> {
+fn vehicle_args(
+    options: &LaunchOptions,
+    (config, clock_pid): (&str, u32),
+    i: usize,
+    incarnation: u64,
+) -> Vec<String> {
     let mut args: Vec<String> = vec![
         "vehicle".to_string(),
         "--run-id".into(),
@@ -174,6 +182,8 @@ fn vehicle_args(options: &LaunchOptions, config: &str, i: usize, incarnation: u6
         i.to_string(),
         "--config".into(),
         config.to_string(),
+        "--clock-pid".into(),
+        clock_pid.to_string(),
         "--incarnation".into(),
         incarnation.to_string(),
     ];
@@ -280,6 +290,16 @@ impl Restarts {
     }
 }
 
+/// What a run needs of the machine before any process starts: this user's iceoryx2
+/// folder private, and an open-files limit the run's processes (which inherit it) can
+/// live with. Idempotent; [`launch`] checks it again.
+pub fn preflight(options: &LaunchOptions) -> Result<(), LaunchError> {
+    platoon_wire::private::prepare()?;
+    let vehicles = options.plan.loaded.config.vehicles;
+    platoon_wire::process::raise_open_files_limit(vehicles)?;
+    Ok(())
+}
+
 /// Runs the platoon; `terminate` is set by the launcher's signal handler.
 pub fn launch(options: &LaunchOptions, terminate: &AtomicBool) -> LaunchOutcome {
     let started = Instant::now();
@@ -295,8 +315,8 @@ pub fn launch(options: &LaunchOptions, terminate: &AtomicBool) -> LaunchOutcome 
             return outcome;
         }
     };
-    if let Err(e) = platoon_wire::private::prepare() {
-        outcome.failure = Some(e.into());
+    if let Err(e) = preflight(options) {
+        outcome.failure = Some(e);
         return outcome;
     }
     let config = options.plan.loaded.path.display().to_string();
@@ -312,7 +332,7 @@ pub fn launch(options: &LaunchOptions, terminate: &AtomicBool) -> LaunchOutcome 
         match Agent::spawn(
             format!("vehicle {i}"),
             &exe,
-            &vehicle_args(options, &config, i, 0),
+            &vehicle_args(options, (&config, clock.child.id()), i, 0),
         ) {
             Ok(a) => vehicles.push(a),
             Err(e) => {
@@ -387,7 +407,7 @@ fn supervise(
             }
         }
         for (i, incarnation) in restarts.due() {
-            let args = vehicle_args(options, config, i, incarnation);
+            let args = vehicle_args(options, (config, clock.child.id()), i, incarnation);
             match Agent::spawn(format!("vehicle {i}"), exe, &args) {
                 Ok(a) => vehicles[i] = a,
                 Err(e) => {

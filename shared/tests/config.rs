@@ -376,7 +376,7 @@ fn config_type_errors_are_in_the_users_words() {
     );
     assert_eq!(
         message("vehicles = -1"),
-        format!("{FILE}: vehicles: expected an integer from 1 to 64 (vehicles, the leader included), found -1 (line 1, column 12)")
+        format!("{FILE}: vehicles: expected an integer from 1 to 256 (vehicles, the leader included), found -1 (line 1, column 12)")
     );
     assert_eq!(
         message("controller = \"pid\""),
@@ -397,7 +397,7 @@ fn config_type_errors_are_in_the_users_words() {
     );
     assert_eq!(
         message("vehicles = 0"),
-        format!("{FILE}: vehicles: must be from 1 to 64 (vehicles, the leader included)")
+        format!("{FILE}: vehicles: must be from 1 to 256 (vehicles, the leader included)")
     );
     // Unknown keys are called keys.
     assert!(message("speed = 3").contains("unknown key `speed`, expected one of `vehicles`"));
@@ -436,7 +436,7 @@ fn config_ticks_drive_line_and_durations_are_explained() {
     ok("[runtime]\nrestart_backoff = 3600\nrestart_window = 3600\nstart_timeout = 3600\nhang_timeout = 3600");
     ok(&format!("[gp]\nwindow = {}", config::MAX_GP_WINDOW));
     assert_eq!(config::MAX_GP_WINDOW, 16);
-    assert_eq!(config::MAX_VEHICLES, 64);
+    assert_eq!(config::MAX_VEHICLES, 256);
 }
 
 /// Every number of `configs/example-full.toml`, replaced in place by a string, a float
@@ -496,7 +496,7 @@ fn config_invalid_values_are_named() {
         ("loss = -0.1", "loss"),
         ("loss = nan", "loss"),
         ("vehicles = 0", "vehicles"),
-        ("vehicles = 65", "vehicles"),
+        ("vehicles = 257", "vehicles"),
         ("horizon = 0", "horizon"),
         ("horizon = 33", "horizon"),
         ("ts = 0.0", "ts"),

@@ -150,7 +150,7 @@ pub(crate) mod tests {
             format_version: FORMAT_VERSION,
             finished: 0,
             tick,
-            entries: StaticVec::try_from(&entries[..]).expect("at most 64 vehicles"),
+            entries: StaticVec::try_from(&entries[..]).expect("at most MAX_VEHICLES vehicles"),
         }
     }
 

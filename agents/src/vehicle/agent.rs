@@ -11,7 +11,7 @@ use platoon_shared::vehicle::{VehicleController, VehicleSetup};
 use platoon_wire::agent_to_broker::{kind, status, CommandMsg};
 use platoon_wire::broker_to_agent::TickMsg;
 use platoon_wire::iox;
-use platoon_wire::names;
+use platoon_wire::process::ProcessWatch;
 use platoon_wire::state::WireState;
 use platoon_wire::{WirePacket, FORMAT_VERSION};
 
@@ -32,6 +32,9 @@ pub struct VehicleArgs {
     /// The run's scenario config.
     #[arg(long)]
     pub config: PathBuf,
+    /// The clock agent's process id: the vehicle leaves when that process is gone.
+    #[arg(long)]
+    pub clock_pid: u32,
     /// 0 for the first process of this vehicle, n for its n-th restart (it then waits
     /// for the clock agent's hand-over before it takes a tick).
     #[arg(long, default_value_t = 0)]
@@ -107,6 +110,7 @@ struct Vehicle<'a> {
     controller: VehicleController,
     terminate: Arc<AtomicBool>,
     parent: u32,
+    clock: ProcessWatch,
     last_tick: Option<u64>,
 }
 
@@ -121,13 +125,15 @@ fn run_inner(args: &VehicleArgs) -> Result<(), AgentError> {
             vehicles: loaded.config.vehicles,
         });
     }
+    let clock = liveness::watch_clock(args.clock_pid, parent).ok_or(AgentError::ClockGone)?;
     let setup = VehicleSetup::from_config(&loaded.config, id);
-    let ports = VehiclePorts::open(&args.run_id, id)?;
+    let ports = VehiclePorts::open(&args.run_id, id, loaded.config.vehicles)?;
     let mut vehicle = Vehicle {
         args,
         controller: VehicleController::new(setup),
         terminate,
         parent,
+        clock,
         last_tick: None,
     };
     ports.send(vehicle.message(kind::READY, u64::MAX)?)?;
@@ -155,6 +161,7 @@ impl Vehicle<'_> {
             status: status::OPTIMAL,
             has_packet: 0,
             packets_rejected: 0,
+            pid: std::process::id(),
             packet: WirePacket::empty(),
             state: WireState::from_state(self.controller.state())?,
         })
@@ -194,8 +201,6 @@ impl Vehicle<'_> {
         let guard = waitset
             .attach_notification(&ports.tick_listener)
             .map_err(iox::failed("waitset attachment"))?;
-        let iox_config = iox::config();
-        let clock_name = names::clock_node(&self.args.run_id);
         let mut last_check = Instant::now();
         loop {
             if liveness::terminating(&self.terminate) || liveness::orphaned(self.parent) {
@@ -217,7 +222,7 @@ impl Vehicle<'_> {
             }
             if last_check.elapsed() >= LIVENESS_PERIOD {
                 last_check = Instant::now();
-                if self.check_run(ports, &iox_config, &clock_name)? == Flow::Stop {
+                if self.check_run(ports)? == Flow::Stop {
                     return Ok(());
                 }
             }
@@ -226,16 +231,11 @@ impl Vehicle<'_> {
 
     /// Until the first tick, READY again (the clock may not have been connected when it
     /// first went out); and whether the clock is still there.
-    fn check_run(
-        &self,
-        ports: &VehiclePorts,
-        iox_config: &iceoryx2::config::Config,
-        clock_name: &str,
-    ) -> Result<Flow, AgentError> {
+    fn check_run(&self, ports: &VehiclePorts) -> Result<Flow, AgentError> {
         if self.last_tick.is_none() {
             ports.send(self.message(kind::READY, u64::MAX)?)?;
         }
-        if liveness::node_alive(iox_config, clock_name) {
+        if !self.clock.exited() {
             return Ok(Flow::Continue);
         }
         // Its last words may be the shutdown tick, sent just before it left.
@@ -280,10 +280,10 @@ impl Vehicle<'_> {
     /// The controller's step on tick `msg`, as the command message to send.
     fn step(&mut self, msg: &TickMsg) -> Result<CommandMsg, AgentError> {
         let id = self.args.vehicle_id;
-        let entry = msg
-            .entries
-            .get(id as usize)
-            .ok_or(AgentError::NoEntry { tick: msg.tick, id })?;
+        let entry = &msg.entry;
+        if entry.vehicle != id {
+            return Err(AgentError::NoEntry { tick: msg.tick, id });
+        }
         let setup = self.controller.setup();
         let mut rejected = 0u32;
         let delivered = if entry.has_packet != 0 {

@@ -30,15 +30,15 @@ pub enum AgentError {
     /// A tick of another format version arrived.
     #[error("tick of format version {0}")]
     FormatVersion(u32),
-    /// A tick without an entry for this vehicle arrived.
-    #[error("tick {tick} has no entry for vehicle {id}")]
+    /// A tick addressed to another vehicle arrived on this vehicle's service.
+    #[error("tick {tick} on vehicle {id}'s service is addressed to another vehicle")]
     NoEntry {
         /// The tick.
         tick: u64,
         /// This vehicle.
         id: u32,
     },
-    /// The clock agent's node is gone without a shutdown tick.
+    /// The clock agent's process is gone without a shutdown tick.
     #[error("the clock agent is gone")]
     ClockGone,
 }

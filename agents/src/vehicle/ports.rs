@@ -8,7 +8,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
 use platoon_wire::agent_to_broker::CommandMsg;
 use platoon_wire::broker_to_agent::{HandoverMsg, TickMsg};
-use platoon_wire::iox::{self, RunServices};
+use platoon_wire::iox::{self, DeadNodeCleanup, RunLimits, RunServices, VehicleServices};
 use platoon_wire::names;
 
 use super::error::AgentError;
@@ -27,14 +27,16 @@ pub struct VehiclePorts {
 }
 
 impl VehiclePorts {
-    /// Creates vehicle `id`'s node and opens its ports on run `run_id`'s services.
-    pub fn open(run_id: &str, id: u32) -> Result<Self, AgentError> {
-        let node = iox::node(&names::vehicle_node(run_id, id))?;
-        let s = RunServices::open(&node, run_id)?;
+    /// Creates vehicle `id`'s node and opens its ports on run `run_id`'s services (its
+    /// own, and the shared ones of a run of `vehicles` vehicles).
+    pub fn open(run_id: &str, id: u32, vehicles: usize) -> Result<Self, AgentError> {
+        let node = iox::node_with(&names::vehicle_node(run_id, id), DeadNodeCleanup::Never)?;
+        let s = RunServices::open(&node, run_id, RunLimits::new(vehicles))?;
+        let own = VehicleServices::open(&node, run_id, id)?;
         Ok(Self {
-            ticks: iox::subscriber(&s.tick, "tick subscriber")?,
+            ticks: iox::subscriber(&own.tick, "tick subscriber")?,
             tick_listener: iox::listener(&s.tick_event, "tick listener")?,
-            handovers: iox::subscriber(&s.handover, "hand-over subscriber")?,
+            handovers: iox::subscriber(&own.handover, "hand-over subscriber")?,
             commands: iox::publisher(&s.command, "command publisher")?,
             wake_clock: iox::notifier(&s.command_event, "clock notifier")?,
             _node: node,

@@ -27,6 +27,7 @@ pub fn run(args: &RunArgs, realtime: &RealtimeArgs) -> Result<i32, CliError> {
         trivial: realtime.trivial_controllers,
         fault,
     };
+    launcher::preflight(&options)?;
     eprintln!(
         "platoon run: run {}, log {}",
         resolved.run_id,

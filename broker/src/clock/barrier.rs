@@ -3,9 +3,9 @@
 //! Commands are matched by their tick tag and the sender's incarnation, never by arrival
 //! order: a late command of an earlier tick is dropped, one of this tick is kept once per
 //! vehicle. Wake-up events coalesce, so after every wake-up the queue is drained. While
-//! it waits, the barrier watches the node registry, so a dead vehicle is given up on at
-//! once instead of at the deadline, and it answers restarted vehicles' READY with their
-//! hand-over.
+//! it waits, the barrier watches the vehicle processes, so a dead vehicle is given up on
+//! at once instead of at the deadline, and it answers restarted vehicles' READY with
+//! their hand-over.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -20,7 +20,7 @@ use platoon_wire::FORMAT_VERSION;
 
 use super::error::ClockError;
 use super::ports::ClockPorts;
-use super::supervise::{vehicle_nodes, Slot};
+use super::supervise::{self, Pending, Slot};
 
 const SLICE: Duration = Duration::from_millis(20);
 
@@ -55,6 +55,7 @@ pub fn wait_ready(
             {
                 slots[i].up = true;
                 slots[i].incarnation = sample.incarnation;
+                slots[i].process = supervise::watch_vehicle(sample.pid);
             }
         }
     }
@@ -64,10 +65,8 @@ pub fn wait_ready(
 /// Collects the commands of `tick` from every vehicle that is up, until all are in, the
 /// deadline passes, or the vehicles still missing are dead. Transport events (restarts,
 /// deaths, packets rejected) go to `events`.
-#[allow(clippy::too_many_arguments)]
 pub fn collect(
     ports: &ClockPorts,
-    run_id: &str,
     slots: &mut [Slot],
     tick: u64,
     deadline: Instant,
@@ -90,11 +89,14 @@ pub fn collect(
             let slot = &mut slots[i];
             if sample.kind == kind::READY
                 && sample.incarnation > slot.incarnation
-                && slot.pending != Some(sample.incarnation)
+                && slot.pending.as_ref().map(|p| p.incarnation) != Some(sample.incarnation)
             {
                 // It joins at the next tick, handed the state as of the end of this one
                 // (this tick's tick message went out before it could subscribe).
-                slot.pending = Some(sample.incarnation);
+                slot.pending = Some(Pending {
+                    incarnation: sample.incarnation,
+                    pid: sample.pid,
+                });
                 events.push(Event::AgentRestart { vehicle: i as u32 });
             } else if sample.kind == kind::COMMAND
                 && sample.tick == tick
@@ -117,10 +119,8 @@ pub fn collect(
         if now.duration_since(last_check) >= SLICE {
             last_check = now;
             let mut died = false;
-            for (i, alive, pid) in vehicle_nodes(run_id, n) {
-                if alive {
-                    slots[i].pid = pid;
-                } else if slots[i].up && waiting.contains(&i) {
+            for &i in &waiting {
+                if supervise::exited(&slots[i]) {
                     slots[i].up = false;
                     died = true;
                     events.push(Event::Note {
@@ -147,7 +147,7 @@ pub fn admit(
     slot: &mut Slot,
     controller: &VehicleController,
 ) -> Result<(), ClockError> {
-    let Some(incarnation) = slot.pending.take() else {
+    let Some(Pending { incarnation, pid }) = slot.pending.take() else {
         return Ok(());
     };
     ports.publish_handover(HandoverMsg {
@@ -157,6 +157,7 @@ pub fn admit(
         state: WireState::from_state(controller.state())?,
     })?;
     slot.incarnation = incarnation;
+    slot.process = supervise::watch_vehicle(pid);
     slot.up = true;
     slot.silent_since = None;
     Ok(())

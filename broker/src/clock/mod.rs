@@ -49,9 +49,10 @@ pub struct ClockReport {
 
 /// Runs the clock agent until the last tick or a termination signal.
 pub fn run(options: &ClockOptions, terminate: &AtomicBool) -> Result<ClockReport, ClockError> {
+    let started = Instant::now();
     let plan = &options.plan;
     let c = &plan.loaded.config;
-    let ports = ClockPorts::open(&plan.run_id)?;
+    let ports = ClockPorts::open(&plan.run_id, c.vehicles)?;
     let source = if plan.realtime {
         "run --realtime"
     } else {
@@ -66,6 +67,7 @@ pub fn run(options: &ClockOptions, terminate: &AtomicBool) -> Result<ClockReport
     let mut slots: Vec<Slot> = (0..c.vehicles).map(|_| Slot::default()).collect();
     let start_timeout = Duration::from_secs_f64(c.runtime.start_timeout);
     barrier::wait_ready(&ports, &mut slots, start_timeout, terminate)?;
+    let attached = started.elapsed();
 
     let mut platoon = Platoon::new(c, plan.seed);
     let mut pacing = Pacing::new(plan, c.ts);
@@ -97,15 +99,7 @@ pub fn run(options: &ClockOptions, terminate: &AtomicBool) -> Result<ClockReport
         let published = Instant::now();
         ports.publish_tick(tick, &start.readings, &start.inbox)?;
         let deadline = pacing.deadline(tick_start, hang_timeout);
-        let replies = barrier::collect(
-            &ports,
-            &plan.run_id,
-            &mut slots,
-            tick,
-            deadline,
-            terminate,
-            &mut events,
-        )?;
+        let replies = barrier::collect(&ports, &mut slots, tick, deadline, terminate, &mut events)?;
         barrier_us.push(published.elapsed().as_secs_f64() * 1e6);
         supervise::watch_silence(&mut slots, &replies, tick_start, hang_timeout, &mut events);
         let record = match platoon.finish(start, replies, events) {
@@ -122,7 +116,7 @@ pub fn run(options: &ClockOptions, terminate: &AtomicBool) -> Result<ClockReport
         executed += 1;
     }
     if options.barrier_stats {
-        print_barrier_stats(&barrier_us);
+        print_barrier_stats(&barrier_us, attached);
     }
     ports.publish_shutdown()?;
     log.finish().map_err(log_err)?;
@@ -221,14 +215,17 @@ impl Pacing {
     }
 }
 
-fn print_barrier_stats(barrier_us: &[f64]) {
+/// The benchmarks' line: barrier percentiles, and the time from the clock agent's start
+/// (its ports on every vehicle's services opened) to every vehicle attached.
+fn print_barrier_stats(barrier_us: &[f64], attached: Duration) {
     let p = Percentiles::nearest_rank(barrier_us);
     let f = |x: Option<f64>| x.unwrap_or(f64::NAN);
     eprintln!(
-        "barrier_us p50 {:.1} p99 {:.1} max {:.1} ticks {}",
+        "barrier_us p50 {:.1} p99 {:.1} max {:.1} ticks {} attach_ms {:.0}",
         f(p.p50),
         f(p.p99),
         f(p.max),
-        p.samples
+        p.samples,
+        attached.as_secs_f64() * 1e3
     );
 }

@@ -12,7 +12,7 @@ use platoon_shared::runlog::{SolveStatus, TickRecord};
 use platoon_shared::vehicle::SensorReading;
 use platoon_wire::agent_to_broker::CommandMsg;
 use platoon_wire::broker_to_agent::{HandoverMsg, TickEntry, TickMsg};
-use platoon_wire::iox::{self, RunServices};
+use platoon_wire::iox::{self, RunLimits, RunServices, VehicleServices};
 use platoon_wire::names;
 use platoon_wire::telemetry::{TelemetryEntry, TelemetryMsg};
 use platoon_wire::{WirePacket, FORMAT_VERSION};
@@ -26,36 +26,52 @@ use super::error::ClockError;
 pub struct ClockPorts {
     /// The clock's node (kept alive for the run: vehicles watch it).
     pub node: Node<ipc::Service>,
-    ticks: Publisher<ipc::Service, TickMsg, ()>,
+    /// One tick publisher per vehicle, on the vehicle's own service.
+    ticks: Vec<Publisher<ipc::Service, TickMsg, ()>>,
     wake_vehicles: Notifier<ipc::Service>,
     /// Commands from the vehicles.
     pub commands: Subscriber<ipc::Service, CommandMsg, ()>,
     /// Wake-ups from the vehicles.
     pub command_listener: Listener<ipc::Service>,
-    handovers: Publisher<ipc::Service, HandoverMsg, ()>,
+    /// One hand-over publisher per vehicle.
+    handovers: Vec<Publisher<ipc::Service, HandoverMsg, ()>>,
     telemetry: Publisher<ipc::Service, TelemetryMsg, ()>,
     wake_monitors: Notifier<ipc::Service>,
 }
 
 impl ClockPorts {
-    /// Creates the clock's node and opens its ports on the run's services.
-    pub fn open(run_id: &str) -> Result<Self, ClockError> {
+    /// Creates the clock's node and opens its ports on the services of run `run_id` of
+    /// `vehicles` vehicles.
+    pub fn open(run_id: &str, vehicles: usize) -> Result<Self, ClockError> {
         let node = iox::node(&names::clock_node(run_id))?;
-        let s = RunServices::open(&node, run_id)?;
+        let s = RunServices::open(&node, run_id, RunLimits::new(vehicles))?;
+        let mut ticks = Vec::with_capacity(vehicles);
+        let mut handovers = Vec::with_capacity(vehicles);
+        for id in 0..vehicles {
+            let own = VehicleServices::open(&node, run_id, id as u32)?;
+            ticks.push(iox::publisher(&own.tick, "tick publisher")?);
+            handovers.push(iox::publisher(&own.handover, "hand-over publisher")?);
+        }
         Ok(Self {
-            ticks: iox::publisher(&s.tick, "tick publisher")?,
+            ticks,
             wake_vehicles: iox::notifier(&s.tick_event, "tick notifier")?,
             commands: iox::subscriber(&s.command, "command subscriber")?,
             command_listener: iox::listener(&s.command_event, "command listener")?,
-            handovers: iox::publisher(&s.handover, "hand-over publisher")?,
+            handovers,
             telemetry: iox::publisher(&s.telemetry, "telemetry publisher")?,
             wake_monitors: iox::notifier(&s.telemetry_event, "telemetry notifier")?,
             node,
         })
     }
 
-    fn send_tick(&self, msg: TickMsg) -> Result<(), ClockError> {
-        iox::send(&self.ticks, msg, "tick publisher")?;
+    /// Sends every vehicle its tick message (`msg(vehicle)`), then wakes them all.
+    fn send_ticks(
+        &self,
+        mut msg: impl FnMut(usize) -> Result<TickMsg, ClockError>,
+    ) -> Result<(), ClockError> {
+        for (i, publisher) in self.ticks.iter().enumerate() {
+            iox::send(publisher, msg(i)?, "tick publisher")?;
+        }
         self.wake_vehicles.notify().map_err(e("tick notify"))?;
         Ok(())
     }
@@ -67,9 +83,18 @@ impl ClockPorts {
         readings: &[SensorReading],
         inbox: &[Option<MbcPacket>],
     ) -> Result<(), ClockError> {
-        let mut entries = StaticVec::new();
-        for (i, (r, packet)) in readings.iter().zip(inbox).enumerate() {
-            let (has_packet, packet) = match packet {
+        let vehicles = readings.len().max(inbox.len());
+        if readings.len() != self.ticks.len() || inbox.len() != self.ticks.len() {
+            return Err(WireError::Capacity {
+                what: "the tick's vehicles",
+                len: vehicles,
+                capacity: self.ticks.len(),
+            }
+            .into());
+        }
+        self.send_ticks(|i| {
+            let r = &readings[i];
+            let (has_packet, packet) = match &inbox[i] {
                 Some(p) => (1, WirePacket::from_packet(p)?),
                 None => (0, WirePacket::empty()),
             };
@@ -84,19 +109,22 @@ impl ClockPorts {
                 reserved: [0; 2],
                 packet,
             };
-            entries.push(entry).map_err(|_| too_many(readings.len()))?;
-        }
-        self.send_tick(TickMsg {
-            format_version: FORMAT_VERSION,
-            shutdown: 0,
-            tick,
-            entries,
+            Ok(TickMsg {
+                format_version: FORMAT_VERSION,
+                shutdown: 0,
+                tick,
+                entry,
+            })
         })
     }
 
-    /// Publishes a hand-over for a restarted vehicle.
+    /// Publishes a hand-over for a restarted vehicle (`msg.vehicle`).
     pub fn publish_handover(&self, msg: HandoverMsg) -> Result<(), ClockError> {
-        Ok(iox::send(&self.handovers, msg, "hand-over publisher")?)
+        let publisher = self
+            .handovers
+            .get(msg.vehicle as usize)
+            .ok_or_else(|| too_many(msg.vehicle as usize + 1))?;
+        Ok(iox::send(publisher, msg, "hand-over publisher")?)
     }
 
     /// Publishes the telemetry of one recorded tick.
@@ -139,11 +167,13 @@ impl ClockPorts {
 
     /// Tells vehicles and monitors that the run is over.
     pub fn publish_shutdown(&self) -> Result<(), ClockError> {
-        self.send_tick(TickMsg {
-            format_version: FORMAT_VERSION,
-            shutdown: 1,
-            tick: u64::MAX,
-            entries: StaticVec::new(),
+        self.send_ticks(|i| {
+            Ok(TickMsg {
+                format_version: FORMAT_VERSION,
+                shutdown: 1,
+                tick: u64::MAX,
+                entry: TickEntry::empty(i as u32),
+            })
         })?;
         let msg = TelemetryMsg {
             format_version: FORMAT_VERSION,

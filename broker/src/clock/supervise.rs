@@ -2,21 +2,20 @@
 //! since when it is silent. (The vehicle's controller state is the tick's: see
 //! `platoon_shared::tick`.)
 //!
-//! Death is seen through iceoryx2's node registry (a SIGKILLed process shows as a dead
-//! node at once); silence is timed here. A dead vehicle is driven by the actuator
-//! watchdog until its restarted process says READY with a newer incarnation; it is then
-//! handed the state it would have had, and resumes.
+//! Death is seen through a pidfd on each vehicle process (a SIGKILLed process shows as
+//! exited at once; one `poll(2)` per vehicle, where iceoryx2's node registry costs a
+//! file read per node of the machine); silence is timed here. A dead vehicle is driven by
+//! the actuator watchdog until its restarted process says READY with a newer
+//! incarnation; it is then handed the state it would have had, and resumes.
 
 use std::time::{Duration, Instant};
 
-use iceoryx2::node::{Node, NodeState, NodeView};
-use iceoryx2::prelude::*;
 use platoon_shared::runlog::Event;
 use platoon_shared::tick::Reply;
-use platoon_wire::names;
+use platoon_wire::process::ProcessWatch;
 
 /// One vehicle as the clock sees it (a vehicle that has not attached yet by default).
-#[derive(Clone, Debug, Default)]
+#[derive(Debug, Default)]
 pub struct Slot {
     /// Incarnation of the process the clock listens to (0 = first start).
     pub incarnation: u64,
@@ -24,41 +23,32 @@ pub struct Slot {
     pub up: bool,
     /// Since when it has been alive but silent.
     pub silent_since: Option<Instant>,
-    /// Its process id, as its node reports it.
-    pub pid: Option<u32>,
-    /// A restarted process that said READY and waits for its hand-over (incarnation).
-    pub pending: Option<u64>,
+    /// Its process, when the pid it gave is a process of this run's launcher.
+    pub process: Option<ProcessWatch>,
+    /// A restarted process that said READY and waits for its hand-over.
+    pub pending: Option<Pending>,
 }
 
-/// Liveness of every vehicle node of the run: (vehicle, alive, pid).
-pub fn vehicle_nodes(run_id: &str, vehicles: usize) -> Vec<(usize, bool, Option<u32>)> {
-    let names: Vec<String> = (0..vehicles)
-        .map(|i| names::vehicle_node(run_id, i as u32))
-        .collect();
-    let mut out = Vec::new();
-    let config = platoon_wire::iox::config();
-    let _ = Node::<ipc::Service>::list(&config, |state| {
-        let (alive, details) = match &state {
-            NodeState::Alive(v) => (true, v.details().clone()),
-            NodeState::Dead(v) => (false, v.details().clone()),
-            _ => return CallbackProgression::Continue,
-        };
-        if let Some(d) = details {
-            if let Some(i) = names.iter().position(|n| n == d.name().as_str()) {
-                out.push((i, alive, u32::try_from(d.process_id().value()).ok()));
-            }
-        }
-        CallbackProgression::Continue
-    });
-    out
+/// A restarted vehicle process that said READY.
+#[derive(Debug)]
+pub struct Pending {
+    /// Its incarnation.
+    pub incarnation: u64,
+    /// The process id it gave.
+    pub pid: u32,
 }
 
-/// Kills a hung vehicle process so that the launcher restarts it.
-pub fn kill(pid: u32) {
-    // SAFETY: kill(2) with a pid taken from the vehicle's own node record.
-    unsafe {
-        libc::kill(pid as i32, libc::SIGKILL);
-    }
+/// A watch on the vehicle process `pid` claims to be, if it is a child of this clock
+/// agent's launcher (the pid comes from a message: a wrong one is never watched, and
+/// so never killed).
+pub fn watch_vehicle(pid: u32) -> Option<ProcessWatch> {
+    let watch = ProcessWatch::open(pid)?;
+    (watch.parent() == Some(std::os::unix::process::parent_id())).then_some(watch)
+}
+
+/// Whether slot `slot`'s process is known to have exited.
+pub fn exited(slot: &Slot) -> bool {
+    slot.process.as_ref().is_some_and(ProcessWatch::exited)
 }
 
 /// Times the silence of every vehicle that is up; one silent for `hang_timeout` since
@@ -82,14 +72,15 @@ pub fn watch_silence(
         if Instant::now().duration_since(since) < hang_timeout {
             continue;
         }
-        if let Some(pid) = slot.pid {
+        if let Some(process) = &slot.process {
             events.push(Event::Note {
                 text: format!(
                     "vehicle {i} hung for {:.1} s: killed",
                     hang_timeout.as_secs_f64()
                 ),
             });
-            kill(pid);
+            // The launcher restarts it.
+            process.kill();
         }
         slot.up = false;
     }

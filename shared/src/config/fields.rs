@@ -355,7 +355,7 @@ mod tests {
         );
         assert_eq!(
             Expect::Integer(VEHICLES).to_string(),
-            "an integer from 1 to 64 (vehicles, the leader included)"
+            "an integer from 1 to 256 (vehicles, the leader included)"
         );
         assert_eq!(Expect::Integer(SEED).to_string(), "an integer >= 0");
         assert_eq!(SECONDS.to_string(), "a number in seconds");

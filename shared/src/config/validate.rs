@@ -28,7 +28,7 @@ use crate::step::FieldError;
 
 /// The most vehicles a scenario may have (the leader included); the wire's
 /// `MAX_VEHICLES` is this constant.
-pub const MAX_VEHICLES: usize = 64;
+pub const MAX_VEHICLES: usize = 256;
 
 /// The longest GP training window (samples); the wire's `MAX_WINDOW` is this constant:
 /// a packet carries the whole window.

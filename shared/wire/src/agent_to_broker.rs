@@ -96,6 +96,9 @@ pub struct CommandMsg {
     pub has_packet: u8,
     /// Packets the vehicle rejected on receipt this tick (malformed).
     pub packets_rejected: u32,
+    /// The sender's process id (the clock agent watches and, when it hangs, kills that
+    /// process, after checking that it is a process of the same launcher).
+    pub pid: u32,
     /// The outgoing MBC packet.
     pub packet: WirePacket,
     /// The controller's state after this tick.

@@ -1,12 +1,15 @@
-//! What the clock agent sends the vehicles: the tick, and a hand-over after a restart.
+//! What the clock agent sends each vehicle: its part of the tick, and a hand-over after
+//! a restart.
+//!
+//! Both travel on the vehicle's own services ([`crate::iox::VehicleServices`]): a
+//! vehicle maps its own tick and nothing of the others', so the shared memory of a run
+//! grows with the number of vehicles, not with its square.
 
 use iceoryx2::prelude::ZeroCopySend;
-use iceoryx2_bb_container::vector::StaticVec;
 use platoon_shared::vehicle::SensorReading;
 
 use crate::packet::WirePacket;
 use crate::state::WireState;
-use crate::MAX_VEHICLES;
 
 /// One vehicle's part of a tick: its sensor reading and the packet delivered to it.
 #[repr(C)]
@@ -34,6 +37,21 @@ pub struct TickEntry {
 }
 
 impl TickEntry {
+    /// The entry of `vehicle` with nothing in it (the shutdown tick's).
+    pub fn empty(vehicle: u32) -> Self {
+        Self {
+            gap: 0.0,
+            dv: 0.0,
+            v: 0.0,
+            a: 0.0,
+            vehicle,
+            has_gap: 0,
+            has_packet: 0,
+            reserved: [0; 2],
+            packet: WirePacket::empty(),
+        }
+    }
+
     /// The sensor reading at `tick`.
     pub fn reading(&self, tick: u64) -> SensorReading {
         SensorReading {
@@ -46,7 +64,7 @@ impl TickEntry {
     }
 }
 
-/// The tick the clock publishes to every vehicle.
+/// The tick the clock publishes to one vehicle.
 #[repr(C)]
 #[derive(Debug, Clone, ZeroCopySend)]
 #[type_name("platoon::TickMsg")]
@@ -57,8 +75,8 @@ pub struct TickMsg {
     pub shutdown: u32,
     /// The tick.
     pub tick: u64,
-    /// One entry per vehicle, leader first.
-    pub entries: StaticVec<TickEntry, MAX_VEHICLES>,
+    /// The vehicle's reading and delivered packet.
+    pub entry: TickEntry,
 }
 
 /// The state a restarted vehicle resumes from.

@@ -4,8 +4,16 @@
 //! The config is built in code (never looked up from the working directory), and all
 //! processes open services with the same QoS through these functions, so a service can
 //! be created by whichever process comes first. iceoryx2's defaults (8 subscribers,
-//! 2 publishers, 20 nodes) are too small for a platoon; the limits here leave room for
-//! [`MAX_VEHICLES`] vehicles, a restart of each, and [`MAX_MONITORS`] monitors.
+//! 2 publishers, 20 nodes) are too small for a platoon; the limits here are sized from
+//! the run's number of vehicles ([`RunLimits`]): room for each vehicle, a restart of
+//! each, and [`MAX_MONITORS`] monitors.
+//!
+//! Why the tick and the hand-over are one service per vehicle: a publisher's data
+//! segment holds, up front, a sample for every slot every subscriber may hold
+//! (subscribers x (buffer + borrowed)). One tick for the whole platoon (one entry per
+//! vehicle) read by every vehicle would make that segment grow with the square of the
+//! platoon (20 MB at 64 vehicles, 330 MB at 256), mapped and locked by every process.
+//! Per vehicle, each segment holds a few samples of one entry, mapped by two processes.
 
 use iceoryx2::config::Config;
 use iceoryx2::node::Node;
@@ -18,19 +26,46 @@ use iceoryx2::service::port_factory::{event as event_factory, publish_subscribe 
 
 use crate::agent_to_broker::CommandMsg;
 use crate::broker_to_agent::{HandoverMsg, TickMsg};
-use crate::names::{self, Channel};
+use crate::names::{self, Channel, VehicleChannel};
 use crate::private;
 use crate::telemetry::TelemetryMsg;
-use crate::MAX_VEHICLES;
 
 /// Most monitors attached to one run at once.
 pub const MAX_MONITORS: usize = 16;
 /// Port slots per vehicle: its process and one restarted process whose predecessor's
 /// slots are not cleaned up yet.
 const SLOTS_PER_VEHICLE: usize = 2;
-const MAX_AGENT_PORTS: usize = MAX_VEHICLES * SLOTS_PER_VEHICLE;
-/// Every node that may open a service of a run.
-const MAX_NODES: usize = MAX_AGENT_PORTS + MAX_MONITORS + 8;
+/// Nodes beyond the vehicles' and monitors' (the clock agent, the launcher, slack).
+const OTHER_NODES: usize = 8;
+/// Nodes on one vehicle's own services: the clock agent, the vehicle's process and one
+/// restarted process, and slack.
+const NODES_PER_VEHICLE_SERVICE: usize = 4;
+
+/// The limits of a run's shared services, from its number of vehicles. Every process
+/// of a run computes the same limits from the same config.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RunLimits {
+    vehicles: usize,
+}
+
+impl RunLimits {
+    /// The limits of a run of `vehicles` vehicles (at least 1).
+    pub fn new(vehicles: usize) -> Self {
+        Self {
+            vehicles: vehicles.max(1),
+        }
+    }
+
+    /// Ports on a shared service that vehicles may hold at once.
+    fn agent_ports(self) -> usize {
+        self.vehicles * SLOTS_PER_VEHICLE
+    }
+
+    /// Nodes that may open a shared service.
+    fn nodes(self) -> usize {
+        self.agent_ports() + MAX_MONITORS + OTHER_NODES
+    }
+}
 
 /// A failure to set up iceoryx2, with what was being set up.
 #[derive(Debug, thiserror::Error)]
@@ -68,6 +103,20 @@ pub fn config() -> Config {
     config
 }
 
+/// Who removes the resources of dead nodes when a node comes and goes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DeadNodeCleanup {
+    /// This node, when it is created, when it opens a service and when it is dropped
+    /// (iceoryx2's default): the clock agent, the launcher, monitors.
+    OnCreateAndDrop,
+    /// Not this node, nor the services it opens. Each cleanup reads the state of every
+    /// node of the machine (or of the service), a file read and parse per node, so a
+    /// vehicle doing it at start, at each service it opens and at exit made a platoon's
+    /// start and end quadratic in its size; the clock agent cleans up after a vehicle
+    /// that died, and the launcher after the whole run.
+    Never,
+}
+
 /// A node named `name` with iceoryx2's signal handling off: the launcher owns signals.
 ///
 /// Before the node exists, this user's root folder is made (or found) private and the
@@ -75,15 +124,25 @@ pub fn config() -> Config {
 /// iceoryx2's own log is set to errors only (its warnings about cleaning up after a dead
 /// process are expected events here); `IOX2_LOG_LEVEL` overrides that.
 pub fn node(name: &str) -> Result<Node<ipc::Service>, IoxError> {
+    node_with(name, DeadNodeCleanup::OnCreateAndDrop)
+}
+
+/// A node named `name`, as [`node`], with the given dead-node `cleanup`.
+pub fn node_with(name: &str, cleanup: DeadNodeCleanup) -> Result<Node<ipc::Service>, IoxError> {
     set_log_level_from_env_or(LogLevel::Error);
     private::prepare()?;
     let node_name = NodeName::new(name).map_err(|e| IoxError {
         what: format!("node name {name}"),
         detail: format!("{e:?}"),
     })?;
+    let mut config = config();
+    let clean = cleanup == DeadNodeCleanup::OnCreateAndDrop;
+    config.global.node.cleanup_dead_nodes_on_creation = clean;
+    config.global.node.cleanup_dead_nodes_on_destruction = clean;
+    config.global.service.cleanup_dead_nodes_on_open = clean;
     let node = NodeBuilder::new()
         .name(&node_name)
-        .config(&config())
+        .config(&config)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
         .map_err(|e| IoxError {
@@ -113,43 +172,47 @@ struct PubSubQos {
     subscribers: usize,
     buffer: usize,
     history: usize,
+
+    nodes: usize,
 }
 
 fn pub_sub<T: std::fmt::Debug + ZeroCopySend>(
     node: &Node<ipc::Service>,
-    run_id: &str,
-    channel: Channel,
+    name: &str,
     qos: &PubSubQos,
 ) -> Result<PubSub<T>, IoxError> {
-    let name = service_name(run_id, channel)?;
-    node.service_builder(&name)
+    let service = ServiceName::new(name).map_err(|e| IoxError {
+        what: format!("service name {name}"),
+        detail: format!("{e:?}"),
+    })?;
+    node.service_builder(&service)
         .publish_subscribe::<T>()
         .max_publishers(qos.publishers)
         .max_subscribers(qos.subscribers)
-        .max_nodes(MAX_NODES)
+        .max_nodes(qos.nodes)
         .subscriber_max_buffer_size(qos.buffer)
         .subscriber_max_borrowed_samples(2)
         .history_size(qos.history)
         .enable_safe_overflow(true)
         .open_or_create()
         .map_err(|e| format!("{e:?}"))
-        .map_err(fail(names::service(run_id, channel)))
+        .map_err(fail(name))
 }
 
 fn event(
     node: &Node<ipc::Service>,
     run_id: &str,
     channel: Channel,
-    notifiers: usize,
-    listeners: usize,
+    (notifiers, listeners): (usize, usize),
+    limits: RunLimits,
 ) -> Result<Event, IoxError> {
     let name = service_name(run_id, channel)?;
     node.service_builder(&name)
         .event()
         .max_notifiers(notifiers)
         .max_listeners(listeners)
-        .max_nodes(MAX_NODES)
-        .event_id_max_value(MAX_VEHICLES)
+        .max_nodes(limits.nodes())
+        .event_id_max_value(limits.vehicles)
         .disable_deadline()
         .disable_notifier_created_event()
         .disable_notifier_dropped_event()
@@ -197,18 +260,15 @@ pub fn send<T: std::fmt::Debug + ZeroCopySend>(
     Ok(())
 }
 
-/// Every service of a run, opened (or created) with the project's QoS.
+/// The services of a run that every vehicle shares, opened (or created) with the
+/// project's QoS.
 pub struct RunServices {
-    /// Clock -> vehicles ticks.
-    pub tick: PubSub<TickMsg>,
     /// Wakes vehicles.
     pub tick_event: Event,
     /// Vehicles -> clock commands.
     pub command: PubSub<CommandMsg>,
     /// Wakes the clock.
     pub command_event: Event,
-    /// Clock -> restarted vehicles.
-    pub handover: PubSub<HandoverMsg>,
     /// Clock -> monitors.
     pub telemetry: PubSub<TelemetryMsg>,
     /// Wakes monitors.
@@ -216,40 +276,73 @@ pub struct RunServices {
 }
 
 impl RunServices {
-    /// Opens every service of run `run_id` on `node`.
-    pub fn open(node: &Node<ipc::Service>, run_id: &str) -> Result<Self, IoxError> {
-        let tick_qos = PubSubQos {
-            publishers: 2,
-            subscribers: MAX_AGENT_PORTS,
-            buffer: 2,
-            history: 0,
-        };
+    /// Opens the shared services of run `run_id` on `node`, with the QoS of `limits`.
+    pub fn open(
+        node: &Node<ipc::Service>,
+        run_id: &str,
+        limits: RunLimits,
+    ) -> Result<Self, IoxError> {
+        let agent_ports = limits.agent_ports();
         let command_qos = PubSubQos {
-            publishers: MAX_AGENT_PORTS,
+            publishers: agent_ports,
             subscribers: 2,
             buffer: 8,
             history: 0,
-        };
-        let handover_qos = PubSubQos {
-            publishers: 2,
-            subscribers: MAX_AGENT_PORTS,
-            buffer: 4,
-            history: 0,
+            nodes: limits.nodes(),
         };
         let telemetry_qos = PubSubQos {
             publishers: 2,
             subscribers: MAX_MONITORS,
             buffer: 2,
             history: 1,
+            nodes: limits.nodes(),
         };
+        let name = |channel| names::service(run_id, channel);
         Ok(Self {
-            tick: pub_sub(node, run_id, Channel::Tick, &tick_qos)?,
-            tick_event: event(node, run_id, Channel::TickEvent, 2, MAX_AGENT_PORTS)?,
-            command: pub_sub(node, run_id, Channel::Command, &command_qos)?,
-            command_event: event(node, run_id, Channel::CommandEvent, MAX_AGENT_PORTS, 2)?,
-            handover: pub_sub(node, run_id, Channel::Handover, &handover_qos)?,
-            telemetry: pub_sub(node, run_id, Channel::Telemetry, &telemetry_qos)?,
-            telemetry_event: event(node, run_id, Channel::TelemetryEvent, 2, MAX_MONITORS)?,
+            tick_event: event(node, run_id, Channel::TickEvent, (2, agent_ports), limits)?,
+            command: pub_sub(node, &name(Channel::Command), &command_qos)?,
+            command_event: event(
+                node,
+                run_id,
+                Channel::CommandEvent,
+                (agent_ports, 2),
+                limits,
+            )?,
+            telemetry: pub_sub(node, &name(Channel::Telemetry), &telemetry_qos)?,
+            telemetry_event: event(
+                node,
+                run_id,
+                Channel::TelemetryEvent,
+                (2, MAX_MONITORS),
+                limits,
+            )?,
+        })
+    }
+}
+
+/// The services of one vehicle of a run: its tick and its hand-over. The clock agent
+/// opens every vehicle's, a vehicle only its own.
+pub struct VehicleServices {
+    /// Clock -> vehicle: its part of each tick.
+    pub tick: PubSub<TickMsg>,
+    /// Clock -> restarted vehicle: the state it resumes from.
+    pub handover: PubSub<HandoverMsg>,
+}
+
+impl VehicleServices {
+    /// Opens vehicle `id`'s services of run `run_id` on `node`.
+    pub fn open(node: &Node<ipc::Service>, run_id: &str, id: u32) -> Result<Self, IoxError> {
+        let qos = |buffer| PubSubQos {
+            publishers: 1,
+            subscribers: SLOTS_PER_VEHICLE,
+            buffer,
+            history: 0,
+            nodes: NODES_PER_VEHICLE_SERVICE,
+        };
+        let name = |channel| names::vehicle_service(run_id, id, channel);
+        Ok(Self {
+            tick: pub_sub(node, &name(VehicleChannel::Tick), &qos(2))?,
+            handover: pub_sub(node, &name(VehicleChannel::Handover), &qos(4))?,
         })
     }
 }

@@ -14,24 +14,22 @@ pub fn iox_prefix() -> String {
 }
 
 /// iceoryx2's root folder for this user's runs (static service configs, node files,
-/// sockets): `/tmp/platoon-<uid>/`, mode 0700.
+/// sockets): `/dev/shm/platoon-<uid>/`, mode 0700. On tmpfs, beside the segments: a
+/// run of 256 vehicles creates about 3 000 files there, which on a disk file system
+/// cost an `fsync` each.
 pub fn iox_root() -> String {
-    format!("/tmp/platoon-{}/", euid())
+    format!("/dev/shm/platoon-{}/", euid())
 }
 
-/// The services of one run.
+/// The services of one run that every vehicle shares.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Channel {
-    /// Clock -> vehicles: the tick (pub-sub).
-    Tick,
     /// Clock -> vehicles: wake-up (event).
     TickEvent,
     /// Vehicles -> clock: commands (pub-sub).
     Command,
     /// Vehicles -> clock: wake-up (event).
     CommandEvent,
-    /// Clock -> restarted vehicle: state hand-over (pub-sub).
-    Handover,
     /// Clock -> monitors: telemetry (pub-sub).
     Telemetry,
     /// Clock -> monitors: wake-up (event).
@@ -41,11 +39,9 @@ pub enum Channel {
 impl Channel {
     fn suffix(self) -> &'static str {
         match self {
-            Channel::Tick => "tick",
             Channel::TickEvent => "tick-event",
             Channel::Command => "command",
             Channel::CommandEvent => "command-event",
-            Channel::Handover => "handover",
             Channel::Telemetry => "telemetry",
             Channel::TelemetryEvent => "telemetry-event",
         }
@@ -55,6 +51,30 @@ impl Channel {
 /// The service name of `channel` in run `run_id`.
 pub fn service(run_id: &str, channel: Channel) -> String {
     format!("platoon/{run_id}/{}", channel.suffix())
+}
+
+/// The services of one run that belong to one vehicle: only it and the clock agent map
+/// them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VehicleChannel {
+    /// Clock -> vehicle: its part of the tick (pub-sub).
+    Tick,
+    /// Clock -> restarted vehicle: state hand-over (pub-sub).
+    Handover,
+}
+
+impl VehicleChannel {
+    fn suffix(self) -> &'static str {
+        match self {
+            VehicleChannel::Tick => "tick",
+            VehicleChannel::Handover => "handover",
+        }
+    }
+}
+
+/// The service name of vehicle `id`'s `channel` in run `run_id`.
+pub fn vehicle_service(run_id: &str, id: u32, channel: VehicleChannel) -> String {
+    format!("platoon/{run_id}/vehicle-{id}/{}", channel.suffix())
 }
 
 /// The run id of a telemetry service name (how monitors discover runs).
@@ -145,7 +165,10 @@ mod tests {
         let name = service("case3-1a2b3c4d", Channel::Telemetry);
         assert_eq!(name, "platoon/case3-1a2b3c4d/telemetry");
         assert_eq!(run_of_telemetry(&name), Some("case3-1a2b3c4d"));
-        assert_eq!(run_of_telemetry(&service("x", Channel::Tick)), None);
+        assert_eq!(run_of_telemetry(&service("x", Channel::TickEvent)), None);
+        let tick = vehicle_service("x", 3, VehicleChannel::Tick);
+        assert_eq!(tick, "platoon/x/vehicle-3/tick");
+        assert_eq!(run_of_telemetry(&tick), None);
         assert_eq!(run_of_telemetry("platoon/BAD ID/telemetry"), None);
         assert!(!valid_run_id(""));
         assert!(!valid_run_id(&"a".repeat(65)));
