@@ -12,10 +12,40 @@
 use std::cell::Cell;
 
 use super::optimizer::{
-    evaluate, free_subspace_step, line_search, project_into, projected_gradient, start_in_box,
+    free_subspace_step, project_into, projected_gradient, staged_line_search, start_in_box,
     steepest_descent, BoxMinimum, QuasiNewtonOptions, Termination, MAX_HALVINGS,
     RELATIVE_DECREASE_FLOOR,
 };
+
+/// An objective for [`newton_in_box`], evaluated in two stages: the value at a point,
+/// then, only at points the line search accepts, the gradient and the Hessian (which
+/// cost more than the value, and most trial points are rejected).
+pub(crate) trait StagedObjective<const N: usize> {
+    /// What the second stage needs of the first.
+    type Point;
+    /// The value at `x` (`None` where it cannot be evaluated).
+    fn value(&self, x: &[f64; N]) -> Option<(f64, Self::Point)>;
+    /// The gradient and the Hessian at `point` (`None` where they cannot be evaluated).
+    fn derivatives(&self, point: Self::Point) -> Option<([f64; N], [[f64; N]; N])>;
+}
+
+/// An objective that gives value, gradient and Hessian at once, as a staged one.
+#[cfg(test)]
+pub(crate) struct AllAtOnce<F>(pub(crate) F);
+
+#[cfg(test)]
+impl<const N: usize, F> StagedObjective<N> for AllAtOnce<F>
+where
+    F: Fn(&[f64; N]) -> Option<(f64, [f64; N], [[f64; N]; N])>,
+{
+    type Point = ([f64; N], [[f64; N]; N]);
+    fn value(&self, x: &[f64; N]) -> Option<(f64, Self::Point)> {
+        (self.0)(x).map(|(v, g, h)| (v, (g, h)))
+    }
+    fn derivatives(&self, point: Self::Point) -> Option<([f64; N], [[f64; N]; N])> {
+        Some(point)
+    }
+}
 
 /// Halvings of a Newton step before the line search gives up (a step the quadratic
 /// model gets right needs none; one that 2^-8 of it does not make acceptable is off).
@@ -29,32 +59,36 @@ const ROUND_OFF_GRADIENT: f64 = 1e-4;
 const SHIFTS: [f64; 6] = [0.0, 1e-8, 1e-6, 1e-4, 1e-2, 1.0];
 
 /// Minimises `f` over the box `[lower, upper]` from `x0` (projected into the box first),
-/// with `f` giving the value, gradient and Hessian (`None` where it cannot be evaluated:
-/// such a point counts as infinitely bad). Returns `None` only if `f` fails at the
+/// with `f` giving the value, then the gradient and the Hessian (`None` where it cannot
+/// be evaluated: such a point counts as infinitely bad). Returns `None` only if `f` fails at the
 /// projected start, the start is not finite or the box is empty. Stops as [`super::optimizer::minimize_in_box`].
 pub(crate) fn newton_in_box<const N: usize, F>(
-    mut f: F,
+    f: F,
     x0: [f64; N],
     lower: [f64; N],
     upper: [f64; N],
     options: &QuasiNewtonOptions,
 ) -> Option<BoxMinimum<N>>
 where
-    F: FnMut(&[f64; N]) -> Option<(f64, [f64; N], [[f64; N]; N])>,
+    F: StagedObjective<N>,
 {
     let project = |x: [f64; N]| project_into(x, &lower, &upper);
     let mut x = start_in_box(x0, &lower, &upper)?;
-    // The line search sees value and gradient; the Hessian of the last point evaluated
-    // (the accepted one, since the search stops there) is kept aside.
+    // The line search takes the gradient of the point it accepts; its Hessian, from the
+    // same stage, is kept aside. A point whose value, gradient or Hessian is not finite
+    // counts as infinitely bad.
     let hessian = Cell::new([[0.0; N]; N]);
-    let mut value_and_gradient = |x: &[f64; N]| {
-        let (v, g, h) = f(x)?;
-        h.iter().flatten().all(|e| e.is_finite()).then(|| {
+    let mut value = |x: &[f64; N]| f.value(x).filter(|(v, _)| v.is_finite());
+    let mut accept = |point: F::Point| {
+        let (g, h) = f.derivatives(point)?;
+        let finite = g.iter().all(|e| e.is_finite()) && h.iter().flatten().all(|e| e.is_finite());
+        finite.then(|| {
             hessian.set(h);
-            (v, g)
+            g
         })
     };
-    let (mut fx, mut g) = evaluate(&mut value_and_gradient, &x)?;
+    let (mut fx, point) = value(&x)?;
+    let mut g = accept(point)?;
     let mut h = hessian.get();
     let mut evaluations = 1;
     let mut iterations = 0;
@@ -83,8 +117,8 @@ where
         let newton = newton_step(&h, &g, &free);
         let mut accepted = newton.and_then(|(d, _)| {
             let from = (&x, fx, &g);
-            line_search(
-                &mut value_and_gradient,
+            staged_line_search(
+                (&mut value, &mut accept),
                 from,
                 &d,
                 &project,
@@ -100,8 +134,8 @@ where
         if accepted.is_none() && !at_round_off {
             let d = steepest_descent(&g, &free);
             let from = (&x, fx, &g);
-            accepted = line_search(
-                &mut value_and_gradient,
+            accepted = staged_line_search(
+                (&mut value, &mut accept),
                 from,
                 &d,
                 &project,
@@ -174,7 +208,14 @@ mod tests {
 
     #[test]
     fn newton_finds_the_rosenbrock_minimum_in_few_steps() {
-        let r = newton_in_box(rosenbrock, [-1.2, 1.0], [-5.0; 2], [5.0; 2], &options()).unwrap();
+        let r = newton_in_box(
+            AllAtOnce(rosenbrock),
+            [-1.2, 1.0],
+            [-5.0; 2],
+            [5.0; 2],
+            &options(),
+        )
+        .unwrap();
         assert!(
             (r.x[0] - 1.0).abs() < 1e-8 && (r.x[1] - 1.0).abs() < 1e-8,
             "{r:?}"
@@ -185,7 +226,14 @@ mod tests {
     #[test]
     fn newton_holds_an_active_bound() {
         // The unconstrained minimum (1, 1) lies outside the box a <= 0.5.
-        let r = newton_in_box(rosenbrock, [-1.2, 1.0], [-5.0; 2], [0.5, 5.0], &options()).unwrap();
+        let r = newton_in_box(
+            AllAtOnce(rosenbrock),
+            [-1.2, 1.0],
+            [-5.0; 2],
+            [0.5, 5.0],
+            &options(),
+        )
+        .unwrap();
         assert_eq!(r.x[0], 0.5);
         assert!((r.x[1] - 0.25).abs() < 1e-8, "{r:?}");
         assert_eq!(r.termination, Termination::GradientTolerance);
@@ -203,7 +251,7 @@ mod tests {
             ))
         };
         let start = [0.01, 1.0];
-        let r = newton_in_box(f, start, [-3.0; 2], [3.0; 2], &options()).unwrap();
+        let r = newton_in_box(AllAtOnce(f), start, [-3.0; 2], [3.0; 2], &options()).unwrap();
         assert!(r.value <= f(&start).unwrap().0);
         assert!((r.x[0].abs() - 0.5f64.sqrt()).abs() < 1e-8, "{r:?}");
     }

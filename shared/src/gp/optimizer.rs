@@ -265,10 +265,10 @@ where
     }
 }
 
-/// Projected backtracking line search along `d` from `x`.
+/// Projected backtracking line search along `d` from `x` on `f` (value and gradient).
 pub(super) fn line_search<const N: usize, F, P>(
     f: &mut F,
-    (x, fx, g): (&[f64; N], f64, &[f64; N]),
+    from: (&[f64; N], f64, &[f64; N]),
     d: &[f64; N],
     project: &P,
     max_halvings: usize,
@@ -276,6 +276,37 @@ pub(super) fn line_search<const N: usize, F, P>(
 ) -> Option<([f64; N], f64, [f64; N])>
 where
     F: FnMut(&[f64; N]) -> Option<(f64, [f64; N])>,
+    P: Fn([f64; N]) -> [f64; N],
+{
+    let mut value = |x: &[f64; N]| f(x);
+    let mut accept = |g: [f64; N]| g.iter().all(|gi| gi.is_finite()).then_some(g);
+    staged_line_search(
+        (&mut value, &mut accept),
+        from,
+        d,
+        project,
+        max_halvings,
+        evaluations,
+    )
+}
+
+/// Projected backtracking line search along `d` from `x`, on an objective evaluated in
+/// two stages: `value` gives the value and what the second stage needs, `accept` the
+/// gradient (`None`: not finite) at a point the Armijo test accepted. A trial whose value
+/// is not finite, or whose gradient is not, is rejected like one that does not decrease
+/// enough: the same decisions as one evaluation of both, with the second stage spent
+/// only where it is used.
+pub(super) fn staged_line_search<const N: usize, T, V, A, P>(
+    (value, accept): (&mut V, &mut A),
+    (x, fx, g): (&[f64; N], f64, &[f64; N]),
+    d: &[f64; N],
+    project: &P,
+    max_halvings: usize,
+    evaluations: &mut usize,
+) -> Option<([f64; N], f64, [f64; N])>
+where
+    V: FnMut(&[f64; N]) -> Option<(f64, T)>,
+    A: FnMut(T) -> Option<[f64; N]>,
     P: Fn([f64; N]) -> [f64; N],
 {
     let mut a = 1.0;
@@ -292,9 +323,11 @@ where
         let slope = dot(g, &step);
         if slope < 0.0 {
             *evaluations += 1;
-            if let Some((ft, gt)) = evaluate(f, &trial) {
-                if ft <= fx + ARMIJO_C1 * slope {
-                    return Some((trial, ft, gt));
+            if let Some((ft, stage)) = value(&trial) {
+                if ft.is_finite() && ft <= fx + ARMIJO_C1 * slope {
+                    if let Some(gt) = accept(stage) {
+                        return Some((trial, ft, gt));
+                    }
                 }
             }
         }

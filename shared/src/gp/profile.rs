@@ -53,6 +53,19 @@ pub(crate) struct ProfilePoint {
     pub(crate) hyper: GpHyper,
 }
 
+/// The log likelihood at one point of the box, with the intermediate results its
+/// derivatives reuse ([`Profile::likelihood_value`]).
+pub(crate) struct LikelihoodPoint<const M: usize> {
+    /// The log likelihood.
+    pub(crate) value: f64,
+    hyper: GpHyper,
+    r_matrix: Square<M>,
+    dr: Square<M>,
+    c2: Square<M>,
+    chol: Square<M>,
+    z: Vector<M>,
+}
+
 /// A window prepared for profile evaluations, in arrays of `M` entries.
 pub(crate) struct Profile<const M: usize> {
     n: usize,
@@ -194,16 +207,23 @@ impl<const M: usize> Profile<M> {
     }
 
     /// The log likelihood, its gradient and its Hessian in `theta = (ln ell,
-    /// ln sigma_f^2, ln sigma_n^2)` (a component on a bound of the box at the bound's
-    /// exact value), in fixed-size arrays; `None` where it cannot be evaluated.
-    ///
-    /// With `C_j = dC / d theta_j`, `alpha = C^-1 y` and `W = alpha alpha^T - C^-1`:
-    /// `g_j = tr(W C_j) / 2` (the reference's formula, [`super::likelihood`]) and
-    /// `H_jk = tr(W C_jk) / 2 - (C_j alpha)^T C^-1 (C_k alpha) + tr(C^-1 C_j C^-1 C_k) / 2`.
-    /// Here `C_1 = sigma_f^2 R u` (`u = (t_i - t_j)^2 / ell^2`), `C_2 = sigma_f^2 R`,
-    /// `C_3 = sigma_n^2 I`, and of the second derivatives `C_11 = sigma_f^2 R (u^2 - 2u)`,
-    /// `C_12 = C_1`, `C_22 = C_2`, `C_33 = C_3`, the others zero.
+    /// ln sigma_f^2, ln sigma_n^2)`: [`Profile::likelihood_value`], then
+    /// [`Profile::likelihood_derivatives`]; `None` where either cannot be evaluated.
+    #[cfg(test)]
     pub(crate) fn likelihood(&self, theta: &[f64; 3]) -> Option<(f64, [f64; 3], [[f64; 3]; 3])> {
+        let point = self.likelihood_value(theta)?;
+        let value = point.value;
+        let (gradient, hessian) = self.likelihood_derivatives(&point)?;
+        Some((value, gradient, hessian))
+    }
+
+    /// The log likelihood at `theta = (ln ell, ln sigma_f^2, ln sigma_n^2)` (a component
+    /// on a bound of the box at the bound's exact value), with what its derivatives need;
+    /// `None` where it cannot be evaluated or is not finite.
+    ///
+    /// Why two stages: a line search rejects most of the points it tries, and for those
+    /// the value is all it needs; the derivatives cost about twice the value.
+    pub(crate) fn likelihood_value(&self, theta: &[f64; 3]) -> Option<LikelihoodPoint<M>> {
         let n = self.n;
         let hyper = self.bounds.hyper_at(theta);
         let (sf2, sn2) = (hyper.signal_var, hyper.noise_var);
@@ -223,15 +243,49 @@ impl<const M: usize> Profile<M> {
         cholesky_with_jitter(&c, n, &mut chol)?;
         let mut z = self.speeds;
         solve_lower(&chol, n, &mut z);
-        let mut alpha = z;
-        solve_upper_transposed(&chol, n, &mut alpha);
         let log_det_half: f64 = (0..n).map(|i| chol[i][i].ln()).sum();
         let value = -0.5 * (0..n).map(|i| z[i] * z[i]).sum::<f64>()
             - log_det_half
             - 0.5 * n as f64 * (2.0 * std::f64::consts::PI).ln();
-        let mut inverse = zero::<M>();
-        inverse_from_cholesky(&chol, n, &mut inverse);
+        value.is_finite().then_some(LikelihoodPoint {
+            value,
+            hyper,
+            r_matrix,
+            dr,
+            c2,
+            chol,
+            z,
+        })
+    }
 
+    /// The gradient and the Hessian of the log likelihood at `point`, in `theta`; `None`
+    /// where one is not finite.
+    ///
+    /// With `C_j = dC / d theta_j`, `alpha = C^-1 y` and `W = alpha alpha^T - C^-1`:
+    /// `g_j = tr(W C_j) / 2` (the reference's formula, [`super::likelihood`]) and
+    /// `H_jk = tr(W C_jk) / 2 - (C_j alpha)^T C^-1 (C_k alpha) + tr(C^-1 C_j C^-1 C_k) / 2`.
+    /// Here `C_1 = sigma_f^2 R u` (`u = (t_i - t_j)^2 / ell^2`), `C_2 = sigma_f^2 R`,
+    /// `C_3 = sigma_n^2 I`, and of the second derivatives `C_11 = sigma_f^2 R (u^2 - 2u)`,
+    /// `C_12 = C_1`, `C_22 = C_2`, `C_33 = C_3`, the others zero.
+    pub(crate) fn likelihood_derivatives(
+        &self,
+        point: &LikelihoodPoint<M>,
+    ) -> Option<([f64; 3], [[f64; 3]; 3])> {
+        let n = self.n;
+        let LikelihoodPoint {
+            hyper,
+            r_matrix,
+            dr,
+            c2,
+            chol,
+            z,
+            ..
+        } = point;
+        let (sf2, sn2) = (hyper.signal_var, hyper.noise_var);
+        let mut alpha = *z;
+        solve_upper_transposed(chol, n, &mut alpha);
+        let mut inverse = zero::<M>();
+        inverse_from_cholesky(chol, n, &mut inverse);
         // C_1 and C_11 (C_12 = C_1).
         let inv_ell2 = 1.0 / (hyper.lengthscale * hyper.lengthscale);
         let mut c1 = zero::<M>();
@@ -255,7 +309,7 @@ impl<const M: usize> Profile<M> {
         let w_trace_identity: f64 = (0..n).map(|i| alpha[i] * alpha[i] - inverse[i][i]).sum();
         let gradient = [
             half_trace_w(&c1),
-            half_trace_w(&c2),
+            half_trace_w(c2),
             0.5 * sn2 * w_trace_identity,
         ];
 
@@ -304,10 +358,9 @@ impl<const M: usize> Profile<M> {
                 hessian[k][j] = hessian[j][k];
             }
         }
-        let finite = value.is_finite()
-            && gradient.iter().all(|g| g.is_finite())
+        let finite = gradient.iter().all(|g| g.is_finite())
             && hessian.iter().flatten().all(|h| h.is_finite());
-        finite.then_some((value, gradient, hessian))
+        finite.then_some((gradient, hessian))
     }
 
     /// The best signal variance for `s* = q / n` at ratio `r`: `s*` clamped into the

@@ -16,9 +16,9 @@
 
 use super::fit::GpFitOptions;
 use super::kernel::GpHyper;
-use super::newton::newton_in_box;
+use super::newton::{newton_in_box, StagedObjective};
 use super::optimizer::QuasiNewtonOptions;
-use super::profile::{Profile, ProfilePoint};
+use super::profile::{LikelihoodPoint, Profile, ProfilePoint};
 
 /// Grid rows along `ln ell`.
 const ROWS: usize = 9;
@@ -62,18 +62,13 @@ pub(crate) fn fit_profiled(
 fn search<const M: usize>(profile: &Profile<M>, options: &GpFitOptions) -> Option<GpHyper> {
     let grid = profile.grid::<ROWS, COLS>();
     let (lower, upper) = options.bounds.log_box();
-    // Newton's method minimises the negative log likelihood.
-    let objective = |theta: &[f64; 3]| {
-        profile
-            .likelihood(theta)
-            .map(|(l, g, h)| (-l, g.map(|v| -v), h.map(|row| row.map(|v| -v))))
-    };
     let polish = |theta0: [f64; 3], gradient_tolerance: f64| {
         let qn = QuasiNewtonOptions {
             gradient_tolerance,
             max_iterations: options.max_iterations,
         };
-        newton_in_box(objective, theta0, lower, upper, &qn).map(|m| (-m.value, m.x))
+        newton_in_box(NegativeLikelihood(profile), theta0, lower, upper, &qn)
+            .map(|m| (-m.value, m.x))
     };
     // Screen every candidate to a loose tolerance, best first.
     let screening = SCREEN_TOLERANCE.max(options.gradient_tolerance);
@@ -96,6 +91,23 @@ fn search<const M: usize>(profile: &Profile<M>, options: &GpFitOptions) -> Optio
         }
     }
     best.map(|(_, theta)| options.bounds.hyper_at(&theta))
+}
+
+/// What Newton's method minimises: the negative log likelihood in the spec's coordinates.
+struct NegativeLikelihood<'a, const M: usize>(&'a Profile<M>);
+
+impl<const M: usize> StagedObjective<3> for NegativeLikelihood<'_, M> {
+    type Point = LikelihoodPoint<M>;
+
+    fn value(&self, theta: &[f64; 3]) -> Option<(f64, LikelihoodPoint<M>)> {
+        let point = self.0.likelihood_value(theta)?;
+        Some((-point.value, point))
+    }
+
+    fn derivatives(&self, point: LikelihoodPoint<M>) -> Option<([f64; 3], [[f64; 3]; 3])> {
+        let (g, h) = self.0.likelihood_derivatives(&point)?;
+        Some((g.map(|v| -v), h.map(|row| row.map(|v| -v))))
+    }
 }
 
 /// The grid points no neighbour (of the eight) on the same face of the box beats, best
