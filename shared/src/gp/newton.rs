@@ -63,7 +63,7 @@ const SHIFTS: [f64; 6] = [0.0, 1e-8, 1e-6, 1e-4, 1e-2, 1.0];
 /// be evaluated: such a point counts as infinitely bad). Returns `None` only if `f` fails at the
 /// projected start, the start is not finite or the box is empty. Stops as [`super::optimizer::minimize_in_box`].
 pub(crate) fn newton_in_box<const N: usize, F>(
-    f: F,
+    f: &F,
     x0: [f64; N],
     lower: [f64; N],
     upper: [f64; N],
@@ -209,7 +209,7 @@ mod tests {
     #[test]
     fn newton_finds_the_rosenbrock_minimum_in_few_steps() {
         let r = newton_in_box(
-            AllAtOnce(rosenbrock),
+            &AllAtOnce(rosenbrock),
             [-1.2, 1.0],
             [-5.0; 2],
             [5.0; 2],
@@ -227,7 +227,7 @@ mod tests {
     fn newton_holds_an_active_bound() {
         // The unconstrained minimum (1, 1) lies outside the box a <= 0.5.
         let r = newton_in_box(
-            AllAtOnce(rosenbrock),
+            &AllAtOnce(rosenbrock),
             [-1.2, 1.0],
             [-5.0; 2],
             [0.5, 5.0],
@@ -251,7 +251,7 @@ mod tests {
             ))
         };
         let start = [0.01, 1.0];
-        let r = newton_in_box(AllAtOnce(f), start, [-3.0; 2], [3.0; 2], &options()).unwrap();
+        let r = newton_in_box(&AllAtOnce(f), start, [-3.0; 2], [3.0; 2], &options()).unwrap();
         assert!(r.value <= f(&start).unwrap().0);
         assert!((r.x[0].abs() - 0.5f64.sqrt()).abs() < 1e-8, "{r:?}");
     }

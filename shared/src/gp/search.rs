@@ -67,7 +67,7 @@ fn search<const M: usize>(profile: &Profile<M>, options: &GpFitOptions) -> Optio
             gradient_tolerance,
             max_iterations: options.max_iterations,
         };
-        newton_in_box(NegativeLikelihood(profile), theta0, lower, upper, &qn)
+        newton_in_box(&NegativeLikelihood(profile), theta0, lower, upper, &qn)
             .map(|m| (-m.value, m.x))
     };
     // Screen every candidate to a loose tolerance, best first.
