@@ -46,11 +46,35 @@ impl SplitMix64 {
     }
 }
 
-/// The loss draw U(seed, t, r) in [0, 1): the first [`SplitMix64::unit`] of the stream
-/// seeded with `seed ^ (t * 65536 + r)`.
-pub fn loss_draw(seed: u64, tick: u64, receiver: u64) -> f64 {
-    let x = seed ^ tick.wrapping_mul(65536).wrapping_add(receiver);
+/// The independent random streams of a run, each a use of [`draw`]. The number of a
+/// stream goes into the top byte of the draw's seed; no draw depends on the number of
+/// vehicles, threads or processes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum Stream {
+    /// Whether a packet is dropped (the paper's loss draw).
+    Loss = 0,
+    /// The transitions of a receiver's Gilbert-Elliott chain.
+    ChannelState = 1,
+    /// The first uniform of a radar-noise Box-Muller pair.
+    RadarFirst = 2,
+    /// The second uniform of a radar-noise Box-Muller pair.
+    RadarSecond = 3,
+    /// A delivery's delay jitter.
+    DelayJitter = 4,
+}
+
+/// The draw U_k(seed, t, r) in [0, 1) of stream `k` for vehicle (receiver) `r` at tick
+/// `t`: the first [`SplitMix64::unit`] of the stream seeded with
+/// `seed ^ (t * 65536 + r) ^ (k << 56)` (wrapping). Every random number of a run is one.
+pub fn draw(seed: u64, tick: u64, receiver: u64, stream: Stream) -> f64 {
+    let x = seed ^ tick.wrapping_mul(65536).wrapping_add(receiver) ^ ((stream as u64) << 56);
     SplitMix64(x).unit()
+}
+
+/// The loss draw U(seed, t, r) = U_0(seed, t, r) ([`draw`] of [`Stream::Loss`]).
+pub fn loss_draw(seed: u64, tick: u64, receiver: u64) -> f64 {
+    draw(seed, tick, receiver, Stream::Loss)
 }
 
 /// Rate and loss of the channel.
@@ -108,6 +132,37 @@ mod tests {
         };
         assert!(channel.delivers(0, 1));
         assert!(!channel.delivers(0, 2), "the spec's dropped example");
+    }
+
+    #[test]
+    fn every_stream_reproduces_the_spec_vectors() {
+        let cases = [
+            (Stream::ChannelState, 0.7887817109164945),
+            (Stream::RadarFirst, 0.9139871959378112),
+            (Stream::RadarSecond, 0.06086841402204057),
+            (Stream::DelayJitter, 0.7421862232617445),
+        ];
+        for (stream, want) in cases {
+            assert_eq!(draw(1, 0, 1, stream), want, "{stream:?}");
+        }
+        // Stream 0 is the loss draw, unchanged.
+        for (seed, t, r) in [(1, 0, 1), (7, 120, 4), (12345678901, 3, 9)] {
+            assert_eq!(draw(seed, t, r, Stream::Loss), loss_draw(seed, t, r));
+        }
+        // The streams are independent in the sense that matters here: no two give the
+        // same draw at the same (seed, t, r).
+        let all = [
+            Stream::Loss,
+            Stream::ChannelState,
+            Stream::RadarFirst,
+            Stream::RadarSecond,
+            Stream::DelayJitter,
+        ];
+        for t in 0..50 {
+            let draws: Vec<u64> = all.iter().map(|&k| draw(3, t, 2, k).to_bits()).collect();
+            let distinct: std::collections::BTreeSet<_> = draws.iter().collect();
+            assert_eq!(distinct.len(), all.len(), "tick {t}");
+        }
     }
 
     #[test]
