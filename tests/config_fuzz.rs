@@ -52,6 +52,17 @@ const KEYS: &[Key] = &[
         Draw::OneOf(&["0.1", "0.5", "1.0", "2.0", "10.0"]),
     ),
     key("", "initial_speed", Draw::Number(0.0, 35.0)),
+    key(
+        "channel",
+        "model",
+        Draw::OneOf(&[r#""bernoulli""#, r#""gilbert-elliott""#]),
+    ),
+    key("channel", "delay_ticks", Draw::Integer(0, 50)),
+    key("channel", "delay_jitter_ticks", Draw::Integer(0, 50)),
+    key("channel", "p_good_to_bad", Draw::Number(0.0, 1.0)),
+    key("channel", "p_bad_to_good", Draw::Number(0.0, 1.0)),
+    key("channel", "loss_good", Draw::Number(0.0, 1.0)),
+    key("channel", "loss_bad", Draw::Number(0.0, 1.0)),
     key("vehicle", "length", Draw::Number(0.0, 100.0)),
     key("vehicle", "d_standstill", Draw::Number(0.0, 100.0)),
     key("vehicle", "f", Draw::Number(0.01, 10.0)),
@@ -159,7 +170,7 @@ fn fuzzed_config(case: u64) -> (String, f64) {
         .unwrap_or(0.1);
     let mut text = String::new();
     // Short runs: three ticks, whatever ts is (the config's duration is checked too).
-    for section in ["", "vehicle", "mpc", "gp", "watchdog", "runtime"] {
+    for section in ["", "channel", "vehicle", "mpc", "gp", "watchdog", "runtime"] {
         if !section.is_empty() {
             text.push_str(&format!("[{section}]\n"));
         }

@@ -76,6 +76,32 @@ fn run_gives_the_digest_of_sim_with_one_process_per_vehicle() {
 }
 
 #[test]
+fn bursty_and_delayed_channels_give_the_digest_of_sim() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let args = ["--duration", "20"];
+    for name in ["bursty", "delayed"] {
+        let config = format!(
+            "{}/configs/scenarios/{name}.toml",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let launched = launch(&config, &dir.path().join(format!("{name}-run.log")), &args);
+        let (code, summary) = launched.finish();
+        assert_eq!(code, 0, "{name}");
+        let reference = sim(&config, &dir.path().join(format!("{name}-sim.log")), &args);
+        assert_eq!(
+            summary["trajectory_digest"], reference["trajectory_digest"],
+            "{name}"
+        );
+        assert_eq!(
+            summary["packets_stale"], reference["packets_stale"],
+            "{name}"
+        );
+        assert_eq!(summary["deadline_misses"], 0, "{name}");
+    }
+}
+
+#[test]
 fn two_platoons_at_once_do_not_interfere() {
     let _one = one_platoon_at_a_time();
     let dir = tempfile::tempdir().unwrap();

@@ -5,6 +5,7 @@ use iceoryx2_bb_container::vector::StaticVec;
 use platoon_agents::vehicle::accept_packet;
 use platoon_shared::gp::{GpBounds, GpHyper};
 use platoon_shared::predictor::{GpModel, MbcPacket};
+use platoon_shared::vehicle::Arrival;
 use platoon_wire::{WirePacket, FORMAT_VERSION, MAX_HORIZON, MAX_WINDOW};
 use proptest::prelude::*;
 
@@ -126,7 +127,7 @@ fn packets_real_senders_make_pass_the_receivers_check() {
             let config = parse(std::path::Path::new("c.toml"), &text).unwrap();
             let world = World::new(WorldSetup::from_config(&config));
             let mut sender = VehicleController::new(VehicleSetup::from_config(&config, 0));
-            let Some(packet) = sender.step(&world.reading(0, 0), None).packet else {
+            let Some(packet) = sender.step(&world.reading(0, 0), Arrival::default()).packet else {
                 continue; // a failed fit sends nothing, in sim and run alike
             };
             let wire = WirePacket::from_packet(&packet).unwrap();

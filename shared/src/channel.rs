@@ -1,9 +1,11 @@
 //! The radio channel between each vehicle and its follower (formulation section 5).
 //!
-//! Packets are sent on ticks t with t mod P = 0 and delivered at the start of t + 1, or
-//! dropped. The drop of the packet sent at tick t to receiver r depends on (seed, t, r)
-//! alone through SplitMix64, so every implementation drops the same packets, and adding
-//! a vehicle reshuffles nothing for the others.
+//! Packets are sent on ticks t with t mod P = 0 and delivered at the start of
+//! t + 1 + delay (+ jitter), or dropped. The fate of the packet sent at tick t to
+//! receiver r depends on (seed, t, r) (and, for a Gilbert-Elliott channel, on the
+//! receiver's chain, itself a function of its earlier draws) alone through SplitMix64, so
+//! every implementation drops the same packets, and adding a vehicle reshuffles nothing
+//! for the others.
 
 /// SplitMix64 (Steele, Lea and Flood; the generator of Java's `SplittableRandom`): a
 /// tiny, well-known generator, so every draw is the same on every machine. The one
@@ -77,23 +79,88 @@ pub fn loss_draw(seed: u64, tick: u64, receiver: u64) -> f64 {
     draw(seed, tick, receiver, Stream::Loss)
 }
 
-/// Rate and loss of the channel.
+/// How the channel drops scheduled deliveries.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LossModel {
+    /// Each independently with probability `loss` in [0, 1).
+    Bernoulli {
+        /// The drop probability.
+        loss: f64,
+    },
+    /// A two-state chain per receiver, advanced on every scheduled send: first the
+    /// transition (stream 1), then the drop (stream 0) with the new state's loss.
+    GilbertElliott {
+        /// Probability of going from good to bad.
+        p_good_to_bad: f64,
+        /// Probability of going from bad to good.
+        p_bad_to_good: f64,
+        /// Drop probability in the good state.
+        loss_good: f64,
+        /// Drop probability in the bad state.
+        loss_bad: f64,
+    },
+}
+
+/// The state of one receiver's Gilbert-Elliott chain (good before the first send).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ChainState {
+    /// In the bad state.
+    pub bad: bool,
+}
+
+/// What the channel decided for one scheduled delivery, at its send tick.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Fate {
+    /// Dropped by the channel.
+    pub dropped: bool,
+    /// The tick at whose start it is due (delivered, or known lost).
+    pub due: u64,
+}
+
+/// Rate, loss and delay of the channel (formulation section 5, scenario models section 2).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Channel {
     /// Communication period P (ticks, >= 1).
     pub period_ticks: u64,
-    /// Drop probability p in [0, 1).
-    pub loss: f64,
-    /// Seed of the loss draws.
+    /// How deliveries are dropped.
+    pub model: LossModel,
+    /// Extra ticks between a send and its delivery.
+    pub delay_ticks: u64,
+    /// A further uniform 0..=J ticks per delivery.
+    pub jitter_ticks: u64,
+    /// Seed of every draw.
     pub seed: u64,
 }
 
 impl Channel {
-    /// The channel of scenario `config`, its loss draws seeded with `seed`.
+    /// The channel of scenario `config`, its draws seeded with `seed`.
     pub fn from_config(config: &crate::config::ScenarioConfig, seed: u64) -> Self {
+        let c = &config.channel;
+        let model = match c.model {
+            crate::config::ChannelModel::Bernoulli => LossModel::Bernoulli { loss: config.loss },
+            crate::config::ChannelModel::GilbertElliott => LossModel::GilbertElliott {
+                p_good_to_bad: c.p_good_to_bad,
+                p_bad_to_good: c.p_bad_to_good,
+                loss_good: c.loss_good,
+                loss_bad: c.loss_bad,
+            },
+        };
         Self {
             period_ticks: config.comm_period_ticks(),
-            loss: config.loss,
+            model,
+            delay_ticks: c.delay_ticks,
+            jitter_ticks: c.delay_jitter_ticks,
+            seed,
+        }
+    }
+
+    /// A Bernoulli channel without delay (the paper's).
+    pub fn bernoulli(period_ticks: u64, loss: f64, seed: u64) -> Self {
+        Self {
+            period_ticks,
+            model: LossModel::Bernoulli { loss },
+            delay_ticks: 0,
+            jitter_ticks: 0,
             seed,
         }
     }
@@ -103,9 +170,51 @@ impl Channel {
         tick.is_multiple_of(self.period_ticks.max(1))
     }
 
-    /// Whether the packet sent at `tick_sent` reaches `receiver` (assuming it was sent).
+    /// The fate of the delivery to `receiver` of the packet sent at the scheduled tick
+    /// `tick_sent`, advancing the receiver's `chain` (call once per scheduled send and
+    /// receiver, in tick order, whether or not the sender transmitted).
+    pub fn decide(&self, tick_sent: u64, receiver: u32, chain: &mut ChainState) -> Fate {
+        let r = u64::from(receiver);
+        let dropped = match self.model {
+            LossModel::Bernoulli { loss } => loss_draw(self.seed, tick_sent, r) < loss,
+            LossModel::GilbertElliott {
+                p_good_to_bad,
+                p_bad_to_good,
+                loss_good,
+                loss_bad,
+            } => {
+                let u = draw(self.seed, tick_sent, r, Stream::ChannelState);
+                chain.bad = if chain.bad {
+                    u >= p_bad_to_good
+                } else {
+                    u < p_good_to_bad
+                };
+                let loss = if chain.bad { loss_bad } else { loss_good };
+                loss_draw(self.seed, tick_sent, r) < loss
+            }
+        };
+        let jitter = if self.jitter_ticks == 0 {
+            0
+        } else {
+            let u = draw(self.seed, tick_sent, r, Stream::DelayJitter);
+            // u < 1, so the product is below J + 1; the cast truncates (floor).
+            ((u * (self.jitter_ticks + 1) as f64) as u64).min(self.jitter_ticks)
+        };
+        Fate {
+            dropped,
+            due: tick_sent + 1 + self.delay_ticks + jitter,
+        }
+    }
+
+    /// Whether the packet sent at `tick_sent` reaches `receiver` under the Bernoulli
+    /// model (assuming it was sent); `false` for every other model.
     pub fn delivers(&self, tick_sent: u64, receiver: u32) -> bool {
-        loss_draw(self.seed, tick_sent, u64::from(receiver)) >= self.loss
+        match self.model {
+            LossModel::Bernoulli { loss } => {
+                loss_draw(self.seed, tick_sent, u64::from(receiver)) >= loss
+            }
+            LossModel::GilbertElliott { .. } => false,
+        }
     }
 }
 
@@ -125,11 +234,7 @@ mod tests {
         for ((seed, t, r), want) in cases {
             assert_eq!(loss_draw(seed, t, r), want, "U({seed}, {t}, {r})");
         }
-        let channel = Channel {
-            period_ticks: 10,
-            loss: 0.25,
-            seed: 1,
-        };
+        let channel = Channel::bernoulli(10, 0.25, 1);
         assert!(channel.delivers(0, 1));
         assert!(!channel.delivers(0, 2), "the spec's dropped example");
     }
@@ -183,11 +288,7 @@ mod tests {
 
     #[test]
     fn schedule_follows_the_period() {
-        let channel = Channel {
-            period_ticks: 10,
-            loss: 0.0,
-            seed: 0,
-        };
+        let channel = Channel::bernoulli(10, 0.0, 0);
         let sent: Vec<u64> = (0..35).filter(|&t| channel.scheduled(t)).collect();
         assert_eq!(sent, vec![0, 10, 20, 30]);
         let every = Channel {
@@ -199,11 +300,7 @@ mod tests {
 
     #[test]
     fn the_loss_rate_is_close_to_p_and_other_seeds_drop_other_packets() {
-        let a = Channel {
-            period_ticks: 1,
-            loss: 0.25,
-            seed: 1,
-        };
+        let a = Channel::bernoulli(1, 0.25, 1);
         let b = Channel { seed: 2, ..a };
         let draws = 40_000u64;
         let lost = (0..draws).filter(|&t| !a.delivers(t, 3)).count() as f64;

@@ -7,7 +7,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::*;
-use platoon_shared::vehicle::{VehicleController, VehicleSetup};
+use platoon_shared::vehicle::{Arrival, VehicleController, VehicleSetup};
 use platoon_wire::agent_to_broker::{kind, status, CommandMsg};
 use platoon_wire::broker_to_agent::TickMsg;
 use platoon_wire::iox;
@@ -286,7 +286,7 @@ impl Vehicle<'_> {
         }
         let setup = self.controller.setup();
         let mut rejected = 0u32;
-        let delivered = if entry.has_packet != 0 {
+        let packet = if entry.has_packet != 0 {
             let accepted = accept_packet(
                 &entry.packet,
                 id,
@@ -307,7 +307,12 @@ impl Vehicle<'_> {
             None
         };
         let started = Instant::now();
-        let out = self.controller.step(&entry.reading(msg.tick), delivered);
+        // A refused packet counts as a lost delivery, as if it had not arrived.
+        let arrival = Arrival {
+            packet,
+            lost: u32::from(entry.lost) + rejected,
+        };
+        let out = self.controller.step(&entry.reading(msg.tick), arrival);
         let solve_time_us = started.elapsed().as_secs_f64() * 1e6;
         let mut reply = self.message(kind::COMMAND, msg.tick)?;
         reply.u = out.command.u;

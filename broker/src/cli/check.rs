@@ -8,11 +8,15 @@
 
 use std::path::Path;
 
+use platoon_shared::config::ChannelModel;
+
 use super::CliError;
 use crate::input::InputError;
 
 /// Loads and validates `config`; prints
-/// `FILE: ok (N vehicles, CONTROLLER, tau T s, P ticks per packet, loss L, D s)`.
+/// `FILE: ok (N vehicles, CONTROLLER, tau T s, P ticks per packet, LOSS, D s)`, with LOSS
+/// `loss L` for the paper's channel, `gilbert-elliott loss L` (the chain's long-run loss)
+/// for a bursty one, and `, delay D..D+J ticks` after it for a delayed one.
 ///
 /// Every failure (unreadable file, TOML syntax, wrong type, unknown key, value out of
 /// range) is [`CliError::Input`], naming the file and the field.
@@ -25,14 +29,38 @@ pub fn run(config: &Path) -> Result<(), CliError> {
     c.validate()
         .map_err(|e| CliError::Input(InputError::new(config, e.field, e.message)))?;
     println!(
-        "{}: ok ({} vehicles, {}, tau {} s, {} ticks per packet, loss {}, {} s)",
+        "{}: ok ({} vehicles, {}, tau {} s, {} ticks per packet, {}, {} s)",
         config.display(),
         c.vehicles,
         c.controller,
         c.tau,
         c.comm_period_ticks(),
-        c.loss,
+        channel(c),
         c.duration
     );
     Ok(())
+}
+
+/// The channel in a few words: its loss, and its delay when it has one.
+fn channel(c: &platoon_shared::config::ScenarioConfig) -> String {
+    let ch = &c.channel;
+    let loss = match ch.model {
+        ChannelModel::Bernoulli => format!("loss {}", c.loss),
+        ChannelModel::GilbertElliott => {
+            let rate = (ch.p_good_to_bad + ch.p_bad_to_good > 0.0).then(|| {
+                (ch.p_bad_to_good * ch.loss_good + ch.p_good_to_bad * ch.loss_bad)
+                    / (ch.p_good_to_bad + ch.p_bad_to_good)
+            });
+            // A chain that never moves stays in its first state, good.
+            format!("gilbert-elliott loss {:.3}", rate.unwrap_or(ch.loss_good))
+        }
+    };
+    if ch.delay_ticks == 0 && ch.delay_jitter_ticks == 0 {
+        return loss;
+    }
+    let first = 1 + ch.delay_ticks;
+    format!(
+        "{loss}, delay {first}..{} ticks",
+        first + ch.delay_jitter_ticks
+    )
 }

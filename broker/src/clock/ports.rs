@@ -7,9 +7,8 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2_bb_container::vector::{StaticVec, Vector as _};
-use platoon_shared::predictor::MbcPacket;
 use platoon_shared::runlog::{SolveStatus, TickRecord};
-use platoon_shared::vehicle::SensorReading;
+use platoon_shared::vehicle::{Arrival, SensorReading};
 use platoon_wire::agent_to_broker::CommandMsg;
 use platoon_wire::broker_to_agent::{HandoverMsg, TickEntry, TickMsg};
 use platoon_wire::iox::{self, RunLimits, RunServices, VehicleServices};
@@ -81,7 +80,7 @@ impl ClockPorts {
         &self,
         tick: u64,
         readings: &[SensorReading],
-        inbox: &[Option<MbcPacket>],
+        inbox: &[Arrival],
     ) -> Result<(), ClockError> {
         let vehicles = readings.len().max(inbox.len());
         if readings.len() != self.ticks.len() || inbox.len() != self.ticks.len() {
@@ -94,7 +93,8 @@ impl ClockPorts {
         }
         self.send_ticks(|i| {
             let r = &readings[i];
-            let (has_packet, packet) = match &inbox[i] {
+            let arrival = &inbox[i];
+            let (has_packet, packet) = match &arrival.packet {
                 Some(p) => (1, WirePacket::from_packet(p)?),
                 None => (0, WirePacket::empty()),
             };
@@ -106,7 +106,8 @@ impl ClockPorts {
                 vehicle: i as u32,
                 has_gap: u8::from(r.gap.is_some()),
                 has_packet,
-                reserved: [0; 2],
+                lost: u8::try_from(arrival.lost).unwrap_or(u8::MAX),
+                reserved: 0,
                 packet,
             };
             Ok(TickMsg {

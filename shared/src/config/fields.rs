@@ -165,6 +165,17 @@ pub const HOLD_TICKS: IntRange = IntRange {
     max: TOML_MAX_INTEGER,
     what: "ticks",
 };
+/// `channel.delay_ticks` and `channel.delay_jitter_ticks`: at most a day at 10 Hz.
+pub const DELAY_TICKS: IntRange = IntRange {
+    min: 0,
+    max: 864_000,
+    what: "ticks",
+};
+/// The config spellings of the channel models.
+pub const CHANNEL_MODELS: [&str; 2] = ["bernoulli", "gilbert-elliott"];
+const PROBABILITY: Expect = Expect::Number {
+    unit: "(a probability)",
+};
 /// `runtime.max_restarts` (a `u32` in the launcher).
 pub const MAX_RESTARTS: IntRange = IntRange {
     min: 0,
@@ -202,6 +213,14 @@ pub const FIELDS: &[(&str, Expect)] = &[
         },
     ),
     ("comm_period", SECONDS),
+    ("channel", Expect::Table("[channel]")),
+    ("channel.model", Expect::OneOf(&CHANNEL_MODELS)),
+    ("channel.delay_ticks", Expect::Integer(DELAY_TICKS)),
+    ("channel.delay_jitter_ticks", Expect::Integer(DELAY_TICKS)),
+    ("channel.p_good_to_bad", PROBABILITY),
+    ("channel.p_bad_to_good", PROBABILITY),
+    ("channel.loss_good", PROBABILITY),
+    ("channel.loss_bad", PROBABILITY),
     ("initial_speed", SPEED),
     ("vehicle", Expect::Table("[vehicle]")),
     ("vehicle.length", METRES),

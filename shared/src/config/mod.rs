@@ -36,6 +36,7 @@
 //!   "horizon: expected an integer from 1 to 32 (steps), found 7.0", never "expected
 //!   usize".
 
+pub mod channel;
 pub mod error;
 pub mod fields;
 pub mod fixed_array;
@@ -53,6 +54,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
+pub use channel::{ChannelConfig, ChannelModel};
 pub use error::{ConfigError, Location};
 pub use fields::{expected, Expect};
 pub use gp::GpConfig;

@@ -9,7 +9,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{GpConfig, LeaderConfig, MpcConfig, RuntimeConfig, VehicleConfig, WatchdogConfig};
+use super::{
+    ChannelConfig, GpConfig, LeaderConfig, MpcConfig, RuntimeConfig, VehicleConfig, WatchdogConfig,
+};
 use crate::gp::{GpBounds, GpFitOptions};
 use crate::params::StepParams;
 use crate::predictor::{ControllerKind, SpeedProfile};
@@ -41,6 +43,8 @@ pub struct ScenarioConfig {
     /// Communication period t_c (s), a whole number of ticks: packets every
     /// P = round(comm_period / ts) ticks.
     pub comm_period: f64,
+    /// The channel's loss model and delay.
+    pub channel: ChannelConfig,
     /// Speed of every vehicle at tick 0 (m/s), each at its desired gap.
     pub initial_speed: f64,
     /// The vehicle model and its bounds.
@@ -71,6 +75,7 @@ impl Default for ScenarioConfig {
             seed: 1,
             loss: 0.0,
             comm_period: 1.0,
+            channel: ChannelConfig::default(),
             initial_speed: 27.0,
             vehicle: VehicleConfig::default(),
             mpc: MpcConfig::default(),

@@ -17,7 +17,9 @@
 //! messages carry (`platoon_wire` defines its capacities as these constants), so
 //! `platoon check`, `platoon sim` and `platoon run` accept exactly the same configs.
 
-use super::fields::{GP_MAX_ITERATIONS, GP_WINDOW, HORIZON, MAX_RESTARTS, NODE_BUDGET, VEHICLES};
+use super::fields::{
+    DELAY_TICKS, GP_MAX_ITERATIONS, GP_WINDOW, HORIZON, MAX_RESTARTS, NODE_BUDGET, VEHICLES,
+};
 use super::ScenarioConfig;
 pub use crate::limits::show;
 use crate::limits::{
@@ -159,6 +161,7 @@ impl ScenarioConfig {
     /// `docs/config.md`.
     pub fn validate(&self) -> Result<(), FieldError> {
         self.validate_top_level()?;
+        self.validate_channel()?;
         self.validate_vehicle()?;
         self.validate_mpc()?;
         self.validate_gp()?;
@@ -392,6 +395,25 @@ impl ScenarioConfig {
             previous = s.from;
         }
         Ok(())
+    }
+
+    fn validate_channel(&self) -> Result<(), FieldError> {
+        let c = &self.channel;
+        DELAY_TICKS.check("channel.delay_ticks", c.delay_ticks)?;
+        DELAY_TICKS.check("channel.delay_jitter_ticks", c.delay_jitter_ticks)?;
+        for (field, p) in [
+            ("channel.p_good_to_bad", c.p_good_to_bad),
+            ("channel.p_bad_to_good", c.p_bad_to_good),
+            ("channel.loss_good", c.loss_good),
+            ("channel.loss_bad", c.loss_bad),
+        ] {
+            number(field, p, (0.0..=1.0).contains(&p), "must be in [0, 1]")?;
+        }
+        require(
+            c.model == super::ChannelModel::Bernoulli || self.loss == 0.0,
+            "channel.model",
+            "gilbert-elliott sets the loss itself: the top-level loss must be 0 or absent",
+        )
     }
 
     fn validate_watchdog(&self) -> Result<(), FieldError> {

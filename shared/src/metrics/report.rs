@@ -323,7 +323,7 @@ impl Counts {
                     Event::AgentRestart { .. } => c.agent_restarts += 1,
                     Event::CommandRejected { .. } => c.commands_rejected += 1,
                     Event::Stall { .. } => c.stalls += 1,
-                    Event::Note { .. } => {}
+                    Event::Note { .. } | Event::PacketStale { .. } => {}
                 }
             }
         }

@@ -38,6 +38,9 @@ pub struct Summary {
     pub packets_delivered: u64,
     /// Packets rejected by their receiver.
     pub packets_rejected: u64,
+    /// Packets that arrived after a newer one from the same sender and were discarded
+    /// (a delayed channel with jitter).
+    pub packets_stale: u64,
     /// Commands not applied because they failed the tick's check.
     pub commands_rejected: u64,
     /// Times a real-time clock agent was stalled by more than a tick and re-anchored.
@@ -74,6 +77,7 @@ pub struct SummaryBuilder {
     packets_scheduled: u64,
     packets_delivered: u64,
     packets_rejected: u64,
+    packets_stale: u64,
     commands_rejected: u64,
     stalls: u64,
     solve_times: Vec<f64>,
@@ -122,6 +126,7 @@ impl SummaryBuilder {
                 Event::AgentRestart { .. } => self.agent_restarts += 1,
                 Event::CommandRejected { .. } => self.commands_rejected += 1,
                 Event::Stall { .. } => self.stalls += 1,
+                Event::PacketStale { .. } => self.packets_stale += 1,
                 Event::Collision { .. } | Event::Note { .. } => {}
             }
         }
@@ -144,6 +149,7 @@ impl SummaryBuilder {
             packets_scheduled: self.packets_scheduled,
             packets_delivered: self.packets_delivered,
             packets_rejected: self.packets_rejected,
+            packets_stale: self.packets_stale,
             commands_rejected: self.commands_rejected,
             stalls: self.stalls,
             solve_time_us: Percentiles::nearest_rank(&self.solve_times),

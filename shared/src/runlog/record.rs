@@ -173,6 +173,14 @@ pub enum Event {
         /// Why.
         reason: String,
     },
+    /// A packet arrived after a newer one from the same sender (a delayed channel with
+    /// jitter): the receiver keeps the newer and discards this one. Not a loss.
+    PacketStale {
+        /// The receiving vehicle.
+        receiver: u32,
+        /// The discarded packet's send tick.
+        tick_sent: u64,
+    },
 }
 
 /// Everything recorded for one tick.
@@ -182,7 +190,8 @@ pub struct TickRecord {
     pub tick: u64,
     /// Every vehicle, leader first.
     pub vehicles: Vec<VehicleTick>,
-    /// Delivery decisions taken at the start of this tick.
+    /// The deliveries due at the start of this tick (sent one tick before, or more with
+    /// a delayed channel): delivered or not.
     pub deliveries: Vec<Delivery>,
     /// Events of this tick.
     pub events: Vec<Event>,

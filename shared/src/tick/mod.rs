@@ -24,11 +24,11 @@ pub mod command;
 
 pub use command::{Reply, VehicleCommand, INPUT_TOLERANCE};
 
-use crate::channel::Channel;
+use crate::channel::{ChainState, Channel};
 use crate::config::ScenarioConfig;
 use crate::predictor::MbcPacket;
 use crate::runlog::{Delivery, Event, LinkEvent, SolveStatus, TickRecord, VehicleTick};
-use crate::vehicle::{Mode, SensorReading, VehicleController, VehicleSetup};
+use crate::vehicle::{Arrival, Mode, SensorReading, VehicleController, VehicleSetup};
 use crate::watchdog::{watchdog, WatchdogInput};
 use crate::world::{NonFinite, World, WorldSetup};
 
@@ -49,10 +49,12 @@ pub struct TickStart {
     pub tick: u64,
     /// Each vehicle's sensor reading, leader first.
     pub readings: Vec<SensorReading>,
-    /// The packet delivered to each vehicle at the start of the tick.
-    pub inbox: Vec<Option<MbcPacket>>,
-    /// The channel's delivery decisions of this tick.
+    /// What the channel brought each vehicle at the start of the tick.
+    pub inbox: Vec<Arrival>,
+    /// The deliveries due at this tick.
     pub deliveries: Vec<Delivery>,
+    /// The channel's events of this tick (stale packets).
+    pub events: Vec<Event>,
 }
 
 /// One vehicle as the tick keeps it between ticks.
@@ -64,8 +66,23 @@ struct VehicleSlot {
     applied: (f64, Mode),
     /// Ticks in a row driven by the watchdog.
     misses: u64,
-    /// The packet it sent on the last tick, for delivery at the start of this one.
+    /// The packet it sent on the last tick, for the channel at the start of this one.
     outbox: Option<MbcPacket>,
+    /// As a receiver: its Gilbert-Elliott chain.
+    chain: ChainState,
+    /// As a receiver: deliveries decided but not yet due, in send order.
+    in_flight: Vec<InFlight>,
+    /// As a receiver: the send tick of the newest packet delivered to it.
+    newest_sent: Option<u64>,
+}
+
+/// A delivery on its way: decided at its send tick, due at a later one.
+#[derive(Clone, Debug)]
+struct InFlight {
+    tick_sent: u64,
+    due: u64,
+    /// The packet, unless the channel dropped it or the sender was silent.
+    packet: Option<MbcPacket>,
 }
 
 /// A platoon between two ticks: the world, the channel, and each vehicle's slot.
@@ -88,6 +105,9 @@ impl Platoon {
                 applied: (0.0, Mode::Follow),
                 misses: 0,
                 outbox: None,
+                chain: ChainState::default(),
+                in_flight: Vec::new(),
+                newest_sent: None,
             })
             .collect();
         Self {
@@ -129,7 +149,7 @@ impl Platoon {
     /// Starts the next tick: the deliveries decided, the readings taken.
     pub fn begin(&mut self) -> TickStart {
         let tick = self.next_tick;
-        let (deliveries, inbox) = self.deliver(tick);
+        let (deliveries, inbox, events) = self.deliver(tick);
         let readings = (0..self.len())
             .map(|i| self.world.reading(i, tick))
             .collect();
@@ -138,34 +158,73 @@ impl Platoon {
             readings,
             inbox,
             deliveries,
+            events,
         }
     }
 
-    /// The channel's decisions at the start of `tick` on the packets sent at `tick - 1`;
-    /// every outbox is emptied (a packet is delivered at its one chance or never).
-    fn deliver(&mut self, tick: u64) -> (Vec<Delivery>, Vec<Option<MbcPacket>>) {
+    /// The channel at the start of `tick`: the packets sent at `tick - 1` are decided
+    /// (every outbox is emptied: a packet is transmitted once), then every delivery due
+    /// now is recorded and handed over. A receiver keeps the packet with the newest send
+    /// tick; an older one that arrives after it is stale (an event, not a loss).
+    fn deliver(&mut self, tick: u64) -> (Vec<Delivery>, Vec<Arrival>, Vec<Event>) {
         let n = self.len();
-        let mut deliveries = Vec::new();
-        let mut inbox: Vec<Option<MbcPacket>> = vec![None; n];
         let mut sent: Vec<Option<MbcPacket>> =
             self.vehicles.iter_mut().map(|v| v.outbox.take()).collect();
         if tick >= 1 && self.channel.scheduled(tick - 1) {
             for receiver in 1..n {
                 let packet = sent[receiver - 1].take();
-                let delivered =
-                    packet.is_some() && self.channel.delivers(tick - 1, receiver as u32);
+                let slot = &mut self.vehicles[receiver];
+                let fate = self
+                    .channel
+                    .decide(tick - 1, receiver as u32, &mut slot.chain);
+                slot.in_flight.push(InFlight {
+                    tick_sent: tick - 1,
+                    due: fate.due,
+                    packet: packet.filter(|_| !fate.dropped),
+                });
+            }
+        }
+        let mut deliveries = Vec::new();
+        let mut inbox = vec![Arrival::default(); n];
+        let mut events = Vec::new();
+        for receiver in 1..n {
+            let slot = &mut self.vehicles[receiver];
+            let (due, later): (Vec<InFlight>, Vec<InFlight>) =
+                slot.in_flight.drain(..).partition(|f| f.due <= tick);
+            slot.in_flight = later;
+            let arrival = &mut inbox[receiver];
+            for flight in due {
                 deliveries.push(Delivery {
                     sender: (receiver - 1) as u32,
                     receiver: receiver as u32,
-                    tick_sent: tick - 1,
-                    delivered,
+                    tick_sent: flight.tick_sent,
+                    delivered: flight.packet.is_some(),
                 });
-                if delivered {
-                    inbox[receiver] = packet;
+                let Some(packet) = flight.packet else {
+                    arrival.lost += 1;
+                    continue;
+                };
+                if slot
+                    .newest_sent
+                    .is_some_and(|newest| flight.tick_sent <= newest)
+                {
+                    events.push(Event::PacketStale {
+                        receiver: receiver as u32,
+                        tick_sent: flight.tick_sent,
+                    });
+                    continue;
+                }
+                slot.newest_sent = Some(flight.tick_sent);
+                // Due ones come in send order: a later one replaces an earlier one.
+                if let Some(older) = arrival.packet.replace(packet) {
+                    events.push(Event::PacketStale {
+                        receiver: receiver as u32,
+                        tick_sent: older.tick_sent,
+                    });
                 }
             }
         }
-        (deliveries, inbox)
+        (deliveries, inbox, events)
     }
 
     /// Finishes the tick `start` began with one reply per vehicle (leader first): checks
@@ -179,11 +238,13 @@ impl Platoon {
     /// ranges can do that): the tick is not recorded and the run must stop.
     pub fn finish(
         &mut self,
-        start: TickStart,
+        mut start: TickStart,
         replies: Vec<Reply>,
-        mut events: Vec<Event>,
+        caller_events: Vec<Event>,
     ) -> Result<TickRecord, TickError> {
         let tick = start.tick;
+        let mut events = std::mem::take(&mut start.events);
+        events.extend(caller_events);
         let mut replies = replies.into_iter();
         let mut rows = Vec::with_capacity(self.len());
         for i in 0..self.len() {

@@ -49,7 +49,10 @@ fn a_packet_sent_at_t_is_delivered_at_the_start_of_t_plus_1() {
         start.deliveries.is_empty(),
         "nothing was sent before tick 0"
     );
-    assert!(start.inbox.iter().all(Option::is_none));
+    assert!(start
+        .inbox
+        .iter()
+        .all(|a| a.packet.is_none() && a.lost == 0));
     let replies = controller_replies(&mut ctl, &start);
     platoon.finish(start, replies, Vec::new()).unwrap();
     let start = platoon.begin();
@@ -58,6 +61,7 @@ fn a_packet_sent_at_t_is_delivered_at_the_start_of_t_plus_1() {
     for d in &start.deliveries {
         assert!(d.delivered && d.tick_sent == 0 && d.sender + 1 == d.receiver);
         let got = start.inbox[d.receiver as usize]
+            .packet
             .as_ref()
             .expect("delivered");
         assert_eq!((got.sender, got.tick_sent), (d.sender, 0));
@@ -83,7 +87,8 @@ fn a_silent_sender_loses_its_delivery_and_the_record_says_so() {
         !from_leader.delivered,
         "the watchdog's vehicle sends nothing"
     );
-    assert!(start.inbox[1].is_none());
+    assert!(start.inbox[1].packet.is_none());
+    assert_eq!(start.inbox[1].lost, 1, "a silent sender's delivery is lost");
     assert_eq!(link_event(&start.deliveries, 1), LinkEvent::Lost);
     assert_eq!(link_event(&start.deliveries, 2), LinkEvent::Delivered);
 }

@@ -5,7 +5,7 @@ use std::collections::VecDeque;
 use serde::{Deserialize, Serialize};
 
 use super::mode::Mode;
-use super::setup::{SensorReading, VehicleSetup};
+use super::setup::{Arrival, SensorReading, VehicleSetup};
 use crate::fallback::{fallback, FallbackRule, LastPlan};
 use crate::gp::{default_starts, fit};
 use crate::miqp::{solve_step, SearchOptions, SearchStatus, SolveOptions};
@@ -105,11 +105,11 @@ impl VehicleController {
         &self.state
     }
 
-    /// One tick: takes the reading and the packet the channel delivered at the start of
-    /// the tick (if any), decides the command, and produces the packet to transmit.
-    pub fn step(&mut self, reading: &SensorReading, delivered: Option<MbcPacket>) -> StepOutput {
+    /// One tick: takes the reading and what the channel brought at the start of the
+    /// tick, decides the command, and produces the packet to transmit.
+    pub fn step(&mut self, reading: &SensorReading, arrival: Arrival) -> StepOutput {
         let tick = reading.tick;
-        self.sense(reading, delivered);
+        self.sense(reading, arrival);
         let instance = self.instance(reading);
         let options = SolveOptions {
             search: SearchOptions {
@@ -176,40 +176,33 @@ impl VehicleController {
     /// would have sensed and received is remembered, and the input the actuator
     /// watchdog applied becomes its previous input. The clock agent keeps its copy of a
     /// vehicle's state current this way, so a restarted process resumes from the truth.
-    pub fn skip(
-        &mut self,
-        reading: &SensorReading,
-        delivered: Option<MbcPacket>,
-        applied: (f64, Mode),
-    ) {
-        self.sense(reading, delivered);
+    pub fn skip(&mut self, reading: &SensorReading, arrival: Arrival, applied: (f64, Mode)) {
+        self.sense(reading, arrival);
         self.state.u_prev = applied.0;
         self.state.mode_prev = applied.1;
     }
 
     /// The sensing half of a tick: deliveries, losses, the own speed window.
-    fn sense(&mut self, reading: &SensorReading, delivered: Option<MbcPacket>) {
-        self.receive(reading.tick, delivered);
+    fn sense(&mut self, reading: &SensorReading, arrival: Arrival) {
+        self.receive(arrival);
         self.state.speed_window.push_back(reading.v);
         while self.state.speed_window.len() > self.setup.gp_window.max(1) {
             self.state.speed_window.pop_front();
         }
     }
 
-    /// Notes what arrived (or failed to) at the start of `tick`.
-    fn receive(&mut self, tick: u64, delivered: Option<MbcPacket>) {
+    /// Notes what arrived (or failed to) at the start of the tick.
+    fn receive(&mut self, arrival: Arrival) {
         if self.setup.is_leader() {
             return;
         }
-        match delivered {
+        self.state.packets_lost += u64::from(arrival.lost);
+        match arrival.packet {
             Some(packet) => {
                 self.state.last_packet = Some(packet);
                 self.state.lost_since_packet = false;
             }
-            None if self.setup.packet_due_at(tick) => {
-                self.state.lost_since_packet = true;
-                self.state.packets_lost += 1;
-            }
+            None if arrival.lost > 0 => self.state.lost_since_packet = true,
             None => {}
         }
     }

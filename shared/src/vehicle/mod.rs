@@ -15,4 +15,4 @@ mod setup;
 
 pub use controller::{Command, ControllerState, StepOutput, VehicleController};
 pub use mode::{InvalidMode, Mode};
-pub use setup::{SensorReading, VehicleSetup};
+pub use setup::{Arrival, SensorReading, VehicleSetup};

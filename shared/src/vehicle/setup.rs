@@ -41,10 +41,29 @@ impl VehicleSetup {
     pub fn transmits_at(&self, tick: u64) -> bool {
         tick.is_multiple_of(self.comm_period_ticks.max(1))
     }
+}
 
-    /// Whether a packet from the predecessor is due at the start of `tick`.
-    pub fn packet_due_at(&self, tick: u64) -> bool {
-        tick >= 1 && self.transmits_at(tick - 1)
+/// What the channel brought a vehicle at the start of a tick.
+///
+/// The channel, not the vehicle, knows when a delivery is due (with a delay and jitter
+/// the schedule alone cannot tell a late packet from a lost one): it reports the newest
+/// packet that arrived and how many deliveries due at this tick did not (dropped, or
+/// the sender silent).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Arrival {
+    /// The packet delivered, if one arrived (the newest, when several did).
+    pub packet: Option<crate::predictor::MbcPacket>,
+    /// Deliveries due at this tick that did not arrive.
+    pub lost: u32,
+}
+
+impl Arrival {
+    /// A delivered packet and no loss.
+    pub fn delivered(packet: crate::predictor::MbcPacket) -> Self {
+        Self {
+            packet: Some(packet),
+            lost: 0,
+        }
     }
 }
 

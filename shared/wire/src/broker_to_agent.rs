@@ -30,8 +30,11 @@ pub struct TickEntry {
     pub has_gap: u8,
     /// 1 if a packet was delivered at the start of this tick.
     pub has_packet: u8,
+    /// Deliveries due at this tick that did not arrive (dropped, the sender silent),
+    /// at most 255.
+    pub lost: u8,
     /// Padding (explicit, so the layout is the same everywhere).
-    pub reserved: [u8; 2],
+    pub reserved: u8,
     /// The delivered packet, when `has_packet`.
     pub packet: WirePacket,
 }
@@ -47,7 +50,8 @@ impl TickEntry {
             vehicle,
             has_gap: 0,
             has_packet: 0,
-            reserved: [0; 2],
+            lost: 0,
+            reserved: 0,
             packet: WirePacket::empty(),
         }
     }

@@ -1,0 +1,213 @@
+//! The channel models of `[channel]` (scenario models, section 2): the Gilbert-Elliott
+//! chain against the spec's check value and its long-run formulas, its reduction to the
+//! Bernoulli channel, and delayed and jittered deliveries.
+
+use platoon_shared::config::{ChannelModel, ScenarioConfig};
+use platoon_shared::predictor::ControllerKind;
+use platoon_shared::runlog::{Event, TickRecord, TrajectoryDigest};
+use platoon_shared::tick::{Platoon, Reply, VehicleCommand};
+use platoon_shared::vehicle::{VehicleController, VehicleSetup};
+
+/// Runs `config` in one process, every controller stepped in turn; the tick records.
+fn run(config: &ScenarioConfig) -> Vec<TickRecord> {
+    let mut platoon = Platoon::new(config, config.seed);
+    let mut controllers: Vec<VehicleController> = (0..config.vehicles)
+        .map(|i| VehicleController::new(VehicleSetup::from_config(config, i as u32)))
+        .collect();
+    let ticks = (config.duration / config.ts).round() as u64;
+    let mut records = Vec::new();
+    for _ in 0..ticks {
+        let start = platoon.begin();
+        let replies = controllers
+            .iter_mut()
+            .enumerate()
+            .map(|(i, c)| {
+                let out = c.step(&start.readings[i], start.inbox[i].clone());
+                Reply::command(VehicleCommand {
+                    u: out.command.u,
+                    mode: out.command.mode,
+                    status: out.command.status,
+                    nodes: out.command.nodes,
+                    solve_time_us: 0.0,
+                    packet: out.packet,
+                    state: c.state().clone(),
+                })
+            })
+            .collect();
+        records.push(platoon.finish(start, replies, Vec::new()).unwrap());
+    }
+    records
+}
+
+fn digest(records: &[TickRecord]) -> String {
+    let mut d = TrajectoryDigest::new();
+    for r in records {
+        d.update(r);
+    }
+    d.hex()
+}
+
+/// Delivered, scheduled, and the lengths of every burst of consecutive drops to one
+/// receiver (a burst cut by the end of the run counts as it is).
+fn loss_statistics(records: &[TickRecord], vehicles: usize) -> (u64, u64, Vec<u64>) {
+    let mut delivered = 0;
+    let mut scheduled = 0;
+    let mut bursts = Vec::new();
+    let mut current = vec![0u64; vehicles];
+    for r in records {
+        for d in &r.deliveries {
+            scheduled += 1;
+            let run = &mut current[d.receiver as usize];
+            if d.delivered {
+                delivered += 1;
+                if *run > 0 {
+                    bursts.push(*run);
+                }
+                *run = 0;
+            } else {
+                *run += 1;
+            }
+        }
+    }
+    bursts.extend(current.into_iter().filter(|&b| b > 0));
+    (delivered, scheduled, bursts)
+}
+
+/// The spec's check-value scenario: 10 vehicles, a packet every tick, 600 ticks, seed 1,
+/// DHMPC, a Gilbert-Elliott channel (0.05, 0.25, 0, 1).
+fn bursty() -> ScenarioConfig {
+    let mut c = ScenarioConfig {
+        controller: ControllerKind::Dhmpc,
+        comm_period: 0.1,
+        loss: 0.0,
+        ..ScenarioConfig::default()
+    };
+    c.channel.model = ChannelModel::GilbertElliott;
+    c.validate().unwrap();
+    c
+}
+
+#[test]
+fn gilbert_elliott_meets_the_spec_check_value() {
+    let c = bursty();
+    let records = run(&c);
+    let (delivered, scheduled, bursts) = loss_statistics(&records, c.vehicles);
+    assert_eq!((delivered, scheduled), (4397, 5391));
+    let dropped: u64 = bursts.iter().sum();
+    assert_eq!(dropped, scheduled - delivered);
+    let mean = dropped as f64 / bursts.len() as f64;
+    assert!((mean - 4.2298).abs() < 5e-5, "mean burst {mean}");
+    assert_eq!(bursts.iter().max(), Some(&33));
+}
+
+#[test]
+fn over_a_long_run_loss_and_bursts_follow_the_chain() {
+    let mut c = bursty();
+    c.duration = 600.0;
+    c.vehicles = 6;
+    c.seed = 7;
+    let (p_gb, p_bg) = (c.channel.p_good_to_bad, c.channel.p_bad_to_good);
+    let records = run(&c);
+    let (delivered, scheduled, bursts) = loss_statistics(&records, c.vehicles);
+    let loss = 1.0 - delivered as f64 / scheduled as f64;
+    let long_run = (p_bg * c.channel.loss_good + p_gb * c.channel.loss_bad) / (p_gb + p_bg);
+    assert!((loss - long_run).abs() < 0.03, "loss {loss} vs {long_run}");
+    let mean = (scheduled - delivered) as f64 / bursts.len() as f64;
+    assert!(
+        (mean - 1.0 / p_bg).abs() < 0.15 / p_bg,
+        "mean burst {mean} vs {}",
+        1.0 / p_bg
+    );
+}
+
+#[test]
+fn a_chain_with_one_loss_rate_is_the_bernoulli_channel_bit_for_bit() {
+    let mut bernoulli = bursty();
+    bernoulli.channel.model = ChannelModel::Bernoulli;
+    bernoulli.loss = 0.25;
+    bernoulli.duration = 20.0;
+    let mut chain = bursty();
+    chain.channel.loss_good = 0.25;
+    chain.channel.loss_bad = 0.25;
+    chain.duration = 20.0;
+    let (b, g) = (run(&bernoulli), run(&chain));
+    assert_eq!(digest(&b), digest(&g));
+    let (delivered, scheduled, _) = loss_statistics(&b, bernoulli.vehicles);
+    assert!(delivered < scheduled, "the channel drops something");
+}
+
+#[test]
+fn a_delayed_packet_is_late_not_lost() {
+    let mut c = bursty();
+    c.channel.model = ChannelModel::Bernoulli;
+    c.channel.delay_ticks = 3;
+    c.duration = 10.0;
+    let records = run(&c);
+    for r in &records {
+        for v in &r.vehicles {
+            assert_eq!(v.packets_lost, 0, "tick {}", r.tick);
+        }
+        for d in &r.deliveries {
+            assert!(d.delivered);
+            assert_eq!(r.tick, d.tick_sent + 4, "due 1 + 3 ticks after its send");
+        }
+    }
+    // Nothing arrives before tick 4; from then on every follower holds a packet 4 ticks
+    // old, every tick (a packet every tick, each 4 ticks on its way).
+    assert!(records[..4].iter().all(|r| r.deliveries.is_empty()));
+    for r in &records[4..] {
+        for v in &r.vehicles[1..] {
+            assert_eq!(v.packet_age, Some(4), "tick {}", r.tick);
+        }
+    }
+}
+
+#[test]
+fn with_jitter_the_newest_packet_wins_and_older_ones_are_stale() {
+    let mut c = bursty();
+    c.channel.model = ChannelModel::Bernoulli;
+    c.channel.delay_ticks = 1;
+    c.channel.delay_jitter_ticks = 3;
+    c.duration = 20.0;
+    let records = run(&c);
+    let mut stale = 0;
+    let mut held = vec![None::<u64>; c.vehicles];
+    for r in &records {
+        for d in &r.deliveries {
+            let due = r.tick - d.tick_sent;
+            assert!((2..=5).contains(&due), "due {due} ticks after its send");
+        }
+        for (i, v) in r.vehicles.iter().enumerate().skip(1) {
+            assert_eq!(v.packets_lost, 0, "late is not lost");
+            if let Some(age) = v.packet_age {
+                let sent = r.tick - age;
+                // The packet held never gets older in send time.
+                assert!(
+                    held[i].is_none_or(|h| sent >= h),
+                    "tick {} vehicle {i}",
+                    r.tick
+                );
+                held[i] = Some(sent);
+            }
+        }
+        for e in &r.events {
+            if let Event::PacketStale {
+                receiver,
+                tick_sent,
+            } = e
+            {
+                stale += 1;
+                let newest = held[*receiver as usize].expect("a newer packet is held");
+                assert!(
+                    *tick_sent < newest,
+                    "tick {}: stale {tick_sent}, held {newest}",
+                    r.tick
+                );
+            }
+        }
+    }
+    assert!(
+        stale > 0,
+        "jitter of 3 ticks at a packet per tick reorders some"
+    );
+}
