@@ -149,3 +149,54 @@ fn report_reads_a_log_warns_on_a_cut_one_and_rejects_garbage() {
         assert!(!stderr.contains("panicked"));
     }
 }
+
+/// A log written by the build before log format 2 (deliveries without `silent`):
+/// `platoon sim configs/paper/case3-dh-dhsmpc.toml --duration 3`.
+const FORMAT_1_LOG: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/tests/fixtures/log-format-1.log"
+);
+/// Its trajectory digest, as that build printed it.
+const FORMAT_1_DIGEST: &str = "93b3b0866707dafcab5d2203d11679665551a0a53f1b8bba493908edabd75a00";
+
+#[test]
+fn a_log_of_format_1_still_reads_reports_and_matches_a_new_run() {
+    let bytes = std::fs::read(FORMAT_1_LOG).unwrap();
+    assert_eq!(
+        &bytes[8..12],
+        &1u32.to_le_bytes(),
+        "the fixture is format 1"
+    );
+    let log = platoon_files::read_log(std::path::Path::new(FORMAT_1_LOG)).unwrap();
+    assert_eq!(log.ticks.len(), 30);
+    assert!(!log.truncated);
+    assert_eq!(log.footer.as_ref().unwrap().digest, FORMAT_1_DIGEST);
+    let deliveries: Vec<_> = log.ticks.iter().flat_map(|t| &t.deliveries).collect();
+    assert!(!deliveries.is_empty() && deliveries.iter().all(|d| !d.silent));
+    let (code, stdout, stderr) = platoon(&["report", FORMAT_1_LOG, "--json"]);
+    assert_eq!(code, 0, "{stderr}");
+    let report: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(report["ticks"], 30, "{report}");
+    // This build writes format 2, and the same run gives the same digest: the new field
+    // is outside the digest.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("new.log");
+    let config = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/configs/paper/case3-dh-dhsmpc.toml"
+    );
+    let (code, stdout, stderr) = platoon(&[
+        "sim",
+        config,
+        "--duration",
+        "3",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let summary: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
+    assert_eq!(summary["trajectory_digest"], FORMAT_1_DIGEST);
+    let new = std::fs::read(&out).unwrap();
+    assert_eq!(&new[8..12], &2u32.to_le_bytes());
+}

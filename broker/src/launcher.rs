@@ -476,6 +476,7 @@ pub fn summarise(options: &LaunchOptions, wall_time_s: f64) -> Option<Summary> {
         wall_time_s,
         deterministic: deterministic && !options.plan.realtime,
         ticks_planned: options.plan.ticks,
+        channel: options.plan.loaded.config.channel.clone(),
     }))
 }
 

@@ -141,6 +141,7 @@ pub fn run(
         wall_time_s,
         deterministic: true,
         ticks_planned: options.ticks,
+        channel: c.channel.clone(),
     }))
 }
 

@@ -143,6 +143,7 @@ fn smooth_ticks() -> Vec<TickRecord> {
                         receiver: r,
                         tick_sent: t - 1,
                         delivered: !((t == 11 && r == 1) || (t == 31 && r == 2)),
+                        silent: false,
                     })
                     .collect()
             } else {
@@ -600,6 +601,7 @@ fn the_paper_config_reports_too() {
                         receiver: r,
                         tick_sent: 0,
                         delivered: true,
+                        silent: false,
                     })
                     .collect()
             } else {

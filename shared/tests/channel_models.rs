@@ -3,6 +3,7 @@
 //! Bernoulli channel, and delayed and jittered deliveries.
 
 use platoon_shared::config::{ChannelModel, ScenarioConfig};
+use platoon_shared::metrics::{RunIdentity, SummaryBuilder};
 use platoon_shared::predictor::ControllerKind;
 use platoon_shared::runlog::{Event, TickRecord, TrajectoryDigest};
 use platoon_shared::tick::{Platoon, Reply, VehicleCommand};
@@ -98,6 +99,28 @@ fn gilbert_elliott_meets_the_spec_check_value() {
     let mean = dropped as f64 / bursts.len() as f64;
     assert!((mean - 4.2298).abs() < 5e-5, "mean burst {mean}");
     assert_eq!(bursts.iter().max(), Some(&33));
+    // The run summary's `channel` object says the same.
+    let mut builder = SummaryBuilder::new(c.vehicles);
+    records.iter().for_each(|r| builder.add(r));
+    let summary = builder.finish(RunIdentity {
+        run_id: "check".into(),
+        vehicles: c.vehicles as u32,
+        ts: c.ts,
+        digest: digest(&records),
+        seed: c.seed,
+        controller: "dhmpc".into(),
+        log: String::new(),
+        wall_time_s: 1.0,
+        deterministic: true,
+        ticks_planned: 600,
+        channel: c.channel.clone(),
+    });
+    let ch = &summary.channel;
+    assert_eq!(ch.model, "gilbert-elliott");
+    assert_eq!(ch.loss_rate, Some(994.0 / 5391.0));
+    assert!((ch.burst_mean.unwrap() - 4.2298).abs() < 5e-5);
+    assert_eq!(ch.burst_max, 33);
+    assert_eq!((ch.delay_ticks, ch.delay_jitter_ticks), (0, 0));
 }
 
 #[test]

@@ -111,6 +111,7 @@ mod runlog_file {
                 receiver: r,
                 tick_sent: t.saturating_sub(u64::from(r % 3)),
                 delivered: (t + u64::from(r)).is_multiple_of(2),
+                silent: false,
             })
             .collect();
         let events = match t % 6 {
@@ -506,6 +507,7 @@ mod runlog_file {
                     receiver: r,
                     tick_sent: 300,
                     delivered: true,
+                    silent: false,
                 })
                 .collect(),
             events: vec![],

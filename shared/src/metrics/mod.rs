@@ -16,4 +16,4 @@ pub use report::{
     mbc_packet_bytes, sampling_time, ChannelMetrics, FollowerMetrics, Metrics, StringStability,
     VehicleMetrics,
 };
-pub use summary::{RunIdentity, Summary, SummaryBuilder};
+pub use summary::{ChannelSummary, RunIdentity, Summary, SummaryBuilder};

@@ -7,7 +7,79 @@ use serde::Serialize;
 
 use super::episodes::{Collision, EpisodeTracker};
 use super::percentiles::Percentiles;
+use crate::config::ChannelConfig;
 use crate::runlog::{Event, SolveStatus, TickRecord};
+
+/// The channel as the run saw it: its configuration and what it did.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ChannelSummary {
+    /// `"bernoulli"` or `"gilbert-elliott"`.
+    pub model: String,
+    /// Deliveries the channel dropped / due deliveries whose sender transmitted (a
+    /// silent sender is not the channel's loss); `null` without any.
+    pub loss_rate: Option<f64>,
+    /// Mean length of a burst (a maximal run of consecutive channel drops to one
+    /// receiver; one cut by the end of the run counts as it is); `null` without drops.
+    pub burst_mean: Option<f64>,
+    /// The longest burst (0 without drops).
+    pub burst_max: u64,
+    /// The configured delay (ticks).
+    pub delay_ticks: u64,
+    /// The configured jitter (ticks).
+    pub delay_jitter_ticks: u64,
+}
+
+/// Bursts of channel drops, per receiver.
+#[derive(Clone, Debug, Default)]
+struct BurstTracker {
+    /// The current run of drops of each receiver.
+    current: Vec<u64>,
+    transmitted: u64,
+    dropped: u64,
+    bursts: u64,
+    longest: u64,
+}
+
+impl BurstTracker {
+    fn observe(&mut self, record: &TickRecord) {
+        for d in record.deliveries.iter().filter(|d| !d.silent) {
+            let r = d.receiver as usize;
+            if self.current.len() <= r {
+                self.current.resize(r + 1, 0);
+            }
+            self.transmitted += 1;
+            if d.delivered {
+                self.close(r);
+            } else {
+                self.dropped += 1;
+                self.current[r] += 1;
+            }
+        }
+    }
+
+    fn close(&mut self, r: usize) {
+        let run = std::mem::take(&mut self.current[r]);
+        if run > 0 {
+            self.bursts += 1;
+            self.longest = self.longest.max(run);
+        }
+    }
+
+    fn finish(mut self, channel: &ChannelConfig) -> ChannelSummary {
+        for r in 0..self.current.len() {
+            self.close(r);
+        }
+        ChannelSummary {
+            model: channel.model.name().to_string(),
+            loss_rate: (self.transmitted > 0)
+                .then(|| self.dropped as f64 / self.transmitted as f64),
+            burst_mean: (self.bursts > 0).then(|| self.dropped as f64 / self.bursts as f64),
+            burst_max: self.longest,
+            delay_ticks: channel.delay_ticks,
+            delay_jitter_ticks: channel.delay_jitter_ticks,
+        }
+    }
+}
 
 /// The run summary (the last stdout line with `--json`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -41,6 +113,8 @@ pub struct Summary {
     /// Packets that arrived after a newer one from the same sender and were discarded
     /// (a delayed channel with jitter).
     pub packets_stale: u64,
+    /// The channel: its model and delay, its loss rate and bursts.
+    pub channel: ChannelSummary,
     /// Commands not applied because they failed the tick's check.
     pub commands_rejected: u64,
     /// Times a real-time clock agent was stalled by more than a tick and re-anchored.
@@ -80,6 +154,7 @@ pub struct SummaryBuilder {
     packets_stale: u64,
     commands_rejected: u64,
     stalls: u64,
+    bursts: BurstTracker,
     solve_times: Vec<f64>,
 }
 
@@ -118,6 +193,7 @@ impl SummaryBuilder {
             self.packets_scheduled += 1;
             self.packets_delivered += u64::from(d.delivered);
         }
+        self.bursts.observe(record);
         self.collisions.extend(self.episodes.observe_record(record));
         for e in &record.events {
             match e {
@@ -150,6 +226,7 @@ impl SummaryBuilder {
             packets_delivered: self.packets_delivered,
             packets_rejected: self.packets_rejected,
             packets_stale: self.packets_stale,
+            channel: self.bursts.finish(&identity.channel),
             commands_rejected: self.commands_rejected,
             stalls: self.stalls,
             solve_time_us: Percentiles::nearest_rank(&self.solve_times),
@@ -191,6 +268,8 @@ pub struct RunIdentity {
     pub deterministic: bool,
     /// Ticks the run was asked for.
     pub ticks_planned: u64,
+    /// The run's channel.
+    pub channel: ChannelConfig,
 }
 
 impl Summary {

@@ -20,6 +20,9 @@
 //! increasing `tick`, then at most one [`RunFooter`] (tick count and trajectory digest)
 //! and nothing after it. Payloads are capped at [`MAX_PAYLOAD_LEN`].
 //!
+//! The reader reads every format version this build knows: the current one and
+//! version 1 (deliveries without `silent`, converted on reading).
+//!
 //! ## Why frames with a CRC
 //!
 //! A run can die at any moment (Ctrl-C, a killed agent, a full disk), and its log is the
@@ -45,6 +48,7 @@ pub mod digest;
 mod framing;
 mod reader;
 pub mod record;
+mod v1;
 mod writer;
 
 pub use digest::TrajectoryDigest;
@@ -65,7 +69,7 @@ pub enum RunLogError {
     #[error("not a run log (bad magic)")]
     NotARunLog,
     /// A run log of a format version this build does not read.
-    #[error("unsupported run log format version {found} (this build reads {FORMAT_VERSION})")]
+    #[error("unsupported run log format version {found} (this build reads 1 to {FORMAT_VERSION})")]
     UnsupportedVersion {
         /// The version in the file.
         found: u32,

@@ -5,6 +5,7 @@ use serde::de::DeserializeOwned;
 use super::digest::TrajectoryDigest;
 use super::framing::{decode, next_frame, Kind, Next, PREAMBLE_LEN};
 use super::record::{RunFooter, RunHeader, TickRecord, FORMAT_VERSION, MAGIC};
+use super::v1::TickRecordV1;
 use super::RunLogError;
 
 /// A run log as read.
@@ -30,7 +31,7 @@ pub struct RunLog {
 /// [`RunLogError::Corrupt`] for a damaged frame, a missing or cut-off header, ticks out
 /// of order, data after the footer, or a footer that disagrees with the ticks.
 pub fn read_bytes(bytes: &[u8]) -> Result<RunLog, RunLogError> {
-    check_preamble(bytes)?;
+    let version = check_preamble(bytes)?;
     let (header, mut pos) = read_header(bytes)?;
     let mut ticks: Vec<TickRecord> = Vec::new();
     let mut digest = TrajectoryDigest::new();
@@ -69,7 +70,11 @@ pub fn read_bytes(bytes: &[u8]) -> Result<RunLog, RunLogError> {
         match kind {
             Kind::Header => return Err(corrupt(offset, "second header frame".into())),
             Kind::Tick => {
-                let record: TickRecord = decode_payload(payload, offset, kind)?;
+                let record: TickRecord = if version == 1 {
+                    decode_payload::<TickRecordV1>(payload, offset, kind)?.into()
+                } else {
+                    decode_payload(payload, offset, kind)?
+                };
                 if let Some(last) = ticks.last().filter(|last| record.tick <= last.tick) {
                     return Err(corrupt(
                         offset,
@@ -169,8 +174,11 @@ fn check_footer(
     Ok(())
 }
 
-/// Checks magic and version of what is present of the first 12 bytes.
-pub fn check_preamble(bytes: &[u8]) -> Result<(), RunLogError> {
+/// Format versions this build reads.
+const READABLE_VERSIONS: [u32; 2] = [1, FORMAT_VERSION];
+
+/// Checks magic and version of what is present of the first 12 bytes; the version.
+pub fn check_preamble(bytes: &[u8]) -> Result<u32, RunLogError> {
     let magic_present = bytes.get(..MAGIC.len()).unwrap_or(bytes);
     if magic_present != &MAGIC[..magic_present.len()] {
         return Err(RunLogError::NotARunLog);
@@ -182,10 +190,10 @@ pub fn check_preamble(bytes: &[u8]) -> Result<(), RunLogError> {
         });
     };
     let found = u32::from_le_bytes([version[0], version[1], version[2], version[3]]);
-    if found != FORMAT_VERSION {
+    if !READABLE_VERSIONS.contains(&found) {
         return Err(RunLogError::UnsupportedVersion { found });
     }
-    Ok(())
+    Ok(found)
 }
 
 fn decode_payload<T: DeserializeOwned>(
@@ -246,6 +254,7 @@ mod tests {
                 receiver: 1,
                 tick_sent: t,
                 delivered: true,
+                silent: false,
             }],
             events: vec![],
         }

@@ -11,8 +11,9 @@ use crate::vehicle::Mode;
 
 /// First bytes of every run log.
 pub const MAGIC: [u8; 8] = *b"PLATOON\0";
-/// Version of the log format written by this build.
-pub const FORMAT_VERSION: u32 = 1;
+/// Version of the log format written by this build. Version 2 added
+/// [`Delivery::silent`]; logs of version 1 are still read ([`super::read_bytes`]).
+pub const FORMAT_VERSION: u32 = 2;
 
 /// What the run was: everything needed to rerun it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -125,6 +126,9 @@ pub struct Delivery {
     pub tick_sent: u64,
     /// Whether it arrived.
     pub delivered: bool,
+    /// The sender transmitted nothing (the actuator watchdog drove it): a delivery that
+    /// did not arrive, but not the channel's loss. Not part of the trajectory digest.
+    pub silent: bool,
 }
 
 /// Something worth a line in the log.

@@ -83,6 +83,8 @@ struct InFlight {
     due: u64,
     /// The packet, unless the channel dropped it or the sender was silent.
     packet: Option<MbcPacket>,
+    /// The sender transmitted nothing.
+    silent: bool,
 }
 
 /// A platoon between two ticks: the world, the channel, and each vehicle's slot.
@@ -180,6 +182,7 @@ impl Platoon {
                 slot.in_flight.push(InFlight {
                     tick_sent: tick - 1,
                     due: fate.due,
+                    silent: packet.is_none(),
                     packet: packet.filter(|_| !fate.dropped),
                 });
             }
@@ -199,6 +202,7 @@ impl Platoon {
                     receiver: receiver as u32,
                     tick_sent: flight.tick_sent,
                     delivered: flight.packet.is_some(),
+                    silent: flight.silent,
                 });
                 let Some(packet) = flight.packet else {
                     arrival.lost += 1;

@@ -84,9 +84,14 @@ fn a_silent_sender_loses_its_delivery_and_the_record_says_so() {
         .find(|d| d.sender == 0)
         .expect("scheduled");
     assert!(
-        !from_leader.delivered,
+        !from_leader.delivered && from_leader.silent,
         "the watchdog's vehicle sends nothing"
     );
+    assert!(start
+        .deliveries
+        .iter()
+        .filter(|d| d.sender != 0)
+        .all(|d| !d.silent));
     assert!(start.inbox[1].packet.is_none());
     assert_eq!(start.inbox[1].lost, 1, "a silent sender's delivery is lost");
     assert_eq!(link_event(&start.deliveries, 1), LinkEvent::Lost);
