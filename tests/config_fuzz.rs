@@ -63,6 +63,8 @@ const KEYS: &[Key] = &[
     key("channel", "p_bad_to_good", Draw::Number(0.0, 1.0)),
     key("channel", "loss_good", Draw::Number(0.0, 1.0)),
     key("channel", "loss_bad", Draw::Number(0.0, 1.0)),
+    key("sensor", "gap_std", Draw::Number(0.0, 100.0)),
+    key("sensor", "speed_std", Draw::Number(0.0, 50.0)),
     key("vehicle", "length", Draw::Number(0.0, 100.0)),
     key("vehicle", "d_standstill", Draw::Number(0.0, 100.0)),
     key("vehicle", "f", Draw::Number(0.01, 10.0)),
@@ -170,7 +172,9 @@ fn fuzzed_config(case: u64) -> (String, f64) {
         .unwrap_or(0.1);
     let mut text = String::new();
     // Short runs: three ticks, whatever ts is (the config's duration is checked too).
-    for section in ["", "channel", "vehicle", "mpc", "gp", "watchdog", "runtime"] {
+    for section in [
+        "", "channel", "sensor", "vehicle", "mpc", "gp", "watchdog", "runtime",
+    ] {
         if !section.is_empty() {
             text.push_str(&format!("[{section}]\n"));
         }

@@ -76,11 +76,11 @@ fn run_gives_the_digest_of_sim_with_one_process_per_vehicle() {
 }
 
 #[test]
-fn bursty_and_delayed_channels_give_the_digest_of_sim() {
+fn bursty_and_delayed_channels_and_a_noisy_radar_give_the_digest_of_sim() {
     let _one = one_platoon_at_a_time();
     let dir = tempfile::tempdir().unwrap();
     let args = ["--duration", "20"];
-    for name in ["bursty", "delayed"] {
+    for name in ["bursty", "delayed", "noisy-radar"] {
         let config = format!(
             "{}/configs/scenarios/{name}.toml",
             env!("CARGO_MANIFEST_DIR")

@@ -71,6 +71,8 @@ fn vehicle(speed: f64, accel: f64, gap: Option<f64>) -> VehicleTick {
         status: SolveStatus::Optimal,
         nodes: 1,
         solve_time_us: 100.0,
+        measured_gap: None,
+        measured_dv: None,
     }
 }
 

@@ -43,6 +43,7 @@ pub mod params;
 pub mod predictor;
 pub use platoon_qp as qp;
 pub mod runlog;
+pub mod sensor;
 pub mod step;
 pub mod tick;
 pub mod vehicle;

@@ -102,6 +102,8 @@ mod runlog_file {
                 status: STATUSES[(k + i) % STATUSES.len()],
                 nodes: (t * 37 + i as u64) % 1000,
                 solve_time_us: 123.5 + t as f64,
+                measured_gap: None,
+                measured_dv: None,
             })
             .collect::<Vec<_>>();
         let deliveries = (1..vehicles.len() as u32)
@@ -499,6 +501,8 @@ mod runlog_file {
                     status: SolveStatus::Optimal,
                     nodes: 57,
                     solve_time_us: 212.0,
+                    measured_gap: None,
+                    measured_dv: None,
                 })
                 .collect(),
             deliveries: (1..10u32)

@@ -10,7 +10,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::{
-    ChannelConfig, GpConfig, LeaderConfig, MpcConfig, RuntimeConfig, VehicleConfig, WatchdogConfig,
+    ChannelConfig, GpConfig, LeaderConfig, MpcConfig, RuntimeConfig, SensorConfig, VehicleConfig,
+    WatchdogConfig,
 };
 use crate::gp::{GpBounds, GpFitOptions};
 use crate::params::StepParams;
@@ -45,6 +46,8 @@ pub struct ScenarioConfig {
     pub comm_period: f64,
     /// The channel's loss model and delay.
     pub channel: ChannelConfig,
+    /// The radar's noise.
+    pub sensor: SensorConfig,
     /// Speed of every vehicle at tick 0 (m/s), each at its desired gap.
     pub initial_speed: f64,
     /// The vehicle model and its bounds.
@@ -76,6 +79,7 @@ impl Default for ScenarioConfig {
             loss: 0.0,
             comm_period: 1.0,
             channel: ChannelConfig::default(),
+            sensor: SensorConfig::default(),
             initial_speed: 27.0,
             vehicle: VehicleConfig::default(),
             mpc: MpcConfig::default(),

@@ -162,6 +162,13 @@ impl ScenarioConfig {
     pub fn validate(&self) -> Result<(), FieldError> {
         self.validate_top_level()?;
         self.validate_channel()?;
+        within("sensor.gap_std", self.sensor.gap_std, [0.0, 100.0], "m")?;
+        within(
+            "sensor.speed_std",
+            self.sensor.speed_std,
+            [0.0, 50.0],
+            "m/s",
+        )?;
         self.validate_vehicle()?;
         self.validate_mpc()?;
         self.validate_gp()?;

@@ -245,6 +245,8 @@ mod tests {
             status: SolveStatus::Optimal,
             nodes: 12,
             solve_time_us: 150.0,
+            measured_gap: None,
+            measured_dv: None,
         };
         TickRecord {
             tick: t,

@@ -12,7 +12,8 @@ use crate::vehicle::Mode;
 /// First bytes of every run log.
 pub const MAGIC: [u8; 8] = *b"PLATOON\0";
 /// Version of the log format written by this build. Version 2 added
-/// [`Delivery::silent`]; logs of version 1 are still read ([`super::read_bytes`]).
+/// [`Delivery::silent`] and the radar's measurements ([`VehicleTick::measured_gap`],
+/// [`VehicleTick::measured_dv`]); logs of version 1 are still read ([`super::read_bytes`]).
 pub const FORMAT_VERSION: u32 = 2;
 
 /// What the run was: everything needed to rerun it.
@@ -113,6 +114,12 @@ pub struct VehicleTick {
     pub nodes: u64,
     /// Solve time (microseconds, wall clock; not part of the digest).
     pub solve_time_us: f64,
+    /// The gap the vehicle's radar measured at the start of the tick (m; the true gap
+    /// plus the radar's noise, `[sensor]`); `None` for the leader and in logs of format 1.
+    pub measured_gap: Option<f64>,
+    /// The speed difference to the predecessor the radar measured at the start of the
+    /// tick (m/s); `None` for the leader and in logs of format 1.
+    pub measured_dv: Option<f64>,
 }
 
 /// One delivery decision of the channel.

@@ -28,6 +28,7 @@ use crate::channel::{ChainState, Channel};
 use crate::config::ScenarioConfig;
 use crate::predictor::MbcPacket;
 use crate::runlog::{Delivery, Event, LinkEvent, SolveStatus, TickRecord, VehicleTick};
+use crate::sensor::RadarNoise;
 use crate::vehicle::{Arrival, Mode, SensorReading, VehicleController, VehicleSetup};
 use crate::watchdog::{watchdog, WatchdogInput};
 use crate::world::{NonFinite, World, WorldSetup};
@@ -92,6 +93,7 @@ struct InFlight {
 pub struct Platoon {
     world: World,
     channel: Channel,
+    radar: RadarNoise,
     hold_ticks: u64,
     brake_decel: f64,
     vehicles: Vec<VehicleSlot>,
@@ -115,6 +117,7 @@ impl Platoon {
         Self {
             world: World::new(WorldSetup::from_config(config)),
             channel: Channel::from_config(config, seed),
+            radar: RadarNoise::new(&config.sensor, seed),
             hold_ticks: config.watchdog.hold_ticks,
             brake_decel: config.watchdog.brake_decel,
             vehicles,
@@ -152,8 +155,9 @@ impl Platoon {
     pub fn begin(&mut self) -> TickStart {
         let tick = self.next_tick;
         let (deliveries, inbox, events) = self.deliver(tick);
+        // What each controller sees: the radar's measurement of the true world.
         let readings = (0..self.len())
-            .map(|i| self.world.reading(i, tick))
+            .map(|i| self.radar.measure(self.world.reading(i, tick), i))
             .collect();
         TickStart {
             tick,
@@ -263,7 +267,7 @@ impl Platoon {
         let vehicles = rows
             .into_iter()
             .enumerate()
-            .map(|(i, row)| self.vehicle_tick(i, tick, &start.deliveries, &row))
+            .map(|(i, row)| self.vehicle_tick(i, &start, &row))
             .collect();
         self.next_tick = tick + 1;
         Ok(TickRecord {
@@ -347,7 +351,8 @@ impl Platoon {
     }
 
     /// Vehicle `i`'s line of the record, after the plant update.
-    fn vehicle_tick(&self, i: usize, tick: u64, deliveries: &[Delivery], row: &Row) -> VehicleTick {
+    fn vehicle_tick(&self, i: usize, start: &TickStart, row: &Row) -> VehicleTick {
+        let (tick, deliveries, measured) = (start.tick, &start.deliveries, &start.readings[i]);
         let body = self.world.bodies()[i];
         let state = self.vehicles[i].shadow.state();
         VehicleTick {
@@ -366,6 +371,8 @@ impl Platoon {
             status: row.status,
             nodes: row.nodes,
             solve_time_us: row.solve_time_us,
+            measured_gap: measured.gap,
+            measured_dv: (i > 0).then_some(measured.dv),
         }
     }
 }

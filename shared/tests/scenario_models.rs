@@ -1,6 +1,7 @@
-//! The channel models of `[channel]` (scenario models, section 2): the Gilbert-Elliott
-//! chain against the spec's check value and its long-run formulas, its reduction to the
-//! Bernoulli channel, and delayed and jittered deliveries.
+//! The scenario models beyond the paper, run in one process: the channel models of
+//! `[channel]` (the Gilbert-Elliott chain against the spec's check value and its
+//! long-run formulas, its reduction to the Bernoulli channel, delayed and jittered
+//! deliveries) and the radar noise of `[sensor]`.
 
 use platoon_shared::config::{ChannelModel, ScenarioConfig};
 use platoon_shared::metrics::{RunIdentity, SummaryBuilder};
@@ -233,4 +234,69 @@ fn with_jitter_the_newest_packet_wins_and_older_ones_are_stale() {
         stale > 0,
         "jitter of 3 ticks at a packet per tick reorders some"
     );
+}
+
+/// (mean, standard deviation) of `xs`.
+fn mean_std(xs: &[f64]) -> (f64, f64) {
+    let n = xs.len() as f64;
+    let mean = xs.iter().sum::<f64>() / n;
+    let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    (mean, var.sqrt())
+}
+
+#[test]
+fn a_noiseless_sensor_section_is_the_exact_radar_bit_for_bit() {
+    let mut exact = bursty();
+    exact.duration = 10.0;
+    let mut zero: ScenarioConfig =
+        toml::from_str("[sensor]\ngap_std = 0.0\nspeed_std = 0.0\n").unwrap();
+    zero.controller = exact.controller;
+    zero.comm_period = exact.comm_period;
+    zero.channel = exact.channel.clone();
+    zero.duration = exact.duration;
+    zero.validate().unwrap();
+    let (a, b) = (run(&exact), run(&zero));
+    assert_eq!(digest(&a), digest(&b));
+    // Measured and true agree exactly: the measurement at the start of tick t is the
+    // state after tick t - 1.
+    for w in a.windows(2) {
+        for (now, before) in w[1].vehicles.iter().zip(&w[0].vehicles).skip(1) {
+            assert_eq!(now.measured_gap, before.gap);
+        }
+    }
+}
+
+#[test]
+fn radar_noise_has_the_configured_mean_and_spread_and_the_plant_stays_true() {
+    let mut c = bursty();
+    c.channel.model = ChannelModel::Bernoulli;
+    c.sensor.gap_std = 0.3;
+    c.sensor.speed_std = 0.1;
+    c.duration = 200.0;
+    c.validate().unwrap();
+    let records = run(&c);
+    let (mut gap_noise, mut speed_noise) = (Vec::new(), Vec::new());
+    for w in records.windows(2) {
+        let (before, now) = (&w[0].vehicles, &w[1].vehicles);
+        for i in 1..c.vehicles {
+            let true_gap = before[i].gap.unwrap();
+            let true_dv = before[i - 1].speed - before[i].speed;
+            gap_noise.push(now[i].measured_gap.unwrap() - true_gap);
+            speed_noise.push(now[i].measured_dv.unwrap() - true_dv);
+        }
+        assert_eq!(now[0].measured_gap, None, "the leader has no radar target");
+    }
+    let n = gap_noise.len() as f64;
+    for (noise, std) in [(&gap_noise, 0.3), (&speed_noise, 0.1)] {
+        let (m, s) = mean_std(noise);
+        assert!(m.abs() < 4.0 * std / n.sqrt(), "mean {m} of {n} samples");
+        assert!((s - std).abs() < 0.1 * std, "std {s} against {std}");
+    }
+    // The plant is the true one: a noiseless run of the same seed drives differently,
+    // but both start from the same true state.
+    let mut exact = c.clone();
+    exact.sensor = Default::default();
+    let reference = run(&exact);
+    assert_eq!(records[0].vehicles[0], reference[0].vehicles[0]);
+    assert_ne!(digest(&records), digest(&reference));
 }
