@@ -10,6 +10,9 @@
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+#[path = "../tests/common/sizes.rs"]
+mod sizes;
+
 /// Bytes in use on /dev/shm (tmpfs: the run's segments and its iceoryx2 folder).
 fn shm_used() -> u64 {
     let path = std::ffi::CString::new("/dev/shm").unwrap();
@@ -40,17 +43,7 @@ fn main() {
     .unwrap();
     for vehicles in sizes {
         let config = dir.path().join(format!("v{vehicles}.toml"));
-        let text: Vec<String> = base
-            .lines()
-            .map(|l| {
-                if l.starts_with("vehicles =") {
-                    format!("vehicles = {vehicles}")
-                } else {
-                    l.to_string()
-                }
-            })
-            .collect();
-        std::fs::write(&config, text.join("\n")).unwrap();
+        std::fs::write(&config, sizes::with_vehicles(&base, vehicles)).unwrap();
         let before = shm_used();
         let started = Instant::now();
         let mut child = Command::new(env!("CARGO_BIN_EXE_platoon"))

@@ -11,6 +11,9 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Instant;
 
+#[path = "../tests/common/sizes.rs"]
+mod sizes;
+
 const PAPER: [&str; 6] = [
     "case1-dhmpc",
     "case1-dhsmpc",
@@ -92,18 +95,8 @@ fn scale(dir: &Path) {
         "vehicles", "sim", "run", "run wall s"
     );
     for vehicles in [10, 64, 256] {
-        let text: Vec<String> = base
-            .lines()
-            .map(|l| {
-                if l.starts_with("vehicles =") {
-                    format!("vehicles = {vehicles}")
-                } else {
-                    l.to_string()
-                }
-            })
-            .collect();
         let config = dir.join(format!("v{vehicles}.toml"));
-        std::fs::write(&config, text.join("\n")).unwrap();
+        std::fs::write(&config, sizes::with_vehicles(&base, vehicles)).unwrap();
         let config = config.to_str().unwrap();
         let (_, sim) = timed(&["sim", config, "--duration", "20"], &dir.join("s.log"));
         let (wall, run) = timed(&["run", config, "--duration", "20"], &dir.join("r.log"));

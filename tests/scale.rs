@@ -12,21 +12,8 @@ use common::*;
 /// Case 3 with DH-DHSMPC, every line but `vehicles` as shipped.
 fn platoon_of(dir: &Path, vehicles: usize) -> PathBuf {
     let text = std::fs::read_to_string(config("case3-dh-dhsmpc")).unwrap();
-    let mut replaced = 0;
-    let lines: Vec<String> = text
-        .lines()
-        .map(|line| {
-            if line.starts_with("vehicles =") {
-                replaced += 1;
-                format!("vehicles = {vehicles}")
-            } else {
-                line.to_string()
-            }
-        })
-        .collect();
-    assert_eq!(replaced, 1, "one `vehicles` line in the paper config");
     let path = dir.join(format!("case3-{vehicles}.toml"));
-    std::fs::write(&path, lines.join("\n")).unwrap();
+    std::fs::write(&path, sizes::with_vehicles(&text, vehicles)).unwrap();
     path
 }
 

@@ -173,15 +173,11 @@ fn step_controller(
     if let Some(dir) = dump_dir {
         dump(dir, start.tick, i, &out.instance)?;
     }
-    Ok(Reply::command(VehicleCommand {
-        u: out.command.u,
-        mode: out.command.mode,
-        status: out.command.status,
-        nodes: out.command.nodes,
+    Ok(Reply::command(VehicleCommand::from_step(
+        out,
+        controller.state().clone(),
         solve_time_us,
-        packet: out.packet,
-        state: controller.state().clone(),
-    }))
+    )))
 }
 
 fn dump(dir: &Path, tick: u64, vehicle: usize, instance: &StepInstance) -> Result<(), SimError> {

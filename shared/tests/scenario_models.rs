@@ -25,15 +25,7 @@ fn run(config: &ScenarioConfig) -> Vec<TickRecord> {
             .enumerate()
             .map(|(i, c)| {
                 let out = c.step(&start.readings[i], start.inbox[i].clone());
-                Reply::command(VehicleCommand {
-                    u: out.command.u,
-                    mode: out.command.mode,
-                    status: out.command.status,
-                    nodes: out.command.nodes,
-                    solve_time_us: 0.0,
-                    packet: out.packet,
-                    state: c.state().clone(),
-                })
+                Reply::command(VehicleCommand::from_step(out, c.state().clone(), 0.0))
             })
             .collect();
         records.push(platoon.finish(start, replies, Vec::new()).unwrap());

@@ -9,6 +9,8 @@ use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
+pub mod sizes;
+
 /// Platoons run one at a time: two cores are not shared by two platoons, and the file
 /// counts a test makes are its own.
 static PLATOONS: Mutex<()> = Mutex::new(());

@@ -12,7 +12,7 @@
 use crate::params::StepParams;
 use crate::predictor::MbcPacket;
 use crate::runlog::SolveStatus;
-use crate::vehicle::{ControllerState, Mode};
+use crate::vehicle::{ControllerState, Mode, StepOutput};
 
 /// How far outside [u_min, u_max] an input may lie and still be applied as it is (the
 /// solver's own feasibility tolerance is far tighter; this only absorbs rounding).
@@ -35,6 +35,22 @@ pub struct VehicleCommand {
     pub packet: Option<MbcPacket>,
     /// The vehicle's controller state after this tick (kept for a restart hand-over).
     pub state: ControllerState,
+}
+
+impl VehicleCommand {
+    /// The command of a controller step `out` of the controller now in `state`, which
+    /// took `solve_time_us` (how every in-process loop turns a step into a reply).
+    pub fn from_step(out: StepOutput, state: ControllerState, solve_time_us: f64) -> Self {
+        Self {
+            u: out.command.u,
+            mode: out.command.mode,
+            status: out.command.status,
+            nodes: out.command.nodes,
+            solve_time_us,
+            packet: out.packet,
+            state,
+        }
+    }
 }
 
 /// What arrived from one vehicle for a tick.

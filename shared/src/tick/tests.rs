@@ -20,15 +20,7 @@ fn controller_replies(controllers: &mut [VehicleController], start: &TickStart) 
         .enumerate()
         .map(|(i, c)| {
             let out = c.step(&start.readings[i], start.inbox[i].clone());
-            Reply::command(VehicleCommand {
-                u: out.command.u,
-                mode: out.command.mode,
-                status: out.command.status,
-                nodes: out.command.nodes,
-                solve_time_us: 0.0,
-                packet: out.packet,
-                state: c.state().clone(),
-            })
+            Reply::command(VehicleCommand::from_step(out, c.state().clone(), 0.0))
         })
         .collect()
 }
