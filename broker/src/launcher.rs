@@ -292,7 +292,7 @@ impl Restarts {
 
 /// What a run needs of the machine before any process starts: this user's iceoryx2
 /// folder private, and an open-files limit the run's processes (which inherit it) can
-/// live with. Idempotent; [`launch`] checks it again.
+/// live with. Call it before [`launch`] (and before announcing the run).
 pub fn preflight(options: &LaunchOptions) -> Result<(), LaunchError> {
     platoon_wire::private::prepare()?;
     let vehicles = options.plan.loaded.config.vehicles;
@@ -300,7 +300,8 @@ pub fn preflight(options: &LaunchOptions) -> Result<(), LaunchError> {
     Ok(())
 }
 
-/// Runs the platoon; `terminate` is set by the launcher's signal handler.
+/// Runs the platoon, [`preflight`] done; `terminate` is set by the launcher's signal
+/// handler.
 pub fn launch(options: &LaunchOptions, terminate: &AtomicBool) -> LaunchOutcome {
     let started = Instant::now();
     let mut outcome = LaunchOutcome {
@@ -315,10 +316,6 @@ pub fn launch(options: &LaunchOptions, terminate: &AtomicBool) -> LaunchOutcome 
             return outcome;
         }
     };
-    if let Err(e) = preflight(options) {
-        outcome.failure = Some(e);
-        return outcome;
-    }
     let config = options.plan.loaded.path.display().to_string();
     let mut clock = match Agent::spawn("clock agent".into(), &exe, &clock_args(options, &config)) {
         Ok(a) => a,

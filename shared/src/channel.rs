@@ -205,17 +205,6 @@ impl Channel {
             due: tick_sent + 1 + self.delay_ticks + jitter,
         }
     }
-
-    /// Whether the packet sent at `tick_sent` reaches `receiver` under the Bernoulli
-    /// model (assuming it was sent); `false` for every other model.
-    pub fn delivers(&self, tick_sent: u64, receiver: u32) -> bool {
-        match self.model {
-            LossModel::Bernoulli { loss } => {
-                loss_draw(self.seed, tick_sent, u64::from(receiver)) >= loss
-            }
-            LossModel::GilbertElliott { .. } => false,
-        }
-    }
 }
 
 #[cfg(test)]
@@ -235,8 +224,12 @@ mod tests {
             assert_eq!(loss_draw(seed, t, r), want, "U({seed}, {t}, {r})");
         }
         let channel = Channel::bernoulli(10, 0.25, 1);
-        assert!(channel.delivers(0, 1));
-        assert!(!channel.delivers(0, 2), "the spec's dropped example");
+        let mut chain = ChainState::default();
+        assert!(!channel.decide(0, 1, &mut chain).dropped);
+        assert!(
+            channel.decide(0, 2, &mut chain).dropped,
+            "the spec's dropped example"
+        );
     }
 
     #[test]
@@ -303,14 +296,15 @@ mod tests {
         let a = Channel::bernoulli(1, 0.25, 1);
         let b = Channel { seed: 2, ..a };
         let draws = 40_000u64;
-        let lost = (0..draws).filter(|&t| !a.delivers(t, 3)).count() as f64;
+        let dropped = |c: &Channel, t: u64| c.decide(t, 3, &mut ChainState::default()).dropped;
+        let lost = (0..draws).filter(|&t| dropped(&a, t)).count() as f64;
         assert!(
             (lost / draws as f64 - 0.25).abs() < 0.01,
             "{}",
             lost / draws as f64
         );
         let differ = (0..1000)
-            .filter(|&t| a.delivers(t, 3) != b.delivers(t, 3))
+            .filter(|&t| dropped(&a, t) != dropped(&b, t))
             .count();
         assert!(
             differ > 200,
