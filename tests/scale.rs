@@ -17,6 +17,18 @@ fn platoon_of(dir: &Path, vehicles: usize) -> PathBuf {
     path
 }
 
+/// The hard limit on open files of this process (inherited by `platoon run`).
+fn hard_open_files_limit() -> u64 {
+    let mut limit = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
+    };
+    // SAFETY: getrlimit(2) writes one rlimit struct we own.
+    let status = unsafe { libc::getrlimit(libc::RLIMIT_NOFILE, &mut limit) };
+    assert_eq!(status, 0);
+    limit.rlim_max
+}
+
 #[test]
 fn platoons_of_128_and_256_processes_give_the_digest_of_sim() {
     let _one = one_platoon_at_a_time();
@@ -25,6 +37,25 @@ fn platoons_of_128_and_256_processes_give_the_digest_of_sim() {
     for vehicles in [128, 256] {
         let config = platoon_of(dir.path(), vehicles);
         let config = config.to_str().unwrap();
+        let needed = platoon_wire::process::open_files_needed(vehicles);
+        if hard_open_files_limit() < needed {
+            // A machine that cannot hold the run: it must be refused up front, clearly.
+            let out = platoon()
+                .args(["run", config, "--duration", "5", "--out"])
+                .arg(dir.path().join("refused.log"))
+                .output()
+                .unwrap();
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(1), "{stderr}");
+            assert!(
+                stderr.contains(&format!("needs about {needed} open files")),
+                "{stderr}"
+            );
+            eprintln!(
+                "{vehicles} vehicles: hard open-files limit below {needed}: refused, as it must be"
+            );
+            continue;
+        }
         let launched = launch(
             config,
             &dir.path().join(format!("run{vehicles}.log")),
