@@ -17,18 +17,6 @@ fn platoon_of(dir: &Path, vehicles: usize) -> PathBuf {
     path
 }
 
-/// The hard limit on open files of this process (inherited by `platoon run`).
-fn hard_open_files_limit() -> u64 {
-    let mut limit = libc::rlimit {
-        rlim_cur: 0,
-        rlim_max: 0,
-    };
-    // SAFETY: getrlimit(2) writes one rlimit struct we own.
-    let status = unsafe { libc::getrlimit(libc::RLIMIT_NOFILE, &mut limit) };
-    assert_eq!(status, 0);
-    limit.rlim_max
-}
-
 #[test]
 fn platoons_of_128_and_256_processes_give_the_digest_of_sim() {
     let _one = one_platoon_at_a_time();
@@ -38,7 +26,8 @@ fn platoons_of_128_and_256_processes_give_the_digest_of_sim() {
         let config = platoon_of(dir.path(), vehicles);
         let config = config.to_str().unwrap();
         let needed = platoon_wire::process::open_files_needed(vehicles);
-        if hard_open_files_limit() < needed {
+        let hard = platoon_wire::process::open_files_limit().map_or(u64::MAX, |l| l.rlim_max);
+        if hard < needed {
             // A machine that cannot hold the run: it must be refused up front, clearly.
             let out = platoon()
                 .args(["run", config, "--duration", "5", "--out"])

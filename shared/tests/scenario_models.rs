@@ -81,6 +81,13 @@ fn bursty() -> ScenarioConfig {
     c
 }
 
+/// The same scenario on the paper's (Bernoulli) channel, without loss.
+fn lossless() -> ScenarioConfig {
+    let mut c = bursty();
+    c.channel.model = ChannelModel::Bernoulli;
+    c
+}
+
 #[test]
 fn gilbert_elliott_meets_the_spec_check_value() {
     let c = bursty();
@@ -138,8 +145,7 @@ fn over_a_long_run_loss_and_bursts_follow_the_chain() {
 
 #[test]
 fn a_chain_with_one_loss_rate_is_the_bernoulli_channel_bit_for_bit() {
-    let mut bernoulli = bursty();
-    bernoulli.channel.model = ChannelModel::Bernoulli;
+    let mut bernoulli = lossless();
     bernoulli.loss = 0.25;
     bernoulli.duration = 20.0;
     let mut chain = bursty();
@@ -154,8 +160,7 @@ fn a_chain_with_one_loss_rate_is_the_bernoulli_channel_bit_for_bit() {
 
 #[test]
 fn a_delayed_packet_is_late_not_lost() {
-    let mut c = bursty();
-    c.channel.model = ChannelModel::Bernoulli;
+    let mut c = lossless();
     c.channel.delay_ticks = 3;
     c.duration = 10.0;
     let records = run(&c);
@@ -180,8 +185,7 @@ fn a_delayed_packet_is_late_not_lost() {
 
 #[test]
 fn with_jitter_the_newest_packet_wins_and_older_ones_are_stale() {
-    let mut c = bursty();
-    c.channel.model = ChannelModel::Bernoulli;
+    let mut c = lossless();
     c.channel.delay_ticks = 1;
     c.channel.delay_jitter_ticks = 3;
     c.duration = 20.0;
@@ -260,8 +264,7 @@ fn a_noiseless_sensor_section_is_the_exact_radar_bit_for_bit() {
 
 #[test]
 fn radar_noise_has_the_configured_mean_and_spread_and_the_plant_stays_true() {
-    let mut c = bursty();
-    c.channel.model = ChannelModel::Bernoulli;
+    let mut c = lossless();
     c.sensor.gap_std = 0.3;
     c.sensor.speed_std = 0.1;
     c.duration = 200.0;

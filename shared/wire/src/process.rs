@@ -61,19 +61,26 @@ pub struct OpenFilesLimit {
     pub hard: u64,
 }
 
-/// Raises this process's soft limit on open files (inherited by the processes it starts)
-/// to what a run of `vehicles` vehicles needs, within the hard limit. Many systems keep
-/// the soft limit at 1 024, less than the clock agent of a 64-vehicle run holds.
-pub fn raise_open_files_limit(vehicles: usize) -> Result<(), OpenFilesLimit> {
-    let needed = open_files_needed(vehicles);
+/// This process's limit on open files (`rlim_cur` soft, `rlim_max` hard), if the system
+/// tells.
+pub fn open_files_limit() -> Option<libc::rlimit> {
     let mut limit = libc::rlimit {
         rlim_cur: 0,
         rlim_max: 0,
     };
     // SAFETY: getrlimit(2) writes one rlimit struct we own.
-    if unsafe { libc::getrlimit(libc::RLIMIT_NOFILE, &mut limit) } != 0 {
+    let status = unsafe { libc::getrlimit(libc::RLIMIT_NOFILE, &mut limit) };
+    (status == 0).then_some(limit)
+}
+
+/// Raises this process's soft limit on open files (inherited by the processes it starts)
+/// to what a run of `vehicles` vehicles needs, within the hard limit. Many systems keep
+/// the soft limit at 1 024, less than the clock agent of a 64-vehicle run holds.
+pub fn raise_open_files_limit(vehicles: usize) -> Result<(), OpenFilesLimit> {
+    let needed = open_files_needed(vehicles);
+    let Some(mut limit) = open_files_limit() else {
         return Ok(());
-    }
+    };
     let fail = OpenFilesLimit {
         vehicles,
         needed,
@@ -162,17 +169,10 @@ impl ProcessWatch {
 
 #[cfg(test)]
 mod tests {
-    use super::{open_files_needed, raise_open_files_limit, ProcessWatch};
+    use super::{open_files_limit, open_files_needed, raise_open_files_limit, ProcessWatch};
 
     fn soft_limit() -> u64 {
-        let mut limit = libc::rlimit {
-            rlim_cur: 0,
-            rlim_max: 0,
-        };
-        // SAFETY: getrlimit(2) writes one rlimit struct we own.
-        let status = unsafe { libc::getrlimit(libc::RLIMIT_NOFILE, &mut limit) };
-        assert_eq!(status, 0);
-        limit.rlim_cur
+        open_files_limit().expect("getrlimit").rlim_cur
     }
 
     #[test]
