@@ -187,6 +187,7 @@ fn vehicle_args(
         "--incarnation".into(),
         incarnation.to_string(),
     ];
+    args.extend(set_args(&options.plan.overrides));
     if options.trivial {
         args.push("--trivial".into());
     }
@@ -216,6 +217,7 @@ fn clock_args(options: &LaunchOptions, config: &str) -> Vec<String> {
         "--rate".into(),
         plan.rate.to_string(),
     ];
+    args.extend(set_args(&plan.overrides));
     if plan.realtime {
         args.push("--realtime".into());
     }
@@ -223,6 +225,11 @@ fn clock_args(options: &LaunchOptions, config: &str) -> Vec<String> {
         args.push("--barrier-stats".into());
     }
     args
+}
+
+/// `--set KEY=VALUE` for each override, in order.
+fn set_args(overrides: &[String]) -> Vec<String> {
+    overrides.iter().map(|o| format!("--set={o}")).collect()
 }
 
 /// The restart policy: at most `max_restarts` restarts of one vehicle within a sliding

@@ -12,8 +12,11 @@ use platoon_shared::config::LoadedConfig;
 pub struct RunPlan {
     /// The run id.
     pub run_id: String,
-    /// The scenario.
+    /// The scenario, `--set` applied.
     pub loaded: LoadedConfig,
+    /// The `--set` arguments as given: every process of the run applies them to the
+    /// config file, so all load the same resolved config.
+    pub overrides: Vec<String>,
     /// Seed of the channel.
     pub seed: u64,
     /// Ticks to run.

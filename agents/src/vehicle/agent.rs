@@ -32,6 +32,9 @@ pub struct VehicleArgs {
     /// The run's scenario config.
     #[arg(long)]
     pub config: PathBuf,
+    /// The run's `--set` overrides of the config, in order.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// The clock agent's process id: the vehicle leaves when that process is gone.
     #[arg(long)]
     pub clock_pid: u32,
@@ -117,7 +120,8 @@ struct Vehicle<'a> {
 fn run_inner(args: &VehicleArgs) -> Result<(), AgentError> {
     let parent = liveness::parent_pid();
     let terminate = platoon_wire::process::termination_flag();
-    let loaded = platoon_files::load_config(&args.config)?;
+    let overrides = platoon_shared::config::overrides::parse_all(&args.set)?;
+    let loaded = platoon_files::load_config_with(&args.config, &overrides)?;
     let id = args.vehicle_id;
     if id as usize >= loaded.config.vehicles {
         return Err(AgentError::NoSuchVehicle {

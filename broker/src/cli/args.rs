@@ -9,7 +9,7 @@
 use std::path::{Path, PathBuf};
 
 use platoon_shared::config::validate::{run_ticks, TicksError};
-use platoon_shared::config::{LoadedConfig, MAX_TICKS};
+use platoon_shared::config::{self, LoadedConfig, MAX_TICKS};
 
 use super::CliError;
 use crate::input::InputError;
@@ -31,6 +31,10 @@ pub struct RunArgs {
     /// Simulated duration in seconds, a whole number of ticks (default: the config's).
     #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
+    /// Change a config value: a dotted key and a TOML value (`--set tau=0.5`,
+    /// `--set channel.model=gilbert-elliott`); any number, applied in order.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// Print the run summary as one JSON object on stdout (and nothing else there).
     #[arg(long)]
     pub json: bool,
@@ -73,6 +77,9 @@ pub struct ClockArgs {
     /// Scenario config.
     #[arg(long)]
     pub config: PathBuf,
+    /// The run's `--set` overrides, as given to the launcher.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// Seed of the channel.
     #[arg(long)]
     pub seed: u64,
@@ -96,8 +103,10 @@ pub struct ClockArgs {
 /// A run, resolved from the command line and checked.
 #[derive(Clone, Debug)]
 pub struct Resolved {
-    /// The scenario.
+    /// The scenario, `--set` applied.
     pub loaded: LoadedConfig,
+    /// The `--set` arguments as given (the run's other processes apply them too).
+    pub overrides: Vec<String>,
     /// The run id.
     pub run_id: String,
     /// Seed of the channel.
@@ -111,7 +120,8 @@ pub struct Resolved {
 impl RunArgs {
     /// Loads the config, checks every flag and output path, and names the run.
     pub fn resolve(&self) -> Result<Resolved, CliError> {
-        let loaded = platoon_files::load_config(&self.config)?;
+        let overrides = config::overrides::parse_all(&self.set)?;
+        let loaded = platoon_files::load_config_with(&self.config, &overrides)?;
         let ticks = ticks_of_duration(&loaded, self.duration)?;
         let run_id = new_run_id(&self.config);
         let out = self
@@ -135,6 +145,7 @@ impl RunArgs {
         Ok(Resolved {
             seed: self.seed.unwrap_or(loaded.config.seed),
             loaded,
+            overrides: self.set.clone(),
             run_id,
             ticks,
             out,

@@ -13,16 +13,16 @@ use platoon_shared::config::ChannelModel;
 use super::CliError;
 use crate::input::InputError;
 
-/// Loads and validates `config`; prints
+/// Loads and validates `config` with the `--set` overrides `set`; prints
 /// `FILE: ok (N vehicles, CONTROLLER, tau T s, P ticks per packet, LOSS, D s)`, with LOSS
 /// `loss L` for the paper's channel, `gilbert-elliott loss L` (the chain's long-run loss)
 /// for a bursty one, and `, delay D..D+J ticks` after it for a delayed one.
 ///
 /// Every failure (unreadable file, TOML syntax, wrong type, unknown key, value out of
 /// range) is [`CliError::Input`], naming the file and the field.
-pub fn run(config: &Path) -> Result<(), CliError> {
-    let loaded = platoon_files::load_config(config)
-        .map_err(|e| CliError::Input(InputError::new(config, e.field(), e.message())))?;
+pub fn run(config: &Path, set: &[String]) -> Result<(), CliError> {
+    let overrides = platoon_shared::config::overrides::parse_all(set)?;
+    let loaded = platoon_files::load_config_with(config, &overrides)?;
     let c = &loaded.config;
     // `load` validates; validating again keeps this command correct even if loading
     // ever stops doing so.

@@ -50,6 +50,9 @@ pub enum Command {
     Check {
         /// Scenario config (TOML).
         config: PathBuf,
+        /// Change a config value before checking (`--set tau=0.5`); any number.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
     },
     /// Report a run log: metrics table (or --json), optional figure and CSV.
     Report {
@@ -104,7 +107,7 @@ pub fn run(command: Command) -> i32 {
             write_lp,
         } => solve::run(&file, node_budget, reference, write_lp.as_deref()).map(|()| 0),
         Command::Gp { file } => gp::run(&file).map(|()| 0),
-        Command::Check { config } => check::run(&config).map(|()| 0),
+        Command::Check { config, set } => check::run(&config, &set).map(|()| 0),
         Command::Report {
             log,
             svg,

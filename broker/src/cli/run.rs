@@ -19,6 +19,7 @@ pub fn run(args: &RunArgs, realtime: &RealtimeArgs) -> Result<i32, CliError> {
             run_id: resolved.run_id.clone(),
             seed: resolved.seed,
             loaded: resolved.loaded,
+            overrides: resolved.overrides,
             ticks: resolved.ticks,
             out: resolved.out.clone(),
             realtime: realtime.realtime,
@@ -53,12 +54,14 @@ pub fn clock(args: &ClockArgs) -> Result<i32, CliError> {
     // Orphan guard: if the launcher dies (even by SIGKILL) the kernel sends SIGTERM,
     // and the clock ends the run in order (log closed, vehicles told).
     platoon_wire::process::die_with_parent();
-    let loaded = platoon_files::load_config(&args.config)?;
+    let overrides = platoon_shared::config::overrides::parse_all(&args.set)?;
+    let loaded = platoon_files::load_config_with(&args.config, &overrides)?;
     let terminate = platoon_wire::process::termination_flag();
     let options = ClockOptions {
         plan: RunPlan {
             run_id: args.run_id.clone(),
             loaded,
+            overrides: args.set.clone(),
             seed: args.seed,
             ticks: args.ticks,
             out: args.out.clone(),

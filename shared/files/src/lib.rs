@@ -18,21 +18,78 @@ use std::path::Path;
 use platoon_shared::config::{self, ConfigError, LoadedConfig};
 use platoon_shared::runlog::{self, RunHeader, RunLog, RunLogError, RunLogWriter};
 
-/// Reads, parses and validates the scenario config at `path`.
+/// Largest leader profile file read (bytes): a million rows fit well within it.
+pub const MAX_PROFILE_BYTES: u64 = 64 << 20;
+
+/// Reads, parses and validates the scenario config at `path` (no overrides).
 ///
 /// Errors: [`ConfigError::Unreadable`] when the file cannot be read as UTF-8 text, and
 /// every error of [`config::parse`].
 pub fn load_config(path: &Path) -> Result<LoadedConfig, ConfigError> {
+    load_config_with(path, &[])
+}
+
+/// Reads the scenario config at `path`, applies `overrides` (`--set`, in order) and
+/// validates the result; reads a leader profile CSV and records its content.
+///
+/// The loaded config's [`LoadedConfig::text`] is the resolved config: the file's text
+/// with the overridden values edited in and a `leader.profile_csv` path replaced by the
+/// file's content (`leader.profile_csv_text`), so that it alone reproduces the run. A
+/// profile path written in the file is relative to the file's folder; one given with
+/// `--set` is relative to the current directory, as any path on a command line.
+///
+/// Errors: as [`load_config`], plus [`ConfigError::Override`] for an override at fault
+/// and errors naming the profile file (`profiles/x.csv: line 3, column 2 (speed_mps):
+/// ...`).
+pub fn load_config_with(
+    path: &Path,
+    overrides: &[config::Override],
+) -> Result<LoadedConfig, ConfigError> {
     let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Unreadable {
         file: path.display().to_string(),
         message: e.to_string(),
     })?;
-    let config = config::parse(path, &text)?;
+    let (mut resolved, mut config) = config::parse_with(path, &text, overrides)?;
+    if let Some(csv_path) = config.leader.profile_csv.clone() {
+        let from_flag = overrides.iter().any(|o| o.key == "leader.profile_csv");
+        let base = if from_flag { None } else { path.parent() };
+        let csv_file =
+            base.map_or_else(|| Path::new(&csv_path).to_path_buf(), |b| b.join(&csv_path));
+        let csv = read_profile(&csv_file)?;
+        resolved = config::overrides::embed_profile_csv(&resolved, &csv)?;
+        config = config::parse(path, &resolved)?;
+    }
     Ok(LoadedConfig {
         config,
-        text,
+        text: resolved,
         path: path.to_path_buf(),
     })
+}
+
+/// The text of a leader profile file, checked as a profile (errors name the file, the
+/// line and the column).
+fn read_profile(path: &Path) -> Result<String, ConfigError> {
+    let file = path.display().to_string();
+    let unreadable = |message: String| ConfigError::Unreadable {
+        file: file.clone(),
+        message,
+    };
+    let mut text = String::new();
+    File::open(path)
+        .and_then(|f| f.take(MAX_PROFILE_BYTES + 1).read_to_string(&mut text))
+        .map_err(|e| unreadable(e.to_string()))?;
+    if text.len() as u64 > MAX_PROFILE_BYTES {
+        return Err(unreadable(format!(
+            "larger than {} MiB",
+            MAX_PROFILE_BYTES >> 20
+        )));
+    }
+    config::profile_csv::parse(&text).map_err(|e| ConfigError::Invalid {
+        file,
+        field: String::new(),
+        message: e.to_string(),
+    })?;
+    Ok(text)
 }
 
 /// Creates (or truncates) the run log at `path`, creating missing parent folders, and

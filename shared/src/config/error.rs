@@ -88,6 +88,18 @@ pub enum ConfigError {
         /// What is wrong with it.
         message: String,
     },
+    /// A `--set KEY=VALUE` that cannot be applied, or that makes the config invalid.
+    /// Displays as `--set KEY: message` (`--set KEY: FIELD: message` when the field at
+    /// fault is another one, e.g. one the value made inconsistent).
+    #[error("{}", self.display_line())]
+    Override {
+        /// The flag's key as given (empty when the flag has none).
+        key: String,
+        /// Dotted path of the config field at fault, when it is not the key itself.
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
 }
 
 impl ConfigError {
@@ -108,6 +120,7 @@ impl ConfigError {
             | ConfigError::Type { file, .. }
             | ConfigError::UnknownField { file, .. }
             | ConfigError::Invalid { file, .. } => file,
+            ConfigError::Override { .. } => "--set",
         }
     }
 
@@ -119,13 +132,40 @@ impl ConfigError {
             | ConfigError::Type { field, .. }
             | ConfigError::UnknownField { field, .. }
             | ConfigError::Invalid { field, .. } => field,
+            ConfigError::Override { key, field, .. } => {
+                if field.is_empty() {
+                    key
+                } else {
+                    field
+                }
+            }
         }
     }
 
     /// The whole error on one line: `FILE: FIELD: message`, or `FILE: message` when no
     /// field can be blamed (this is the `Display` form).
     pub fn display_line(&self) -> String {
+        if let ConfigError::Override { key, field, .. } = self {
+            let flag = if key.is_empty() {
+                "--set".to_string()
+            } else {
+                format!("--set {key}")
+            };
+            let field = if field == key { "" } else { field.as_str() };
+            return render(&flag, field, &self.message());
+        }
         render(self.file(), self.field(), &self.message())
+    }
+
+    /// What is wrong, without file, field or location, on one line (for an error found
+    /// in an edited text, whose lines are not the file's).
+    pub fn reason(&self) -> String {
+        match self {
+            ConfigError::Syntax { message, .. }
+            | ConfigError::Type { message, .. }
+            | ConfigError::UnknownField { message, .. } => one_line(message),
+            _ => self.message(),
+        }
     }
 
     /// What is wrong, without file and field (location included where known), on one
@@ -144,7 +184,9 @@ impl ConfigError {
             | ConfigError::UnknownField {
                 message, location, ..
             } => one_line(&with_location(message, location)),
-            ConfigError::Invalid { message, .. } => one_line(message),
+            ConfigError::Invalid { message, .. } | ConfigError::Override { message, .. } => {
+                one_line(message)
+            }
         }
     }
 }

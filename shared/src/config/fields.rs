@@ -88,6 +88,8 @@ pub enum Expect {
     },
     /// One of a fixed set of names (strings).
     OneOf(&'static [&'static str]),
+    /// A string; the text says what it holds.
+    Text(&'static str),
     /// A table; the text shows how it is written.
     Table(&'static str),
     /// An array of tables; the text shows how an entry is written.
@@ -117,6 +119,7 @@ impl fmt::Display for Expect {
                 let quoted: Vec<String> = names.iter().map(|n| format!("{n:?}")).collect();
                 write!(f, "one of {}", quoted.join(", "))
             }
+            Expect::Text(what) => write!(f, "a string ({what})"),
             Expect::Table(how) => write!(f, "a table ({how})"),
             Expect::Tables(how) => write!(f, "an array of tables ({how} each)"),
         }
@@ -308,6 +311,14 @@ pub const FIELDS: &[(&str, Expect)] = &[
     ("leader.profile[]", Expect::Table(PROFILE_ENTRY)),
     ("leader.profile[].from", SECONDS),
     ("leader.profile[].speed", SPEED),
+    (
+        "leader.profile_csv",
+        Expect::Text("a CSV file's path, relative to the config file"),
+    ),
+    (
+        "leader.profile_csv_text",
+        Expect::Text("CSV text, header time_s,speed_mps"),
+    ),
     ("watchdog", Expect::Table("[watchdog]")),
     ("watchdog.hold_ticks", Expect::Integer(HOLD_TICKS)),
     ("watchdog.brake_decel", ACCELERATION),

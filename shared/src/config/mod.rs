@@ -44,6 +44,8 @@ pub mod gp;
 pub mod leader;
 pub mod locate;
 pub mod mpc;
+pub mod overrides;
+pub mod profile_csv;
 pub mod runtime;
 pub mod scenario;
 pub mod sensor;
@@ -61,6 +63,7 @@ pub use fields::{expected, Expect};
 pub use gp::GpConfig;
 pub use leader::LeaderConfig;
 pub use mpc::MpcConfig;
+pub use overrides::Override;
 pub use runtime::RuntimeConfig;
 pub use scenario::ScenarioConfig;
 pub use sensor::SensorConfig;
@@ -85,16 +88,85 @@ pub struct LoadedConfig {
 /// [`ConfigError::Type`] (a value of the wrong type or shape, an array where a table
 /// belongs, an unknown controller, an entry missing a required key), [`ConfigError::UnknownField`] and
 /// [`ConfigError::Invalid`] (a value out of range, from [`ScenarioConfig::validate`]).
+///
+/// A `leader.profile_csv` path is left unread (this crate does no I/O; the loader,
+/// `platoon_files::load_config`, reads it); a `leader.profile_csv_text` is parsed.
 pub fn parse(path: &Path, text: &str) -> Result<ScenarioConfig, ConfigError> {
     let file = path.display().to_string();
     let tree = toml::de::DeTable::parse(text).map_err(|e| locate::syntax_error(&file, text, &e))?;
     if let Some(e) = locate::shape_error(&file, text, tree.get_ref()) {
         return Err(e);
     }
-    let config = ScenarioConfig::deserialize(toml::de::Deserializer::from(tree.clone()))
+    let mut config = ScenarioConfig::deserialize(toml::de::Deserializer::from(tree.clone()))
         .map_err(|e| locate::deserialize_error(&file, text, tree.get_ref(), &e))?;
+    let leader_keys = |key: &str| {
+        tree.get_ref()
+            .get("leader")
+            .and_then(|l| l.get_ref().as_table())
+            .is_some_and(|t| t.get(key).is_some())
+    };
+    let invalid = |field: &str, message: String| {
+        ConfigError::invalid(path, crate::step::FieldError::new(field, message))
+    };
+    for (a, b) in [
+        ("profile", "profile_csv"),
+        ("profile", "profile_csv_text"),
+        ("profile_csv", "profile_csv_text"),
+    ] {
+        if leader_keys(a) && leader_keys(b) {
+            return Err(invalid(
+                &format!("leader.{b}"),
+                format!("cannot be used with leader.{a} (a profile is one or the other)"),
+            ));
+        }
+    }
+    config
+        .leader
+        .read_csv_text()
+        .map_err(|e| invalid("leader.profile_csv_text", e.to_string()))?;
     config
         .validate()
         .map_err(|e| ConfigError::invalid(path, e))?;
     Ok(config)
+}
+
+/// Parses `text` (the file `path`) with `overrides` applied in order: the resolved text
+/// (the file with the overridden values edited in, or `text` itself without overrides)
+/// and its config. An error caused by an override names the flag (`--set taux: unknown
+/// field ...`); an error of the file's own names the file.
+pub fn parse_with(
+    path: &Path,
+    text: &str,
+    overrides: &[Override],
+) -> Result<(String, ScenarioConfig), ConfigError> {
+    if overrides.is_empty() {
+        return parse(path, text).map(|c| (text.to_string(), c));
+    }
+    if !overrides::editable(text) {
+        // The file's own syntax error, with its line and column.
+        parse(path, text)?;
+    }
+    let resolved = overrides::apply(text, overrides)?;
+    match parse(path, &resolved) {
+        Ok(config) => Ok((resolved, config)),
+        Err(e) => Err(blame(path, text, overrides, &e)),
+    }
+}
+
+/// Who is at fault for `error`, found in `text` with `overrides` applied: the last
+/// override that set the field, else the file if it is wrong on its own, else the
+/// overrides together (a value that makes another field inconsistent).
+fn blame(path: &Path, text: &str, overrides: &[Override], error: &ConfigError) -> ConfigError {
+    let field = error.field();
+    let culprit = overrides.iter().rev().find(|o| o.covers(field));
+    if culprit.is_none() {
+        if let Err(own) = parse(path, text) {
+            return own;
+        }
+    }
+    ConfigError::Override {
+        key: culprit.map(|o| o.key.clone()).unwrap_or_default(),
+        field: field.to_string(),
+        message: error.reason(),
+    }
 }

@@ -367,6 +367,9 @@ impl ScenarioConfig {
     }
 
     fn validate_leader(&self) -> Result<(), FieldError> {
+        if !self.leader.points.is_empty() {
+            return self.validate_drive_cycle();
+        }
         let profile = &self.leader.profile;
         require(
             !profile.is_empty(),
@@ -400,6 +403,33 @@ impl ScenarioConfig {
                 "must be in [0, vehicle.v_max]",
             )?;
             previous = s.from;
+        }
+        Ok(())
+    }
+
+    /// A CSV profile's points (their format is checked by the CSV reader): within the
+    /// longest run and the speed limit.
+    fn validate_drive_cycle(&self) -> Result<(), FieldError> {
+        let longest = MAX_TICKS as f64 * self.ts;
+        for (i, p) in self.leader.points.iter().enumerate() {
+            let row = i + 1;
+            require(
+                p.time <= longest,
+                "leader.profile_csv",
+                format!(
+                    "row {row}: time {} s is beyond the longest run ({} s, {MAX_TICKS} ticks)",
+                    p.time,
+                    show(longest)
+                ),
+            )?;
+            require(
+                p.speed <= self.vehicle.v_max,
+                "leader.profile_csv",
+                format!(
+                    "row {row}: speed {} m/s is above vehicle.v_max ({} m/s)",
+                    p.speed, self.vehicle.v_max
+                ),
+            )?;
         }
         Ok(())
     }

@@ -54,7 +54,7 @@ pub use levels::UncertaintyLevels;
 pub use packet::{GpModel, MbcPacket};
 pub use predict::predict;
 pub use prediction::{Prediction, StepSource};
-pub use profile::{SpeedProfile, SpeedSegment};
+pub use profile::{ProfilePoint, SpeedProfile, SpeedSegment};
 
 #[cfg(test)]
 mod tests;

@@ -488,11 +488,24 @@ fn speed_profile_values() {
                 speed: 12.0,
             },
         ],
+        points: vec![],
     };
     assert_eq!(late.at(0.0), 10.0);
     assert_eq!(late.at(8.0), 12.0);
-    assert_eq!(SpeedProfile { segments: vec![] }.at(3.0), 0.0);
-    assert!(SpeedProfile { segments: vec![] }.validate("").is_err());
+    assert_eq!(
+        SpeedProfile {
+            segments: vec![],
+            points: vec![]
+        }
+        .at(3.0),
+        0.0
+    );
+    assert!(SpeedProfile {
+        segments: vec![],
+        points: vec![]
+    }
+    .validate("")
+    .is_err());
     let unordered = SpeedProfile {
         segments: vec![
             SpeedSegment {
@@ -504,6 +517,7 @@ fn speed_profile_values() {
                 speed: 12.0,
             },
         ],
+        points: vec![],
     };
     assert_eq!(
         unordered.validate("p.").unwrap_err().field,
