@@ -35,7 +35,7 @@ const KEYS: &[Key] = &[
     key(
         "",
         "controller",
-        Draw::OneOf(&[r#""dhmpc""#, r#""dhsmpc""#, r#""dh-dhsmpc""#]),
+        Draw::OneOf(&[r#""dhmpc""#, r#""dhsmpc""#, r#""dh-dhsmpc""#, r#""acc""#]),
     ),
     key("", "tau", Draw::Number(0.0, 10.0)),
     key("", "horizon", Draw::Integer(1, 32)),
@@ -108,6 +108,40 @@ const KEYS: &[Key] = &[
         "lengthscale",
         Draw::OneOf(&["[0.1, 10.0]", "[3600.0, 3600.0]", "[1e-9, 1e-9]"]),
     ),
+    key(
+        "leader",
+        "profile_csv_text",
+        Draw::OneOf(&[
+            r#""time_s,speed_mps\n0,20\n5,10\n""#,
+            r#""time_s,speed_mps\n0,20\n0,10\n""#,
+            r#""time_s,speed_mps\n0,x\n""#,
+            r#""time_s,speed_mps\n0,99\n""#,
+            r#""""#,
+        ]),
+    ),
+    key(
+        "vehicle_override",
+        "ids",
+        Draw::OneOf(&["[1]", "[0, 2]", "[]", "[99]", "[-1]", "[1.5]"]),
+    ),
+    key(
+        "vehicle_override",
+        "controller",
+        Draw::OneOf(&[r#""acc""#, r#""dhmpc""#, r#""dh-dhsmpc""#, r#""fast""#]),
+    ),
+    key("vehicle_override", "length", Draw::Number(0.0, 100.0)),
+    key("vehicle_override", "a_min", Draw::Number(-20.0, 0.0)),
+    key("vehicle_override", "u_min", Draw::Number(-20.0, 0.0)),
+    key("vehicle_override", "f", Draw::Number(0.001, 10.0)),
+    key(
+        "plant_override",
+        "ids",
+        Draw::OneOf(&["[1]", "[1, 2]", "[]", "[99]"]),
+    ),
+    key("plant_override", "f", Draw::Number(0.001, 10.0)),
+    key("plant_override", "u_min", Draw::Number(-20.0, 0.0)),
+    key("plant_override", "a_max", Draw::Number(0.0, 20.0)),
+    key("plant_override", "length", Draw::Number(0.0, 100.0)),
     key("watchdog", "hold_ticks", Draw::Integer(0, 1000)),
     key("watchdog", "brake_decel", Draw::Number(-4.0, 0.0)),
     key("runtime", "hang_timeout", Draw::Number(0.05, 3600.0)),
@@ -173,9 +207,34 @@ fn fuzzed_config(case: u64) -> (String, f64) {
     let mut text = String::new();
     // Short runs: three ticks, whatever ts is (the config's duration is checked too).
     for section in [
-        "", "channel", "sensor", "vehicle", "mpc", "gp", "watchdog", "runtime",
+        "",
+        "channel",
+        "sensor",
+        "vehicle",
+        "mpc",
+        "gp",
+        "leader",
+        "watchdog",
+        "runtime",
+        "vehicle_override",
+        "plant_override",
     ] {
-        if !section.is_empty() {
+        let keys: Vec<&str> = chosen
+            .iter()
+            .filter(|(k, _)| k.section == section)
+            .map(|(k, _)| k.name)
+            .collect();
+        if section.ends_with("_override") {
+            // An entry only when one of its keys is drawn; it names vehicle 1 unless
+            // its ids are drawn too.
+            if keys.is_empty() {
+                continue;
+            }
+            text.push_str(&format!("[[{section}]]\n"));
+            if !keys.contains(&"ids") {
+                text.push_str("ids = [1]\n");
+            }
+        } else if !section.is_empty() {
             text.push_str(&format!("[{section}]\n"));
         }
         if section == "mpc" && !chosen.iter().any(|(k, _)| k.name == "node_budget") {

@@ -76,19 +76,31 @@ fn run_gives_the_digest_of_sim_with_one_process_per_vehicle() {
 }
 
 #[test]
-fn bursty_and_delayed_channels_and_a_noisy_radar_give_the_digest_of_sim() {
+fn every_scenario_model_gives_the_digest_of_sim() {
     let _one = one_platoon_at_a_time();
     let dir = tempfile::tempdir().unwrap();
-    let args = ["--duration", "20"];
-    for name in ["bursty", "delayed", "noisy-radar"] {
+    // The overrides of --set reach every process of the run: a time gap and a comfort
+    // bound that only the vehicle processes' controllers read.
+    let set = ["--set", "tau=0.6", "--set", "vehicle.jerk_min=-3.5"];
+    for (name, extra) in [
+        ("bursty", &[][..]),
+        ("delayed", &[]),
+        ("noisy-radar", &[]),
+        ("truck", &[]),
+        ("mismatch", &[]),
+        ("no-v2x", &set[..]),
+        ("stop-and-go", &[]),
+    ] {
+        let args: Vec<&str> = ["--duration", "20"].iter().chain(extra).copied().collect();
+        let args = args.as_slice();
         let config = format!(
             "{}/configs/scenarios/{name}.toml",
             env!("CARGO_MANIFEST_DIR")
         );
-        let launched = launch(&config, &dir.path().join(format!("{name}-run.log")), &args);
+        let launched = launch(&config, &dir.path().join(format!("{name}-run.log")), args);
         let (code, summary) = launched.finish();
         assert_eq!(code, 0, "{name}");
-        let reference = sim(&config, &dir.path().join(format!("{name}-sim.log")), &args);
+        let reference = sim(&config, &dir.path().join(format!("{name}-sim.log")), args);
         assert_eq!(
             summary["trajectory_digest"], reference["trajectory_digest"],
             "{name}"

@@ -33,6 +33,7 @@ fn good_packet(sender: u32, tick_sent: u64) -> MbcPacket {
             times: vec![-0.4, -0.3, -0.2, -0.1, 0.0],
             speeds: vec![27.0, 26.9, 26.8, 26.6, 26.4],
         },
+        accel_bounds: [-4.0, 3.0],
     }
 }
 
@@ -68,6 +69,14 @@ fn a_real_packet_is_accepted_and_each_defect_is_rejected() {
     let mut wide = good_packet(2, 10);
     wide.gp.hyper.lengthscale = 50.0;
     assert!(accept_packet(&WirePacket::from_packet(&wide).unwrap(), 3, 11, 7, &bounds).is_err());
+    for bounds_pair in [[f64::NAN, 3.0], [1.0, 3.0], [-4.0, -1.0], [-1e9, 3.0]] {
+        let mut odd = good_packet(2, 10);
+        odd.accel_bounds = bounds_pair;
+        assert!(
+            accept_packet(&WirePacket::from_packet(&odd).unwrap(), 3, 11, 7, &bounds).is_err(),
+            "{bounds_pair:?}"
+        );
+    }
     let mut back = good_packet(2, 10);
     back.gp.times.swap(1, 2);
     assert!(accept_packet(&WirePacket::from_packet(&back).unwrap(), 3, 11, 7, &bounds).is_err());
@@ -87,6 +96,7 @@ proptest! {
         hyper in prop::array::uniform3(any_float()),
         times in prop::collection::vec(any_float(), 0..=MAX_WINDOW),
         speeds in prop::collection::vec(any_float(), 0..=MAX_WINDOW),
+        accel_bounds in prop::array::uniform2(any_float()),
     ) {
         let wire = WirePacket {
             format_version: version,
@@ -96,6 +106,7 @@ proptest! {
             hyper,
             times: StaticVec::try_from(times.as_slice()).unwrap(),
             speeds: StaticVec::try_from(speeds.as_slice()).unwrap(),
+            accel_bounds,
         };
         if let Ok(p) = accept_packet(&wire, receiver, tick, 7, &GpBounds::default()) {
             prop_assert_eq!(p.sender + 1, receiver);
@@ -104,6 +115,8 @@ proptest! {
             prop_assert!(p.horizon.iter().all(|a| a.is_finite()));
             prop_assert!(p.gp.speeds.iter().chain(&p.gp.times).all(|x| x.is_finite()));
             prop_assert!(p.gp.times.windows(2).all(|w| w[1] > w[0]));
+            let [lo, hi] = p.accel_bounds;
+            prop_assert!((-20.0..=0.0).contains(&lo) && (0.0..=20.0).contains(&hi));
         }
     }
 }

@@ -3,29 +3,28 @@
 //!
 //! The plant is the controllers' own forward-Euler model, with two physical limits the
 //! model lacks: speed never goes below zero, and a stopped vehicle does not accelerate
-//! backwards. Collisions (gap < 0) are recorded once per episode and never stop a run.
+//! backwards. Each vehicle has its own plant ([`PlantModel`]: drive line, length and
+//! limits, `[[vehicle_override]]` and `[[plant_override]]`), which saturates: the input
+//! is clamped to its actuator limits and the acceleration to its acceleration limits
+//! (clamps that never bind when the plant is the controller's model). Collisions
+//! (gap < 0) are recorded once per episode and never stop a run.
 
+use crate::config::PlantModel;
 use crate::metrics::EpisodeTracker;
 use crate::runlog::Event;
 use crate::vehicle::SensorReading;
 
 /// The numbers the world needs.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct WorldSetup {
-    /// Vehicles, leader included.
-    pub vehicles: usize,
     /// Sampling time (s).
     pub ts: f64,
-    /// Drive-line constant f (1/s).
-    pub f: f64,
-    /// Vehicle length (m).
-    pub length: f64,
     /// Time gap of the initial spacing (s).
     pub tau: f64,
-    /// Standstill distance of the initial spacing (m).
-    pub d_standstill: f64,
     /// Speed of every vehicle at tick 0 (m/s).
     pub initial_speed: f64,
+    /// Each vehicle's plant, leader first.
+    pub plants: Vec<PlantModel>,
 }
 
 /// One vehicle's physical state.
@@ -63,34 +62,61 @@ impl WorldSetup {
     /// The world of scenario `config`.
     pub fn from_config(config: &crate::config::ScenarioConfig) -> Self {
         Self {
-            vehicles: config.vehicles,
             ts: config.ts,
-            f: config.vehicle.f,
-            length: config.vehicle.length,
             tau: config.tau,
-            d_standstill: config.vehicle.d_standstill,
             initial_speed: config.initial_speed,
+            plants: (0..config.vehicles)
+                .map(|i| config.plant_model(i))
+                .collect(),
         }
+    }
+
+    /// Vehicles, leader included.
+    pub fn vehicles(&self) -> usize {
+        self.plants.len()
     }
 }
 
 impl World {
-    /// Tick 0: every vehicle at the initial speed, a = 0, at its desired gap.
+    /// Tick 0: every vehicle at the initial speed, a = 0, at its desired gap (its own
+    /// length and standstill distance).
     pub fn new(setup: WorldSetup) -> Self {
         let v = setup.initial_speed;
-        let spacing = setup.length + setup.tau * v + setup.d_standstill;
-        let bodies = (0..setup.vehicles)
-            .map(|i| Body {
-                position: -(i as f64) * spacing,
-                speed: v,
-                accel: 0.0,
+        let spacing = |p: &PlantModel| p.length + setup.tau * v + p.d_standstill;
+        let followers = setup.plants.get(1..).unwrap_or_default();
+        let uniform = followers
+            .windows(2)
+            .all(|w| spacing(&w[0]) == spacing(&w[1]));
+        let mut position = 0.0;
+        let bodies = (0..setup.vehicles())
+            .map(|i| {
+                if i > 0 {
+                    // Identical vehicles: i times the spacing, the paper's start exactly
+                    // (a running sum rounds differently).
+                    position = if uniform {
+                        -(i as f64) * spacing(&setup.plants[1])
+                    } else {
+                        position - spacing(&setup.plants[i])
+                    };
+                }
+                Body {
+                    position,
+                    speed: v,
+                    accel: 0.0,
+                }
             })
             .collect();
+        let vehicles = setup.vehicles();
         Self {
             setup,
             bodies,
-            episodes: EpisodeTracker::new(setup.vehicles),
+            episodes: EpisodeTracker::new(vehicles),
         }
+    }
+
+    /// Vehicle `i`'s plant.
+    pub fn plant(&self, i: usize) -> &PlantModel {
+        &self.setup.plants[i]
     }
 
     /// The bodies, leader first.
@@ -100,7 +126,9 @@ impl World {
 
     /// Gap of vehicle `i` to its predecessor (m); `None` for the leader.
     pub fn gap(&self, i: usize) -> Option<f64> {
-        (i > 0).then(|| self.bodies[i - 1].position - self.bodies[i].position - self.setup.length)
+        (i > 0).then(|| {
+            self.bodies[i - 1].position - self.bodies[i].position - self.setup.plants[i].length
+        })
     }
 
     /// What vehicle `i` measures at the start of `tick`.
@@ -143,12 +171,15 @@ impl World {
         Ok(())
     }
 
-    /// Applies one input per vehicle for one tick; returns the collisions that began.
+    /// Applies one input per vehicle for one tick (clamped to the vehicle's actuator
+    /// limits); returns the collisions that began.
     pub fn step(&mut self, inputs: &[f64]) -> Vec<Event> {
-        let (ts, f) = (self.setup.ts, self.setup.f);
-        for (body, &u) in self.bodies.iter_mut().zip(inputs) {
+        let ts = self.setup.ts;
+        for ((body, &u), plant) in self.bodies.iter_mut().zip(inputs).zip(&self.setup.plants) {
+            let u = plant.saturate(u);
+            let f = plant.f;
             let v = (body.speed + ts * body.accel).max(0.0);
-            let mut a = (1.0 - ts * f) * body.accel + ts * f * u;
+            let mut a = plant.limit_accel((1.0 - ts * f) * body.accel + ts * f * u);
             if v == 0.0 {
                 a = a.max(0.0);
             }
@@ -174,15 +205,22 @@ impl World {
 mod tests {
     use super::*;
 
-    fn setup() -> WorldSetup {
-        WorldSetup {
-            vehicles: 3,
-            ts: 0.1,
+    fn car() -> PlantModel {
+        PlantModel {
             f: 10.0,
             length: 5.0,
-            tau: 0.7,
             d_standstill: 2.0,
+            accel: [-4.0, 3.0],
+            input: [-4.0, 3.0],
+        }
+    }
+
+    fn setup() -> WorldSetup {
+        WorldSetup {
+            ts: 0.1,
+            tau: 0.7,
             initial_speed: 27.0,
+            plants: vec![car(); 3],
         }
     }
 

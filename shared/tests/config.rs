@@ -380,7 +380,7 @@ fn config_type_errors_are_in_the_users_words() {
     );
     assert_eq!(
         message("controller = \"pid\""),
-        format!("{FILE}: controller: expected one of \"dhmpc\", \"dhsmpc\", \"dh-dhsmpc\", found the string \"pid\" (line 1, column 14)")
+        format!("{FILE}: controller: expected one of \"dhmpc\", \"dhsmpc\", \"dh-dhsmpc\", \"acc\", found the string \"pid\" (line 1, column 14)")
     );
     assert_eq!(
         message("[leader]\nprofile = [{ from = 0.0 }]"),

@@ -16,7 +16,8 @@ use crate::input::InputError;
 /// Loads and validates `config` with the `--set` overrides `set`; prints
 /// `FILE: ok (N vehicles, CONTROLLER, tau T s, P ticks per packet, LOSS, D s)`, with LOSS
 /// `loss L` for the paper's channel, `gilbert-elliott loss L` (the chain's long-run loss)
-/// for a bursty one, and `, delay D..D+J ticks` after it for a delayed one.
+/// for a bursty one, and `, delay D..D+J ticks` after it for a delayed one; then what
+/// the scenario adds (radar noise, override entries, a drive cycle).
 ///
 /// Every failure (unreadable file, TOML syntax, wrong type, unknown key, value out of
 /// range) is [`CliError::Input`], naming the file and the field.
@@ -29,16 +30,46 @@ pub fn run(config: &Path, set: &[String]) -> Result<(), CliError> {
     c.validate()
         .map_err(|e| CliError::Input(InputError::new(config, e.field, e.message)))?;
     println!(
-        "{}: ok ({} vehicles, {}, tau {} s, {} ticks per packet, {}, {} s)",
+        "{}: ok ({} vehicles, {}, tau {} s, {} ticks per packet, {}, {} s{})",
         config.display(),
         c.vehicles,
         c.controller,
         c.tau,
         c.comm_period_ticks(),
         channel(c),
-        c.duration
+        c.duration,
+        extras(c)
     );
     Ok(())
+}
+
+/// What the scenario adds to the paper's world, each as `, what`: radar noise, override
+/// entries, a drive cycle.
+fn extras(c: &platoon_shared::config::ScenarioConfig) -> String {
+    let mut out = String::new();
+    let s = &c.sensor;
+    if s.gap_std > 0.0 || s.speed_std > 0.0 {
+        out.push_str(&format!(
+            ", radar noise {} m / {} m/s",
+            s.gap_std, s.speed_std
+        ));
+    }
+    for (n, what) in [
+        (c.vehicle_override.len(), "vehicle override"),
+        (c.plant_override.len(), "plant override"),
+    ] {
+        if n > 0 {
+            out.push_str(&format!(", {n} {what}{}", if n == 1 { "" } else { "s" }));
+        }
+    }
+    if let (Some(first), Some(last)) = (c.leader.points.first(), c.leader.points.last()) {
+        out.push_str(&format!(
+            ", drive cycle of {} rows over {} s",
+            c.leader.points.len(),
+            last.time - first.time
+        ));
+    }
+    out
 }
 
 /// The channel in a few words: its loss, and its delay when it has one.

@@ -20,7 +20,7 @@ pub const TOML_MAX_INTEGER: u64 = i64::MAX as u64;
 
 /// The config spellings of the controllers, in the order the docs list them
 /// ([`ControllerKind::name`](crate::predictor::ControllerKind::name) of each).
-pub const CONTROLLER_NAMES: [&str; 3] = ["dhmpc", "dhsmpc", "dh-dhsmpc"];
+pub const CONTROLLER_NAMES: [&str; 4] = ["dhmpc", "dhsmpc", "dh-dhsmpc", "acc"];
 
 /// The range of an integer field, and what it counts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -132,6 +132,13 @@ pub const VEHICLES: IntRange = IntRange {
     max: MAX_VEHICLES as u64,
     what: "vehicles, the leader included",
 };
+/// A vehicle id of an override entry (0 is the leader; the platoon's size is checked
+/// with the rest of the config).
+pub const VEHICLE_ID: IntRange = IntRange {
+    min: 0,
+    max: MAX_VEHICLES as u64 - 1,
+    what: "a vehicle id, 0 the leader",
+};
 /// `horizon`: steps N, at most what the step problem and the wire carry.
 pub const HORIZON: IntRange = IntRange {
     min: 1,
@@ -198,6 +205,11 @@ const WEIGHTS: Expect = Expect::Numbers {
     what: "the diagonal of Q over (Dd, Dv, a)",
 };
 const PROFILE_ENTRY: &str = "{ from = seconds, speed = m/s }";
+const VEHICLE_ENTRY: &str = "ids = [...] and [vehicle] keys or controller";
+const PLANT_ENTRY: &str = "ids = [...] and f, a_min, a_max, u_min, u_max or length";
+const IDS: Expect = Expect::List {
+    what: "vehicle ids, 0 the leader",
+};
 
 /// Every field of a scenario config: its dotted path (array entries as `[]`) and what it
 /// holds, in file order (`docs/config.md` has the same rows).
@@ -239,6 +251,37 @@ pub const FIELDS: &[(&str, Expect)] = &[
     ("vehicle.jerk_min", JERK),
     ("vehicle.jerk_max", JERK),
     ("vehicle.v_max", SPEED),
+    ("vehicle_override", Expect::Tables(VEHICLE_ENTRY)),
+    ("vehicle_override[]", Expect::Table(VEHICLE_ENTRY)),
+    ("vehicle_override[].ids", IDS),
+    ("vehicle_override[].ids[]", Expect::Integer(VEHICLE_ID)),
+    (
+        "vehicle_override[].controller",
+        Expect::OneOf(&CONTROLLER_NAMES),
+    ),
+    ("vehicle_override[].length", METRES),
+    ("vehicle_override[].d_standstill", METRES),
+    (
+        "vehicle_override[].f",
+        Expect::Number { unit: "per second" },
+    ),
+    ("vehicle_override[].a_min", ACCELERATION),
+    ("vehicle_override[].a_max", ACCELERATION),
+    ("vehicle_override[].u_min", ACCELERATION),
+    ("vehicle_override[].u_max", ACCELERATION),
+    ("vehicle_override[].jerk_min", JERK),
+    ("vehicle_override[].jerk_max", JERK),
+    ("vehicle_override[].v_max", SPEED),
+    ("plant_override", Expect::Tables(PLANT_ENTRY)),
+    ("plant_override[]", Expect::Table(PLANT_ENTRY)),
+    ("plant_override[].ids", IDS),
+    ("plant_override[].ids[]", Expect::Integer(VEHICLE_ID)),
+    ("plant_override[].f", Expect::Number { unit: "per second" }),
+    ("plant_override[].a_min", ACCELERATION),
+    ("plant_override[].a_max", ACCELERATION),
+    ("plant_override[].u_min", ACCELERATION),
+    ("plant_override[].u_max", ACCELERATION),
+    ("plant_override[].length", METRES),
     ("mpc", Expect::Table("[mpc]")),
     ("mpc.d_min", METRES),
     ("mpc.v_low", SPEED),
@@ -395,7 +438,7 @@ mod tests {
         assert_eq!(PLAIN.to_string(), "a number");
         assert_eq!(
             Expect::OneOf(&CONTROLLER_NAMES).to_string(),
-            r#"one of "dhmpc", "dhsmpc", "dh-dhsmpc""#
+            r#"one of "dhmpc", "dhsmpc", "dh-dhsmpc", "acc""#
         );
         assert_eq!(
             HORIZON.check("horizon", 33).unwrap_err().message,
@@ -410,6 +453,7 @@ mod tests {
             ControllerKind::Dhmpc,
             ControllerKind::Dhsmpc,
             ControllerKind::DhDhsmpc,
+            ControllerKind::Acc,
         ];
         assert_eq!(kinds.map(ControllerKind::name), CONTROLLER_NAMES);
     }
@@ -437,7 +481,35 @@ mod tests {
                 _ => {}
             }
         }
-        let default = toml::Value::try_from(super::super::ScenarioConfig::default()).unwrap();
+        // The default with every optional key written: one entry of each override kind
+        // with all its keys, and both forms of a CSV profile.
+        let mut full = super::super::ScenarioConfig::default();
+        full.vehicle_override.push(super::super::VehicleOverride {
+            ids: vec![1],
+            controller: Some(ControllerKind::Acc),
+            length: Some(1.0),
+            d_standstill: Some(1.0),
+            f: Some(1.0),
+            a_min: Some(-1.0),
+            a_max: Some(1.0),
+            u_min: Some(-1.0),
+            u_max: Some(1.0),
+            jerk_min: Some(-1.0),
+            jerk_max: Some(1.0),
+            v_max: Some(1.0),
+        });
+        full.plant_override.push(super::super::PlantOverride {
+            ids: vec![1],
+            f: Some(1.0),
+            a_min: Some(-1.0),
+            a_max: Some(1.0),
+            u_min: Some(-1.0),
+            u_max: Some(1.0),
+            length: Some(1.0),
+        });
+        full.leader.profile_csv = Some("x.csv".into());
+        full.leader.profile_csv_text = Some("time_s,speed_mps".into());
+        let default = toml::Value::try_from(full).unwrap();
         let mut paths = Vec::new();
         walk(&default, "", &mut paths);
         let mut paths: Vec<String> = paths.into_iter().filter(|p| !p.is_empty()).collect();

@@ -10,8 +10,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::{
-    ChannelConfig, GpConfig, LeaderConfig, MpcConfig, RuntimeConfig, SensorConfig, VehicleConfig,
-    WatchdogConfig,
+    ChannelConfig, GpConfig, LeaderConfig, MpcConfig, PlantOverride, RuntimeConfig, SensorConfig,
+    VehicleConfig, VehicleOverride, WatchdogConfig,
 };
 use crate::gp::{GpBounds, GpFitOptions};
 use crate::params::StepParams;
@@ -62,6 +62,12 @@ pub struct ScenarioConfig {
     pub watchdog: WatchdogConfig,
     /// Limits of the multi-process runtime.
     pub runtime: RuntimeConfig,
+    /// Vehicles that differ from `[vehicle]` (plant and own model), in file order.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub vehicle_override: Vec<VehicleOverride>,
+    /// Plants that differ from their vehicle's model (physics only), in file order.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub plant_override: Vec<PlantOverride>,
 }
 
 impl Default for ScenarioConfig {
@@ -87,20 +93,43 @@ impl Default for ScenarioConfig {
             leader: LeaderConfig::default(),
             watchdog: WatchdogConfig::default(),
             runtime: RuntimeConfig::default(),
+            vehicle_override: Vec::new(),
+            plant_override: Vec::new(),
         }
     }
 }
 
 impl ScenarioConfig {
-    /// The step-problem parameters of a follower (Q = `mpc.q_follower`).
+    /// The step-problem parameters of a follower of the `[vehicle]` model
+    /// (Q = `mpc.q_follower`).
     pub fn follower_params(&self) -> StepParams {
-        self.step_params(self.mpc.q_follower)
+        self.step_params(&self.vehicle, self.mpc.q_follower)
     }
 
-    /// The step-problem parameters of the leader (Q = `mpc.q_leader`; otherwise the same
-    /// as a follower's, formulation section 2).
+    /// The step-problem parameters of the leader of the `[vehicle]` model
+    /// (Q = `mpc.q_leader`; otherwise the same as a follower's, formulation section 2).
     pub fn leader_params(&self) -> StepParams {
-        self.step_params(self.mpc.q_leader)
+        self.step_params(&self.vehicle, self.mpc.q_leader)
+    }
+
+    /// Vehicle `id`'s step-problem parameters as a follower, with its own model
+    /// ([`ScenarioConfig::vehicle_model`]).
+    pub fn follower_params_of(&self, id: usize) -> StepParams {
+        self.step_params(&self.vehicle_model(id), self.mpc.q_follower)
+    }
+
+    /// Vehicle `id`'s step-problem parameters as the leader, with its own model.
+    pub fn leader_params_of(&self, id: usize) -> StepParams {
+        self.step_params(&self.vehicle_model(id), self.mpc.q_leader)
+    }
+
+    /// The step-problem parameters vehicle `id` plans with (the leader's Q for id 0).
+    pub fn params_of(&self, id: usize) -> StepParams {
+        if id == 0 {
+            self.leader_params_of(id)
+        } else {
+            self.follower_params_of(id)
+        }
     }
 
     /// ln p_hat = N ln(p_hat_per_step).
@@ -147,8 +176,7 @@ impl ScenarioConfig {
         }
     }
 
-    fn step_params(&self, q_diag: [f64; 3]) -> StepParams {
-        let v = &self.vehicle;
+    fn step_params(&self, v: &VehicleConfig, q_diag: [f64; 3]) -> StepParams {
         StepParams {
             horizon: self.horizon,
             ts: self.ts,

@@ -20,6 +20,7 @@
 use super::fields::{
     DELAY_TICKS, GP_MAX_ITERATIONS, GP_WINDOW, HORIZON, MAX_RESTARTS, NODE_BUDGET, VEHICLES,
 };
+use super::fleet::PlantModel;
 use super::ScenarioConfig;
 pub use crate::limits::show;
 use crate::limits::{
@@ -31,6 +32,8 @@ use crate::step::FieldError;
 /// The most vehicles a scenario may have (the leader included); the wire's
 /// `MAX_VEHICLES` is this constant.
 pub const MAX_VEHICLES: usize = 256;
+/// Most `[[vehicle_override]]` and `[[plant_override]]` entries of one config, together.
+pub const MAX_OVERRIDE_ENTRIES: usize = 1024;
 
 /// The longest GP training window (samples); the wire's `MAX_WINDOW` is this constant:
 /// a packet carries the whole window.
@@ -183,7 +186,7 @@ impl ScenarioConfig {
                 .validate("")
                 .map_err(|e| FieldError::new(step_field(&e.field, q_name), e.message))?;
         }
-        Ok(())
+        self.validate_overrides()
     }
 
     fn validate_top_level(&self) -> Result<(), FieldError> {
@@ -241,20 +244,26 @@ impl ScenarioConfig {
     }
 
     fn validate_vehicle(&self) -> Result<(), FieldError> {
-        let v = &self.vehicle;
-        within("vehicle.length", v.length, [0.0, MAX_DISTANCE], "m")?;
+        self.validate_model(&self.vehicle, "vehicle.")
+    }
+
+    /// The ranges of a vehicle model; `prefix` names where it was written
+    /// (`vehicle.`, `vehicle_override[1].`).
+    fn validate_model(&self, v: &super::VehicleConfig, prefix: &str) -> Result<(), FieldError> {
+        let field = |name: &str| format!("{prefix}{name}");
+        within(&field("length"), v.length, [0.0, MAX_DISTANCE], "m")?;
         within(
-            "vehicle.d_standstill",
+            &field("d_standstill"),
             v.d_standstill,
             [0.0, MAX_DISTANCE],
             "m",
         )?;
-        number("vehicle.f", v.f, v.f > 0.0, "must be > 0")?;
+        number(&field("f"), v.f, v.f > 0.0, "must be > 0")?;
         // a+ = (1 - ts f) a + ts f u is a convex combination of a and u only when
         // ts f <= 1; beyond it a+ overshoots u (f = 15, a = 3, u = -4: a+ = -7.5).
         require(
             self.ts * v.f <= 1.0 + WHOLE_TICKS_TOLERANCE,
-            "vehicle.f",
+            &field("f"),
             format!(
                 "must be at most 1 / ts = {} per second (ts * f > 1 makes the drive line overshoot)",
                 show(1.0 / self.ts)
@@ -264,37 +273,107 @@ impl ScenarioConfig {
         // lie within both pairs of bounds.
         let (lower, upper) = ([-MAX_ACCELERATION, 0.0], [0.0, MAX_ACCELERATION]);
         within(
-            "vehicle.a_min",
+            &field("a_min"),
             v.a_min,
             lower,
             "m/s^2 (vehicles start at a = 0)",
         )?;
-        within("vehicle.a_max", v.a_max, upper, "m/s^2")?;
+        within(&field("a_max"), v.a_max, upper, "m/s^2")?;
         require(
             v.a_max > v.a_min,
-            "vehicle.a_max",
-            "must be > vehicle.a_min",
+            &field("a_max"),
+            format!("must be > {prefix}a_min"),
         )?;
         within(
-            "vehicle.u_min",
+            &field("u_min"),
             v.u_min,
             lower,
             "m/s^2 (vehicles start at u = 0)",
         )?;
-        within("vehicle.u_max", v.u_max, upper, "m/s^2")?;
+        within(&field("u_max"), v.u_max, upper, "m/s^2")?;
         require(
             v.u_max > v.u_min,
-            "vehicle.u_max",
-            "must be > vehicle.u_min",
+            &field("u_max"),
+            format!("must be > {prefix}u_min"),
         )?;
-        within("vehicle.jerk_min", v.jerk_min, [-MAX_JERK, 0.0], "m/s^3")?;
-        within("vehicle.jerk_max", v.jerk_max, [0.0, MAX_JERK], "m/s^3")?;
+        within(&field("jerk_min"), v.jerk_min, [-MAX_JERK, 0.0], "m/s^3")?;
+        within(&field("jerk_max"), v.jerk_max, [0.0, MAX_JERK], "m/s^3")?;
         number(
-            "vehicle.v_max",
+            &field("v_max"),
             v.v_max,
             v.v_max > 0.0 && v.v_max <= MAX_SPEED,
             &format!("must be in (0, {}] m/s", show(MAX_SPEED)),
         )
+    }
+
+    /// The override entries: ids within the platoon, every value in its `[vehicle]`
+    /// range, and every vehicle's resolved model and plant consistent.
+    fn validate_overrides(&self) -> Result<(), FieldError> {
+        let entries = self.vehicle_override.len() + self.plant_override.len();
+        require(
+            entries <= MAX_OVERRIDE_ENTRIES,
+            "vehicle_override",
+            format!("at most {MAX_OVERRIDE_ENTRIES} override entries in all"),
+        )?;
+        for (k, entry) in self.vehicle_override.iter().enumerate() {
+            let prefix = format!("vehicle_override[{k}].");
+            self.validate_ids(&entry.ids, &prefix)?;
+            let mut model = self.vehicle.clone();
+            entry.apply(&mut model);
+            self.validate_model(&model, &prefix)?;
+        }
+        for (k, entry) in self.plant_override.iter().enumerate() {
+            let prefix = format!("plant_override[{k}].");
+            self.validate_ids(&entry.ids, &prefix)?;
+            let mut plant = PlantModel::of(&self.vehicle);
+            entry.apply(&mut plant);
+            self.validate_model(&plant.as_model(&self.vehicle), &prefix)?;
+        }
+        for id in 0..self.vehicles {
+            // Entries valid one by one may still combine into an inconsistent vehicle
+            // (a_min from one, a_max from another): name the last entry for it.
+            let last = |kind: &str, ids: &mut dyn Iterator<Item = &Vec<u64>>| {
+                ids.enumerate()
+                    .filter(|(_, ids)| ids.contains(&(id as u64)))
+                    .last()
+                    .map(|(k, _)| format!("{kind}[{k}]."))
+            };
+            let model = self.vehicle_model(id);
+            if let Some(prefix) = last(
+                "vehicle_override",
+                &mut self.vehicle_override.iter().map(|e| &e.ids),
+            ) {
+                self.validate_model(&model, &prefix)?;
+                for params in [self.follower_params_of(id), self.leader_params_of(id)] {
+                    params
+                        .validate("")
+                        .map_err(|e| FieldError::new(format!("{prefix}{}", e.field), e.message))?;
+                }
+            }
+            if let Some(prefix) = last(
+                "plant_override",
+                &mut self.plant_override.iter().map(|e| &e.ids),
+            ) {
+                self.validate_model(&self.plant_model(id).as_model(&model), &prefix)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// An entry's `ids`: at least one, each a vehicle of the platoon.
+    fn validate_ids(&self, ids: &[u64], prefix: &str) -> Result<(), FieldError> {
+        let field = format!("{prefix}ids");
+        require(!ids.is_empty(), &field, "needs at least one vehicle id")?;
+        if let Some(bad) = ids.iter().find(|&&i| i >= self.vehicles as u64) {
+            return Err(FieldError::new(
+                field,
+                format!(
+                    "vehicle {bad} is not in the platoon (ids are 0 to {}, 0 the leader)",
+                    self.vehicles.saturating_sub(1)
+                ),
+            ));
+        }
+        Ok(())
     }
 
     fn validate_mpc(&self) -> Result<(), FieldError> {

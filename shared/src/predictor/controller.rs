@@ -1,4 +1,4 @@
-//! Which of the paper's three controllers a vehicle runs.
+//! Which of the paper's three controllers a vehicle runs (or plain ACC, without V2X).
 //!
 //! The three share the step problem (formulation §2) and differ only in what they read
 //! from the predecessor's packet (§3), which is why the choice is a plain enum consumed by
@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 /// The controller: which part of the predecessor's packet feeds the step problem.
 ///
-/// In configs: `"dhmpc"`, `"dhsmpc"`, `"dh-dhsmpc"`.
+/// In configs: `"dhmpc"`, `"dhsmpc"`, `"dh-dhsmpc"`, `"acc"`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ControllerKind {
@@ -19,6 +19,9 @@ pub enum ControllerKind {
     Dhsmpc,
     /// Both: the horizon while it lasts, the GP after it.
     DhDhsmpc,
+    /// A vehicle without V2X: the same step problem, always in ACC mode (the predecessor
+    /// assumed to keep its speed); it neither sends nor uses packets.
+    Acc,
 }
 
 impl ControllerKind {
@@ -28,7 +31,13 @@ impl ControllerKind {
             ControllerKind::Dhmpc => "dhmpc",
             ControllerKind::Dhsmpc => "dhsmpc",
             ControllerKind::DhDhsmpc => "dh-dhsmpc",
+            ControllerKind::Acc => "acc",
         }
+    }
+
+    /// Whether the vehicle has a radio: sends packets and reads its predecessor's.
+    pub fn has_v2x(self) -> bool {
+        self != ControllerKind::Acc
     }
 
     /// Whether the controller reads the predecessor's planned accelerations.

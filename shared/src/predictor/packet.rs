@@ -67,11 +67,15 @@ pub struct MbcPacket {
     pub horizon: Vec<f64>,
     /// The sender's GP speed model, fitted at its send tick.
     pub gp: GpModel,
+    /// The sender's acceleration bounds [a_min, a_max] (m/s^2), which clamp the
+    /// receiver's predictions of it (a truck behind a car must not assume it brakes like
+    /// a car).
+    pub accel_bounds: [f64; 2],
 }
 
 impl MbcPacket {
     /// Checks that the packet can be used as it stands: a horizon of 1 to
-    /// [`MAX_HORIZON`] finite values, a non-empty GP window of matching, finite times and
+    /// [`MAX_HORIZON`] finite values, acceleration bounds a config could hold, a non-empty GP window of matching, finite times and
     /// speeds, and finite, strictly positive hyper-parameters.
     ///
     /// [`predict`](super::predict()) does not require this (it reads any packet without
@@ -92,6 +96,14 @@ impl MbcPacket {
                     "must be a finite number",
                 ));
             }
+        }
+        let [a_min, a_max] = self.accel_bounds;
+        let limit = crate::limits::MAX_ACCELERATION;
+        if !((-limit..=0.0).contains(&a_min) && (0.0..=limit).contains(&a_max)) {
+            return Err(FieldError::new(
+                "accel_bounds",
+                format!("[{a_min}, {a_max}] is not a pair of bounds in [-{limit}, 0] and [0, {limit}] m/s^2"),
+            ));
         }
         let gp = &self.gp;
         if gp.times.is_empty() {

@@ -15,13 +15,15 @@ use crate::params::StepParams;
 /// h = g + k - 1, step k = 0..N-1 (N = `params.horizon`) is:
 ///
 /// - **ACC** (`ahat = 0`, level `[0.0]`, probability `[1.0]`) for every controller before
-///   the first packet, and for [`ControllerKind::Dhmpc`] while `lost_since_packet`.
+///   the first packet, for [`ControllerKind::Dhmpc`] while `lost_since_packet`, and
+///   always for [`ControllerKind::Acc`] (a vehicle without V2X ignores any packet).
 /// - **DHMPC**: `horizon[h]` while h <= M - 1 ([`StepSource::Horizon`]), else the clamped
 ///   line through the last two horizon values ([`extrapolate`],
 ///   [`StepSource::Extrapolated`]; a one-value horizon is extended flat). Deterministic.
 /// - **DHSMPC**: with mu(k), sigma(k) the mean and latent standard deviation of the
 ///   packet's GP at `(g + k) ts` seconds after the sender's newest sample, k = 0..N:
-///   `ahat(k) = clamp((mu(k+1) - mu(k)) / ts, a_min, a_max)`,
+///   `ahat(k) = clamp((mu(k+1) - mu(k)) / ts, a_min, a_max)` (the sender's bounds,
+///   [`MbcPacket::accel_bounds`], here and in the extrapolation),
 ///   `n_j(k) = z_j (sigma(k+1) - sigma(k))`, `p_j(k) = levels.p[j]`
 ///   ([`StepSource::Gp`]). The horizon is ignored; a loss only makes g larger.
 /// - **DH-DHSMPC**: the horizon on the steps it covers (h <= M - 1, deterministic), the GP
@@ -47,7 +49,7 @@ pub fn predict(
 ) -> Prediction {
     let n = params.horizon;
     let mut prediction = Prediction::acc(n);
-    let Some(packet) = packet else {
+    let Some(packet) = packet.filter(|_| kind.has_v2x()) else {
         return prediction;
     };
     if kind.acc_after_loss() && lost_since_packet {
@@ -55,6 +57,9 @@ pub fn predict(
     }
     let age = packet_age(tick, packet.tick_sent);
     let horizon = packet.horizon.as_slice();
+    // The predecessor's own bounds clamp what is predicted of it (scenarios.md
+    // section 3).
+    let [a_min, a_max] = packet.accel_bounds;
     let mut gp_steps = Vec::new();
     for k in 0..n {
         let h = horizon_index(age, k);
@@ -63,7 +68,7 @@ pub fn predict(
                 let (value, source) = match covered(horizon, h) {
                     Some(a) => (Some(a), StepSource::Horizon),
                     None => (
-                        extrapolate(horizon, h, params.a_min, params.a_max),
+                        extrapolate(horizon, h, a_min, a_max),
                         StepSource::Extrapolated,
                     ),
                 };
@@ -72,6 +77,7 @@ pub fn predict(
                 }
             }
             ControllerKind::Dhsmpc => gp_steps.push(k),
+            ControllerKind::Acc => {}
             ControllerKind::DhDhsmpc => match covered(horizon, h) {
                 Some(a) if a.is_finite() => prediction.set_deterministic(k, a, StepSource::Horizon),
                 // A non-finite entry covers its step but is unusable: ACC.
@@ -112,7 +118,8 @@ fn fill_from_gp(
         if step_levels.iter().any(|x| !x.is_finite()) {
             continue;
         }
-        let ahat = clamp(slope, params.a_min, params.a_max);
+        let [a_min, a_max] = packet.accel_bounds;
+        let ahat = clamp(slope, a_min, a_max);
         prediction.set_gp(k, ahat, step_levels, levels.p.clone());
     }
 }

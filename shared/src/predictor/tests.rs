@@ -47,6 +47,7 @@ fn packet(tick_sent: u64, horizon: &[f64], gp: GpModel) -> MbcPacket {
         tick_sent,
         horizon: horizon.to_vec(),
         gp,
+        accel_bounds: [params().a_min, params().a_max],
     }
 }
 

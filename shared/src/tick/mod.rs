@@ -178,6 +178,12 @@ impl Platoon {
             self.vehicles.iter_mut().map(|v| v.outbox.take()).collect();
         if tick >= 1 && self.channel.scheduled(tick - 1) {
             for receiver in 1..n {
+                // A vehicle without V2X has no radio: nothing is scheduled from or to
+                // it, and nothing is lost.
+                let radio = |i: usize| self.vehicles[i].shadow.setup().kind.has_v2x();
+                if !(radio(receiver - 1) && radio(receiver)) {
+                    continue;
+                }
                 let packet = sent[receiver - 1].take();
                 let slot = &mut self.vehicles[receiver];
                 let fate = self
@@ -294,13 +300,16 @@ impl Platoon {
         };
         match command {
             Ok(command) => {
+                // The actuator saturates at the plant's limits (which the controller's
+                // model may not know: `[[plant_override]]`).
+                let u = self.world.plant(i).saturate(command.u);
                 let slot = &mut self.vehicles[i];
                 slot.misses = 0;
-                slot.applied = (command.u, command.mode);
+                slot.applied = (u, command.mode);
                 slot.outbox = command.packet;
                 slot.shadow.set_state(command.state);
                 Row {
-                    u: command.u,
+                    u,
                     mode: command.mode,
                     status: command.status,
                     nodes: command.nodes,
@@ -313,6 +322,7 @@ impl Platoon {
                     None => events.push(Event::DeadlineMiss { vehicle }),
                 }
                 let (u, mode) = self.watchdog(i, &start.readings[i]);
+                let u = self.world.plant(i).saturate(u);
                 let slot = &mut self.vehicles[i];
                 slot.applied = (u, mode);
                 // The radio is silent while the watchdog drives.

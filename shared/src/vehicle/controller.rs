@@ -193,7 +193,7 @@ impl VehicleController {
 
     /// Notes what arrived (or failed to) at the start of the tick.
     fn receive(&mut self, arrival: Arrival) {
-        if self.setup.is_leader() {
+        if self.setup.is_leader() || !self.setup.kind.has_v2x() {
             return;
         }
         self.state.packets_lost += u64::from(arrival.lost);
@@ -277,6 +277,7 @@ impl VehicleController {
                 times,
                 speeds,
             },
+            accel_bounds: [s.params.a_min, s.params.a_max],
         })
     }
 }

@@ -37,9 +37,10 @@ impl VehicleSetup {
         self.id == 0
     }
 
-    /// Whether a packet sent at `tick` is transmitted (scheduled for delivery).
+    /// Whether a packet sent at `tick` is transmitted (scheduled for delivery); never
+    /// for a vehicle without V2X.
     pub fn transmits_at(&self, tick: u64) -> bool {
-        tick.is_multiple_of(self.comm_period_ticks.max(1))
+        self.kind.has_v2x() && tick.is_multiple_of(self.comm_period_ticks.max(1))
     }
 }
 
@@ -83,16 +84,13 @@ pub struct SensorReading {
 }
 
 impl VehicleSetup {
-    /// The setup of vehicle `id` in scenario `config` (the leader's Q for id 0).
+    /// The setup of vehicle `id` in scenario `config`: its own controller and model
+    /// (overrides applied), the leader's Q for id 0.
     pub fn from_config(config: &crate::config::ScenarioConfig, id: u32) -> Self {
         Self {
             id,
-            kind: config.controller,
-            params: if id == 0 {
-                config.leader_params()
-            } else {
-                config.follower_params()
-            },
+            kind: config.controller_of(id as usize),
+            params: config.params_of(id as usize),
             levels: config.gp.levels.clone(),
             comm_period_ticks: config.comm_period_ticks(),
             gp_window: config.gp.window,

@@ -64,6 +64,8 @@ pub struct WirePacket {
     pub times: StaticVec<f64, MAX_WINDOW>,
     /// GP window speeds (m/s).
     pub speeds: StaticVec<f64, MAX_WINDOW>,
+    /// The sender's acceleration bounds [a_min, a_max] (m/s^2).
+    pub accel_bounds: [f64; 2],
 }
 
 impl WirePacket {
@@ -81,6 +83,7 @@ impl WirePacket {
             ],
             times: fixed("gp times", &packet.gp.times)?,
             speeds: fixed("gp speeds", &packet.gp.speeds)?,
+            accel_bounds: packet.accel_bounds,
         })
     }
 
@@ -106,6 +109,7 @@ impl WirePacket {
                 times: self.times.to_vec(),
                 speeds: self.speeds.to_vec(),
             },
+            accel_bounds: self.accel_bounds,
         })
     }
 
@@ -119,6 +123,7 @@ impl WirePacket {
             hyper: [0.0; 3],
             times: StaticVec::new(),
             speeds: StaticVec::new(),
+            accel_bounds: [0.0; 2],
         }
     }
 }
