@@ -16,7 +16,7 @@ use std::time::{Duration, Instant};
 use platoon_shared::runlog;
 
 use crate::plan::RunPlan;
-use platoon_shared::metrics::{RunIdentity, Summary, SummaryBuilder};
+use platoon_shared::metrics::{RunIdentity, RunParams, Summary, SummaryBuilder};
 
 /// How to launch a run.
 #[derive(Clone, Debug)]
@@ -451,7 +451,7 @@ fn cleanup_dead_nodes(run_id: &str) {
 /// The summary of what the log holds (everything before a cut, if the run was cut).
 pub fn summarise(options: &LaunchOptions, wall_time_s: f64) -> Option<Summary> {
     let log = platoon_files::read_log(&options.plan.out).ok()?;
-    let mut builder = SummaryBuilder::new(options.plan.loaded.config.vehicles);
+    let mut builder = SummaryBuilder::new(&options.plan.loaded.config);
     let mut deterministic = true;
     for tick in &log.ticks {
         builder.add(tick);
@@ -467,20 +467,21 @@ pub fn summarise(options: &LaunchOptions, wall_time_s: f64) -> Option<Summary> {
     }
     Some(builder.finish(RunIdentity {
         run_id: options.plan.run_id.clone(),
-        vehicles: options.plan.loaded.config.vehicles as u32,
-        ts: options.plan.loaded.config.ts,
         digest: log.footer.map(|f| f.digest).unwrap_or_else(|| {
             let mut d = runlog::TrajectoryDigest::new();
             log.ticks.iter().for_each(|t| d.update(t));
             d.hex()
         }),
-        seed: options.plan.seed,
-        controller: options.plan.loaded.config.controller.name().to_string(),
         log: options.plan.out.display().to_string(),
         wall_time_s,
         deterministic: deterministic && !options.plan.realtime,
         ticks_planned: options.plan.ticks,
-        channel: options.plan.loaded.config.channel.clone(),
+        params: RunParams::of(
+            &options.plan.loaded.config,
+            options.plan.seed,
+            options.plan.ticks,
+        ),
+        version: crate::version(),
     }))
 }
 

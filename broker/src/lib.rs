@@ -28,3 +28,13 @@ pub mod plan;
 pub mod report;
 pub mod sim;
 pub mod soak;
+
+/// The program's version and the commit it was built from: `0.1.0 (1f8caca2b3d4)`
+/// (`unknown` outside a git checkout). Run summaries carry it.
+pub fn version() -> String {
+    format!(
+        "{} ({})",
+        env!("CARGO_PKG_VERSION"),
+        env!("PLATOON_BUILD_COMMIT")
+    )
+}

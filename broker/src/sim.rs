@@ -12,7 +12,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use platoon_shared::config::LoadedConfig;
-use platoon_shared::metrics::{RunIdentity, Summary, SummaryBuilder};
+use platoon_shared::metrics::{RunIdentity, RunParams, Summary, SummaryBuilder};
 use platoon_shared::runlog::{self, RunHeader};
 use platoon_shared::step::StepInstance;
 use platoon_shared::tick::{Platoon, Reply, TickError, TickStart, VehicleCommand};
@@ -101,7 +101,7 @@ pub fn run(
     let mut controllers: Vec<VehicleController> = (0..c.vehicles)
         .map(|i| VehicleController::new(VehicleSetup::from_config(c, i as u32)))
         .collect();
-    let mut summary = SummaryBuilder::new(c.vehicles);
+    let mut summary = SummaryBuilder::new(c);
     let bar = progress_bar(options.progress, options.ticks);
     let started = Instant::now();
     for _ in 0..options.ticks {
@@ -132,16 +132,13 @@ pub fn run(
     let footer = log.finish().map_err(log_err)?;
     Ok(summary.finish(RunIdentity {
         run_id: options.run_id.clone(),
-        vehicles: c.vehicles as u32,
-        ts: c.ts,
         digest: footer.digest,
-        seed: options.seed,
-        controller: c.controller.name().to_string(),
         log: options.out.display().to_string(),
         wall_time_s,
         deterministic: true,
         ticks_planned: options.ticks,
-        channel: c.channel.clone(),
+        params: RunParams::of(c, options.seed, options.ticks),
+        version: crate::version(),
     }))
 }
 

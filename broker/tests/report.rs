@@ -11,7 +11,7 @@ use platoon_shared::runlog::{
 };
 
 /// 3 vehicles, tau 0.7 s, d_s 2 m (default), ts 0.1 s (default), a packet every second,
-/// horizon 5 and GP window 4 so the packet size (40 + 8·5 + 16·4 = 144 B) is not the
+/// horizon 5 and GP window 4 so the packet size (56 + 8·5 + 16·4 = 160 B) is not the
 /// default one.
 const CONFIG: &str = r#"
 vehicles = 3
@@ -279,18 +279,23 @@ fn comfort_metrics_match_hand_computed_values() {
     assert_eq!(m.ticks, TICKS);
     assert!(close(m.duration_s, 4.0));
     assert_eq!(m.per_vehicle.len(), 3);
-    // Leader: a = ±1 → rms 1; every step changes a by 2 → jerk 20 m/s^3.
+    // Jerk: the T = 40 differences from a(0) = 0, the acceleration every vehicle starts
+    // with. Leader: a = ±1 → rms 1; the first step changes a by 1 (10 m/s^3), the 39
+    // others by 2 (20 m/s^3): sqrt((100 + 39 · 400) / 40).
     assert_close(m.per_vehicle[0].rms_accel, 1.0);
-    assert_close(m.per_vehicle[0].rms_jerk, 20.0);
-    // Follower 1: constant 0.5.
+    assert_close(m.per_vehicle[0].jerk_rms, (15_700.0_f64 / 40.0).sqrt());
+    // Follower 1: constant 0.5: one step of 5 m/s^3, then none.
     assert_close(m.per_vehicle[1].rms_accel, 0.5);
-    assert_close(m.per_vehicle[1].rms_jerk, 0.0);
-    // Follower 2: a = 0.1 t, sum t^2 (t = 0..39) = 39·40·79/6 = 20540.
+    assert_close(m.per_vehicle[1].jerk_rms, (25.0_f64 / 40.0).sqrt());
+    // Follower 2: a = 0.1 t, sum t^2 (t = 0..39) = 39·40·79/6 = 20540; a(1) = 0 = a(0),
+    // then 39 steps of 1 m/s^3.
     assert_close(
         m.per_vehicle[2].rms_accel,
         (0.01 * 20540.0 / 40.0_f64).sqrt(),
     );
-    assert_close(m.per_vehicle[2].rms_jerk, 1.0);
+    assert_close(m.per_vehicle[2].jerk_rms, (39.0_f64 / 40.0).sqrt());
+    // The follower entries carry the same jerk.
+    assert_eq!(m.followers[1].jerk_rms, m.per_vehicle[2].jerk_rms);
 }
 
 #[test]
@@ -321,13 +326,13 @@ fn string_stability_ratios_of_known_spacing_errors() {
     // e2: one tick of 3 m → sqrt(0.1 · 9), max 3.
     assert_close(f2.spacing_error_l2, 0.9_f64.sqrt());
     assert_close(f2.spacing_error_linf, 3.0);
-    // Ratios exist from the second follower on.
-    assert_eq!(f1.ratio_l2, None);
-    assert_eq!(f1.ratio_linf, None);
-    assert_close(f2.ratio_l2, 0.3);
-    assert_close(f2.ratio_linf, 1.5);
-    assert_close(m.string_stability.max_ratio_l2, 0.3);
-    assert_close(m.string_stability.max_ratio_linf, 1.5);
+    // Gains exist from the second follower on.
+    assert_eq!(f1.string_gain_l2, None);
+    assert_eq!(f1.string_gain_linf, None);
+    assert_close(f2.string_gain_l2, 0.3);
+    assert_close(f2.string_gain_linf, 1.5);
+    assert_close(m.string_stability.max_string_gain_l2, 0.3);
+    assert_close(m.string_stability.max_string_gain_linf, 1.5);
 }
 
 #[test]
@@ -335,13 +340,13 @@ fn zero_denominator_ratios_are_null_in_json() {
     let m = report_of(&steady_ticks()).metrics;
     assert_close(m.followers[0].spacing_error_l2, 0.0);
     assert_close(m.followers[0].spacing_error_linf, 0.0);
-    assert_eq!(m.followers[1].ratio_l2, None);
-    assert_eq!(m.followers[1].ratio_linf, None);
-    assert_eq!(m.string_stability.max_ratio_l2, None);
+    assert_eq!(m.followers[1].string_gain_l2, None);
+    assert_eq!(m.followers[1].string_gain_linf, None);
+    assert_eq!(m.string_stability.max_string_gain_l2, None);
     let json = serde_json::to_value(&m).unwrap();
-    assert!(json["followers"][1]["ratio_l2"].is_null());
-    assert!(json["followers"][1]["ratio_linf"].is_null());
-    assert!(json["string_stability"]["max_ratio_l2"].is_null());
+    assert!(json["followers"][1]["string_gain_l2"].is_null());
+    assert!(json["followers"][1]["string_gain_linf"].is_null());
+    assert!(json["string_stability"]["max_string_gain_l2"].is_null());
     // No deliveries: no loss rate, zero rates.
     assert!(json["channel"]["loss_rate"].is_null());
     assert_eq!(json["channel"]["packets_per_s"], 0.0);
@@ -356,10 +361,10 @@ fn channel_metrics_use_the_configs_packet_size() {
     assert_close(c.loss_rate, 0.25);
     // 6 packets in 4 simulated seconds.
     assert_close(c.packets_per_s, 1.5);
-    // 4 + 8 + 8·5 + 24 + 16·4 + 4 = 144 bytes.
-    assert_eq!(c.packet_bytes, 144);
-    assert_eq!(report::mbc_packet_bytes(7, 5), 176);
-    assert_close(c.bytes_per_s, 1.5 * 144.0);
+    // 4 + 8 + 8·5 + 24 + 16·4 + 16 + 4 = 160 bytes.
+    assert_eq!(c.packet_bytes, 160);
+    assert_eq!(report::mbc_packet_bytes(7, 5), 192);
+    assert_close(c.bytes_per_s, 1.5 * 160.0);
     assert_eq!(m.comm_period_ticks, 10);
     assert_eq!(m.seed, 7);
     assert_eq!(m.controller, "dh-dhsmpc");
@@ -586,7 +591,7 @@ fn the_csv_has_one_row_per_tick_and_vehicle() {
 
 #[test]
 fn the_paper_config_reports_too() {
-    // The real case-3 config: 10 vehicles, default horizon and window (176-byte packets).
+    // The real case-3 config: 10 vehicles, default horizon and window (192-byte packets).
     let mut h = header();
     h.config_text = include_str!("../../configs/paper/case3-dh-dhsmpc.toml").into();
     h.vehicles = 10;
@@ -614,7 +619,7 @@ fn the_paper_config_reports_too() {
         .collect();
     let log: RunLog = runlog::read_bytes(&log_bytes(&h, &ticks, true)).unwrap();
     let m = report::from_log(log).unwrap().metrics;
-    assert_eq!(m.channel.packet_bytes, 176);
+    assert_eq!(m.channel.packet_bytes, 192);
     assert_close(m.channel.packets_per_s, 9.0 / 2.0);
     assert_eq!(m.followers.len(), 9);
     assert_eq!(m.per_vehicle.len(), 10);
@@ -631,7 +636,7 @@ fn an_empty_log_reports_missing_values_and_still_draws() {
     assert_eq!(m.followers[0].min_gap, None);
     assert_eq!(m.followers[0].emergency_fraction, None);
     assert_eq!(m.per_vehicle[0].rms_accel, None);
-    assert_eq!(m.per_vehicle[0].rms_jerk, None);
+    assert_eq!(m.per_vehicle[0].jerk_rms, None);
     assert_eq!(m.channel.packets_per_s, None);
     assert_eq!(m.solve_time_us.samples, 0);
     assert_eq!(m.solve_time_us.p50, None);
@@ -656,8 +661,84 @@ fn an_empty_log_reports_missing_values_and_still_draws() {
         .collect();
     let rep = report::from_log(runlog::read_bytes(&log_bytes(&h, &ticks, true)).unwrap()).unwrap();
     assert!(rep.metrics.followers.is_empty());
-    assert_eq!(rep.metrics.string_stability.max_ratio_l2, None);
+    assert_eq!(rep.metrics.string_stability.max_string_gain_l2, None);
     let svg = figure::render_svg(&rep.log, &rep.config).unwrap();
     let stroke = format!("stroke=\"{}\"", figure::vehicle_stroke(0));
     assert_eq!(count(&svg, &stroke), 3);
+}
+
+/// Four ticks with hand-computed times to collision and hard brakes:
+/// - follower 1 at 22, 21, 20, 19 m/s behind a leader at 20 m/s, gaps 10, 8, 7, 7 m:
+///   closing on ticks 0 and 1, TTC 10 / 2 = 5 s and 8 / 1 = 8 s, so min 5 s; inputs
+///   -4 (u_min), u_min + 1e-10 (within 1e-9: a hard brake), -3.9 and 0: 2 hard brakes;
+/// - follower 2 at 20, 23, 20, 25 m/s, gaps 6, 6, 0, 4 m: closing on ticks 1 (TTC
+///   6 / 2 = 3 s) and 3 (4 / 6 s); tick 2 has no positive gap. Min 2/3 s; no hard brake.
+fn closing_ticks() -> Vec<TickRecord> {
+    let f1 = [
+        (22.0, 10.0, -4.0),
+        (21.0, 8.0, -4.0 + 1e-10),
+        (20.0, 7.0, -3.9),
+        (19.0, 7.0, 0.0),
+    ];
+    let f2 = [(20.0, 6.0), (23.0, 6.0), (20.0, 0.0), (25.0, 4.0)];
+    (0..4)
+        .map(|t| {
+            let (v1, g1, u1) = f1[t];
+            let (v2, g2) = f2[t];
+            let mut follower1 = vehicle(v1, 0.0, Some(g1));
+            follower1.input = u1;
+            TickRecord {
+                tick: t as u64,
+                vehicles: vec![
+                    vehicle(20.0, 0.0, None),
+                    follower1,
+                    vehicle(v2, 0.0, Some(g2)),
+                ],
+                deliveries: Vec::new(),
+                events: Vec::new(),
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn time_to_collision_and_hard_brakes_of_a_small_log() {
+    let ticks = closing_ticks();
+    let m = report_of(&ticks).metrics;
+    assert_close(m.followers[0].min_ttc, 5.0);
+    assert_close(m.followers[1].min_ttc, 4.0 / 6.0);
+    assert_eq!(m.followers[0].hard_brake_ticks, 2);
+    assert_eq!(m.followers[1].hard_brake_ticks, 0);
+    // Never closing: no time to collision.
+    assert_eq!(
+        report_of(&steady_ticks()).metrics.followers[0].min_ttc,
+        None
+    );
+    // The run summary computes these with the same code: same numbers.
+    let config = platoon_shared::config::parse(Path::new("c.toml"), CONFIG).unwrap();
+    let mut builder = platoon_shared::metrics::SummaryBuilder::new(&config);
+    ticks.iter().for_each(|r| builder.add(r));
+    let summary = builder.finish(platoon_shared::metrics::RunIdentity {
+        run_id: "r".into(),
+        digest: String::new(),
+        log: String::new(),
+        wall_time_s: 1.0,
+        deterministic: true,
+        ticks_planned: 4,
+        params: platoon_shared::metrics::RunParams::of(&config, 7, 4),
+        version: "v".into(),
+    });
+    for (i, f) in m.followers.iter().enumerate() {
+        assert_eq!(summary.min_ttc[i], f.min_ttc);
+        assert_eq!(summary.hard_brake_ticks[i], f.hard_brake_ticks);
+        assert_eq!(summary.spacing_error_l2[i], f.spacing_error_l2);
+        assert_eq!(summary.string_gain_linf[i], f.string_gain_linf);
+        assert_eq!(summary.jerk_rms[i], f.jerk_rms);
+    }
+    assert_eq!(summary.params.duration, 0.4);
+    assert_eq!(summary.params.overrides, 0);
+    let json = serde_json::to_value(&summary).unwrap();
+    assert_eq!(json["params"]["controller"], "dh-dhsmpc");
+    assert_eq!(json["params"]["channel"]["model"], "bernoulli");
+    assert!(json["string_gain_l2"][0].is_null());
 }

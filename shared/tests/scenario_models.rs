@@ -4,7 +4,7 @@
 //! deliveries) and the radar noise of `[sensor]`.
 
 use platoon_shared::config::{ChannelModel, ScenarioConfig};
-use platoon_shared::metrics::{RunIdentity, SummaryBuilder};
+use platoon_shared::metrics::{RunIdentity, RunParams, SummaryBuilder};
 use platoon_shared::predictor::ControllerKind;
 use platoon_shared::runlog::{Event, TickRecord, TrajectoryDigest};
 use platoon_shared::tick::{Platoon, Reply, VehicleCommand};
@@ -100,20 +100,17 @@ fn gilbert_elliott_meets_the_spec_check_value() {
     assert!((mean - 4.2298).abs() < 5e-5, "mean burst {mean}");
     assert_eq!(bursts.iter().max(), Some(&33));
     // The run summary's `channel` object says the same.
-    let mut builder = SummaryBuilder::new(c.vehicles);
+    let mut builder = SummaryBuilder::new(&c);
     records.iter().for_each(|r| builder.add(r));
     let summary = builder.finish(RunIdentity {
         run_id: "check".into(),
-        vehicles: c.vehicles as u32,
-        ts: c.ts,
         digest: digest(&records),
-        seed: c.seed,
-        controller: "dhmpc".into(),
         log: String::new(),
         wall_time_s: 1.0,
         deterministic: true,
         ticks_planned: 600,
-        channel: c.channel.clone(),
+        params: RunParams::of(&c, c.seed, 600),
+        version: "test".into(),
     });
     let ch = &summary.channel;
     assert_eq!(ch.model, "gilbert-elliott");

@@ -14,16 +14,15 @@
 //!   `rel_speed` = follower speed − predecessor speed at that record. (The log's own
 //!   `Event::Collision` entries are counted separately as `collision_events`, so a
 //!   disagreement is visible.)
-//! - **Spacing error** of follower i: e_i(t) = d_i(t) − (tau · v_i(t) + d_s), the gap
-//!   minus the desired gap of the constant-time-gap policy. Its norms over the records
-//!   are ‖e_i‖₂ = sqrt(ts · Σ_t e_i(t)²) (m·s^½, the rectangle rule for the L2 norm of
-//!   the signal) and ‖e_i‖∞ = max_t |e_i(t)| (m). **String-stability ratios** for
-//!   followers i ≥ 2: ‖e_i‖ / ‖e_{i−1}‖ in either norm, `None` when the denominator is 0
-//!   (or either norm is missing); a ratio ≤ 1 means the disturbance does not grow from
-//!   follower i−1 to follower i. The string's maximum ratio is the largest defined one.
+//! - **Spacing error, string gains, time to collision, jerk, hard braking**: the run
+//!   metrics of the summary, by the same code ([`FollowerTracker`], whose docs define
+//!   them): e_i(t) = d_i(t) − (tau · v_i(t) + d_s), ‖e_i‖₂ = sqrt(ts · Σ_t e_i(t)²)
+//!   (m·s^½, the rectangle rule for the L2 norm of the signal), ‖e_i‖∞ = max_t |e_i(t)|
+//!   (m); **string gains** for followers i ≥ 2: ‖e_i‖ / ‖e_{i−1}‖ in either norm (a gain
+//!   ≤ 1 means the disturbance does not grow from follower i−1 to follower i); the
+//!   string's maximum gain is the largest defined one.
 //! - **RMS acceleration** of a vehicle: sqrt(mean_t a(t)²) over the records' (post-update)
-//!   accelerations. **RMS jerk**: sqrt(mean_k j_k²) with j_k = (a(k) − a(k−1)) / ts over
-//!   each pair of consecutive records (`None` with fewer than two).
+//!   accelerations; its **RMS jerk** is the tracker's `jerk_rms`.
 //! - **Channel**: `packets_scheduled` = the records' delivery decisions (one per scheduled
 //!   sender → receiver pair), `packets_delivered` those that arrived, `loss_rate` =
 //!   1 − delivered / scheduled, `packets_per_s` = delivered / duration_s, and
@@ -35,19 +34,21 @@
 use serde::Serialize;
 
 use super::episodes::{collisions_of, Collision};
+use super::follower::{FollowerStats, FollowerTracker};
 use super::percentiles::Percentiles;
+use super::summary::RunParams;
 use crate::config::ScenarioConfig;
 use crate::runlog::{Event, RunLog, SolveStatus};
 
 /// Wire size (bytes) of one model-based-communication packet for horizon `horizon` and
 /// GP window `window`: sender (u32, 4) + send tick (u64, 8) + the N planned accelerations
 /// (f64 each, 8 N) + the 3 GP hyper-parameters (f64, 24) + the W (time, speed) samples
-/// (two f64 each, 16 W) + a format version (u32, 4), i.e. 40 + 8 N + 16 W; 176 bytes for
-/// N = 7, W = 5. This is the payload of a fixed binary layout, not counting any transport
+/// (two f64 each, 16 W) + the sender's two acceleration bounds (f64, 16) + a format
+/// version (u32, 4), i.e. 56 + 8 N + 16 W; 192 bytes for N = 7, W = 5. This is the payload of a fixed binary layout, not counting any transport
 /// framing.
 pub fn mbc_packet_bytes(horizon: usize, window: usize) -> u64 {
     let (n, w) = (horizon as u64, window as u64);
-    4 + 8 + 8 * n + 3 * 8 + 16 * w + 4
+    4 + 8 + 8 * n + 3 * 8 + 16 * w + 16 + 4
 }
 
 /// What one follower did.
@@ -70,9 +71,15 @@ pub struct FollowerMetrics {
     /// ‖e_i‖∞ = max |e_i(t)| of the spacing error (m).
     pub spacing_error_linf: Option<f64>,
     /// ‖e_i‖₂ / ‖e_{i−1}‖₂ (followers ≥ 2; `None` for the first or a zero denominator).
-    pub ratio_l2: Option<f64>,
+    pub string_gain_l2: Option<f64>,
     /// ‖e_i‖∞ / ‖e_{i−1}‖∞ (followers ≥ 2; `None` for the first or a zero denominator).
-    pub ratio_linf: Option<f64>,
+    pub string_gain_linf: Option<f64>,
+    /// Smallest time to collision while closing in (s).
+    pub min_ttc: Option<f64>,
+    /// RMS jerk (m/s³).
+    pub jerk_rms: Option<f64>,
+    /// Records at the plant's lowest input.
+    pub hard_brake_ticks: u64,
 }
 
 /// Comfort of one vehicle.
@@ -82,17 +89,17 @@ pub struct VehicleMetrics {
     pub vehicle: u32,
     /// sqrt(mean a²) (m/s²).
     pub rms_accel: Option<f64>,
-    /// sqrt(mean j²), j = Δa / ts between consecutive records (m/s³).
-    pub rms_jerk: Option<f64>,
+    /// RMS jerk, the tracker's `jerk_rms` (m/s³).
+    pub jerk_rms: Option<f64>,
 }
 
 /// The string's worst amplification of the spacing error.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct StringStability {
-    /// Largest defined `ratio_l2` over the followers.
-    pub max_ratio_l2: Option<f64>,
-    /// Largest defined `ratio_linf` over the followers.
-    pub max_ratio_linf: Option<f64>,
+    /// Largest defined `string_gain_l2` over the followers.
+    pub max_string_gain_l2: Option<f64>,
+    /// Largest defined `string_gain_linf` over the followers.
+    pub max_string_gain_linf: Option<f64>,
 }
 
 /// The channel's load and losses.
@@ -151,7 +158,7 @@ pub struct Metrics {
     pub collisions: Vec<Collision>,
     /// One entry per vehicle (leader first).
     pub per_vehicle: Vec<VehicleMetrics>,
-    /// Maximum spacing-error ratios.
+    /// Maximum string gains.
     pub string_stability: StringStability,
     /// Channel load.
     pub channel: ChannelMetrics,
@@ -175,6 +182,10 @@ pub struct Metrics {
     pub stalls: u64,
     /// `Collision` events as logged (compare with `collisions`).
     pub collision_events: u64,
+    /// The resolved scenario (the header's seed and planned ticks).
+    pub params: RunParams,
+    /// Version of the program that wrote the log (header).
+    pub version: String,
 }
 
 /// The sampling time to use: the header's if usable, else the config's.
@@ -183,13 +194,6 @@ pub fn sampling_time(log: &RunLog, cfg: &ScenarioConfig) -> f64 {
         log.header.ts
     } else {
         cfg.ts
-    }
-}
-
-fn ratio(num: Option<f64>, den: Option<f64>) -> Option<f64> {
-    match (num, den) {
-        (Some(n), Some(d)) if d != 0.0 => Some(n / d).filter(|r| r.is_finite()),
-        _ => None,
     }
 }
 
@@ -204,8 +208,15 @@ fn rms(xs: &[f64]) -> Option<f64> {
     (!xs.is_empty()).then(|| (xs.iter().map(|x| x * x).sum::<f64>() / xs.len() as f64).sqrt())
 }
 
+/// The run metrics of every vehicle, by the summary's code.
+fn tracked(log: &RunLog, cfg: &ScenarioConfig, ts: f64) -> FollowerTracker {
+    let mut tracker = FollowerTracker::new(cfg, ts);
+    log.ticks.iter().for_each(|r| tracker.observe(r));
+    tracker
+}
+
 /// Comfort of each of the `n` vehicles.
-fn per_vehicle_metrics(log: &RunLog, n: usize, ts: f64) -> Vec<VehicleMetrics> {
+fn per_vehicle_metrics(log: &RunLog, n: usize, tracker: &FollowerTracker) -> Vec<VehicleMetrics> {
     (0..n)
         .map(|i| {
             let accel: Vec<f64> = log
@@ -213,72 +224,69 @@ fn per_vehicle_metrics(log: &RunLog, n: usize, ts: f64) -> Vec<VehicleMetrics> {
                 .iter()
                 .filter_map(|r| r.vehicles.get(i).map(|v| v.accel))
                 .collect();
-            let jerk: Vec<f64> = accel.windows(2).map(|w| (w[1] - w[0]) / ts).collect();
             VehicleMetrics {
                 vehicle: i as u32,
                 rms_accel: rms(&accel),
-                rms_jerk: rms(&jerk),
+                jerk_rms: tracker.jerk_rms(i),
             }
         })
         .collect::<Vec<_>>()
 }
 
-/// Safety and spacing error of followers 1..n, each ratio against the follower before.
+/// Safety of followers 1..n, with the tracker's run metrics.
 fn follower_metrics(
     log: &RunLog,
-    cfg: &ScenarioConfig,
     n: usize,
-    ts: f64,
+    tracker: &FollowerTracker,
     collisions: &[Collision],
 ) -> Vec<FollowerMetrics> {
     let ticks = log.ticks.len() as u64;
-    let mut followers: Vec<FollowerMetrics> = Vec::with_capacity(n.saturating_sub(1));
-    for i in 1..n {
-        let mut min_gap: Option<(f64, u64)> = None;
-        let mut emergency_ticks = 0u64;
-        let mut sum_sq = 0.0;
-        let mut linf: Option<f64> = None;
-        for r in &log.ticks {
-            let Some(v) = r.vehicles.get(i) else {
-                continue;
-            };
-            emergency_ticks += u64::from(v.mode.is_emergency());
-            let Some(gap) = v.gap else {
-                continue;
-            };
-            if min_gap.is_none_or(|(g, _)| gap < g) {
-                min_gap = Some((gap, r.tick));
+    let stats = tracker.followers();
+    (1..n)
+        .map(|i| {
+            let mut min_gap: Option<(f64, u64)> = None;
+            let mut emergency_ticks = 0u64;
+            for r in &log.ticks {
+                let Some(v) = r.vehicles.get(i) else {
+                    continue;
+                };
+                emergency_ticks += u64::from(v.mode.is_emergency());
+                if let Some(gap) = v.gap.filter(|&g| min_gap.is_none_or(|(m, _)| g < m)) {
+                    min_gap = Some((gap, r.tick));
+                }
             }
-            let e = gap - (cfg.tau * v.speed + cfg.vehicle.d_standstill);
-            sum_sq += e * e;
-            linf = Some(linf.map_or(e.abs(), |m: f64| m.max(e.abs())));
-        }
-        let count = collisions
-            .iter()
-            .filter(|c| c.follower as usize == i)
-            .count() as u64;
-        let l2 = linf.map(|_| (ts * sum_sq).sqrt());
-        let (ratio_l2, ratio_linf) = match followers.last() {
-            Some(prev) => (
-                ratio(l2, prev.spacing_error_l2),
-                ratio(linf, prev.spacing_error_linf),
-            ),
-            None => (None, None),
-        };
-        followers.push(FollowerMetrics {
-            follower: i as u32,
-            min_gap: min_gap.map(|(g, _)| g),
-            min_gap_tick: min_gap.map(|(_, t)| t),
-            collisions: count,
-            emergency_ticks,
-            emergency_fraction: (ticks > 0).then(|| emergency_ticks as f64 / ticks as f64),
-            spacing_error_l2: l2,
-            spacing_error_linf: linf,
-            ratio_l2,
-            ratio_linf,
-        });
-    }
-    followers
+            let count = collisions
+                .iter()
+                .filter(|c| c.follower as usize == i)
+                .count() as u64;
+            let none = FollowerStats {
+                follower: i as u32,
+                spacing_error_l2: None,
+                spacing_error_linf: None,
+                string_gain_l2: None,
+                string_gain_linf: None,
+                min_ttc: None,
+                jerk_rms: None,
+                hard_brake_ticks: 0,
+            };
+            let s = stats.get(i - 1).cloned().unwrap_or(none);
+            FollowerMetrics {
+                follower: i as u32,
+                min_gap: min_gap.map(|(g, _)| g),
+                min_gap_tick: min_gap.map(|(_, t)| t),
+                collisions: count,
+                emergency_ticks,
+                emergency_fraction: (ticks > 0).then(|| emergency_ticks as f64 / ticks as f64),
+                spacing_error_l2: s.spacing_error_l2,
+                spacing_error_linf: s.spacing_error_linf,
+                string_gain_l2: s.string_gain_l2,
+                string_gain_linf: s.string_gain_linf,
+                min_ttc: s.min_ttc,
+                jerk_rms: s.jerk_rms,
+                hard_brake_ticks: s.hard_brake_ticks,
+            }
+        })
+        .collect()
 }
 
 /// What the records count: deliveries, solves and their outcomes, events.
@@ -369,12 +377,13 @@ impl Metrics {
         let ticks = log.ticks.len() as u64;
         let duration_s = ticks as f64 * ts;
 
-        let per_vehicle = per_vehicle_metrics(log, n, ts);
+        let tracker = tracked(log, cfg, ts);
+        let per_vehicle = per_vehicle_metrics(log, n, &tracker);
         let collisions = collisions_of(&log.ticks);
-        let followers = follower_metrics(log, cfg, n, ts, &collisions);
+        let followers = follower_metrics(log, n, &tracker, &collisions);
         let string_stability = StringStability {
-            max_ratio_l2: max_defined(followers.iter().map(|f| f.ratio_l2)),
-            max_ratio_linf: max_defined(followers.iter().map(|f| f.ratio_linf)),
+            max_string_gain_l2: max_defined(followers.iter().map(|f| f.string_gain_l2)),
+            max_string_gain_linf: max_defined(followers.iter().map(|f| f.string_gain_linf)),
         };
         let counts = Counts::of(log);
         let channel = counts.channel(cfg, duration_s);
@@ -410,6 +419,8 @@ impl Metrics {
             commands_rejected: counts.commands_rejected,
             stalls: counts.stalls,
             collision_events: counts.collision_events,
+            params: RunParams::of(cfg, header.seed, header.ticks_planned),
+            version: header.program_version.clone(),
         }
     }
 
@@ -422,9 +433,9 @@ impl Metrics {
         push(
             &mut out,
             &format!(
-                "string stability (spacing error e = d - (tau v + d_s), ratio |e_i|/|e_i-1|, <= 1 attenuates): max ratio L2 {}  Linf {}",
-                opt(self.string_stability.max_ratio_l2, 3),
-                opt(self.string_stability.max_ratio_linf, 3)
+                "string stability (spacing error e = d - (tau v + d_s), gain |e_i|/|e_i-1|, <= 1 attenuates): max gain L2 {}  Linf {}",
+                opt(self.string_stability.max_string_gain_l2, 3),
+                opt(self.string_stability.max_string_gain_linf, 3)
             ),
         );
         self.push_collisions(&mut out);
@@ -478,7 +489,7 @@ impl Metrics {
         push(
             out,
             format!(
-                "{:>7}  {:>11}  {:>9}  {:>10}  {:>9}  {:>10}  {:>10}  {:>8}  {:>10}  {:>10}",
+                "{:>7}  {:>11}  {:>9}  {:>10}  {:>9}  {:>10}  {:>10}  {:>8}  {:>10}  {:>10}  {:>8}  {:>10}",
                 "vehicle",
                 "min gap [m]",
                 "collision",
@@ -487,16 +498,19 @@ impl Metrics {
                 "rms jerk",
                 "|e|_2",
                 "|e|_inf",
-                "ratio L2",
-                "ratio Linf"
+                "gain L2",
+                "gain Linf",
+                "min TTC",
+                "hard brake"
             )
             .trim_end(),
         );
         push(
             out,
             format!(
-                "{:>7}  {:>11}  {:>9}  {:>10}  {:>9}  {:>10}  {:>10}  {:>8}",
-                "", "", "episodes", "fraction", "[m/s^2]", "[m/s^3]", "[m s^0.5]", "[m]"
+                "{:>7}  {:>11}  {:>9}  {:>10}  {:>9}  {:>10}  {:>10}  {:>8}  {:>10}  {:>10}  {:>8}  {:>10}",
+                "", "", "episodes", "fraction", "[m/s^2]", "[m/s^3]", "[m s^0.5]", "[m]", "", "", "[s]",
+                "ticks"
             )
             .trim_end(),
         );
@@ -516,17 +530,19 @@ impl Metrics {
             v.vehicle.to_string()
         };
         format!(
-            "{:>7}  {:>11}  {:>9}  {:>10}  {:>9}  {:>10}  {:>10}  {:>8}  {:>10}  {:>10}",
+            "{:>7}  {:>11}  {:>9}  {:>10}  {:>9}  {:>10}  {:>10}  {:>8}  {:>10}  {:>10}  {:>8}  {:>10}",
             name,
             f.map_or("-".into(), |f| opt(f.min_gap, 3)),
             f.map_or("-".into(), |f| f.collisions.to_string()),
             f.map_or("-".into(), |f| opt(f.emergency_fraction, 3)),
             opt(v.rms_accel, 3),
-            opt(v.rms_jerk, 3),
+            opt(v.jerk_rms, 3),
             f.map_or("-".into(), |f| opt(f.spacing_error_l2, 3)),
             f.map_or("-".into(), |f| opt(f.spacing_error_linf, 3)),
-            f.map_or("-".into(), |f| opt(f.ratio_l2, 3)),
-            f.map_or("-".into(), |f| opt(f.ratio_linf, 3)),
+            f.map_or("-".into(), |f| opt(f.string_gain_l2, 3)),
+            f.map_or("-".into(), |f| opt(f.string_gain_linf, 3)),
+            f.map_or("-".into(), |f| opt(f.min_ttc, 2)),
+            f.map_or("-".into(), |f| f.hard_brake_ticks.to_string()),
         )
     }
 

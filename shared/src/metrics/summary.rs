@@ -6,8 +6,9 @@
 use serde::Serialize;
 
 use super::episodes::{Collision, EpisodeTracker};
+use super::follower::FollowerTracker;
 use super::percentiles::Percentiles;
-use crate::config::ChannelConfig;
+use crate::config::{ChannelConfig, ScenarioConfig, SensorConfig};
 use crate::runlog::{Event, SolveStatus, TickRecord};
 
 /// The channel as the run saw it: its configuration and what it did.
@@ -81,6 +82,53 @@ impl BurstTracker {
     }
 }
 
+/// The resolved scenario of a run, in a summary so that a line of results describes
+/// itself (scenarios.md section 7).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunParams {
+    /// The followers' controller (`controller`; overrides may change some vehicles').
+    pub controller: String,
+    /// Vehicles, the leader included.
+    pub vehicles: u32,
+    /// Time gap (s).
+    pub tau: f64,
+    /// Sampling time (s).
+    pub ts: f64,
+    /// Communication period (s).
+    pub comm_period: f64,
+    /// Top-level i.i.d. loss probability.
+    pub loss: f64,
+    /// The `[channel]` table.
+    pub channel: ChannelConfig,
+    /// The `[sensor]` table.
+    pub sensor: SensorConfig,
+    /// Seed of the run.
+    pub seed: u64,
+    /// Planned simulated time (s): the planned ticks times ts.
+    pub duration: f64,
+    /// `[[vehicle_override]]` and `[[plant_override]]` entries.
+    pub overrides: usize,
+}
+
+impl RunParams {
+    /// The parameters of a run of `config` with `seed` for `ticks` ticks.
+    pub fn of(config: &ScenarioConfig, seed: u64, ticks: u64) -> Self {
+        Self {
+            controller: config.controller.name().to_string(),
+            vehicles: config.vehicles as u32,
+            tau: config.tau,
+            ts: config.ts,
+            comm_period: config.comm_period,
+            loss: config.loss,
+            channel: config.channel.clone(),
+            sensor: config.sensor.clone(),
+            seed,
+            duration: ticks as f64 * config.ts,
+            overrides: config.vehicle_override.len() + config.plant_override.len(),
+        }
+    }
+}
+
 /// The run summary (the last stdout line with `--json`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Summary {
@@ -98,6 +146,20 @@ pub struct Summary {
     pub min_gap: Vec<f64>,
     /// Ticks in emergency mode per follower.
     pub emergency_ticks: Vec<u64>,
+    /// sqrt(ts sum e^2) of each follower's spacing error (m s^1/2; [`FollowerTracker`]).
+    pub spacing_error_l2: Vec<Option<f64>>,
+    /// max |e| of each follower's spacing error (m).
+    pub spacing_error_linf: Vec<Option<f64>>,
+    /// Each follower's `spacing_error_l2` over its predecessor's (null for follower 1).
+    pub string_gain_l2: Vec<Option<f64>>,
+    /// Each follower's `spacing_error_linf` over its predecessor's (null for follower 1).
+    pub string_gain_linf: Vec<Option<f64>>,
+    /// Each follower's smallest time to collision while closing in (s; null if never).
+    pub min_ttc: Vec<Option<f64>>,
+    /// Each follower's RMS jerk (m/s^3).
+    pub jerk_rms: Vec<Option<f64>>,
+    /// Each follower's ticks at its plant's lowest input.
+    pub hard_brake_ticks: Vec<u64>,
     /// Ticks decided by the fallback (all vehicles).
     pub fallbacks: u64,
     /// Commands that missed their deadline.
@@ -135,6 +197,10 @@ pub struct Summary {
     pub real_time_factor: f64,
     /// Whether the run is reproducible bit for bit (no timing-dependent intervention).
     pub deterministic: bool,
+    /// The resolved scenario.
+    pub params: RunParams,
+    /// The program: its version and build commit (`0.1.0 (1f8caca2b3d4)`).
+    pub version: String,
 }
 
 /// Accumulates a summary tick by tick.
@@ -156,16 +222,19 @@ pub struct SummaryBuilder {
     stalls: u64,
     bursts: BurstTracker,
     solve_times: Vec<f64>,
+    followers: FollowerTracker,
 }
 
 impl SummaryBuilder {
-    /// A builder for `vehicles` vehicles.
-    pub fn new(vehicles: usize) -> Self {
+    /// A builder for a run of `config`.
+    pub fn new(config: &ScenarioConfig) -> Self {
+        let vehicles = config.vehicles;
         let followers = vehicles.saturating_sub(1);
         Self {
             episodes: EpisodeTracker::new(vehicles),
             min_gap: vec![f64::INFINITY; followers],
             emergency_ticks: vec![0; followers],
+            followers: FollowerTracker::new(config, config.ts),
             ..Self::default()
         }
     }
@@ -194,6 +263,7 @@ impl SummaryBuilder {
             self.packets_delivered += u64::from(d.delivered);
         }
         self.bursts.observe(record);
+        self.followers.observe(record);
         self.collisions.extend(self.episodes.observe_record(record));
         for e in &record.events {
             match e {
@@ -210,15 +280,27 @@ impl SummaryBuilder {
 
     /// The summary; the caller supplies what the records do not hold.
     pub fn finish(self, identity: RunIdentity) -> Summary {
-        let simulated = self.ticks as f64 * identity.ts;
+        let params = identity.params;
+        let simulated = self.ticks as f64 * params.ts;
+        let followers = self.followers.followers();
+        let each = |f: fn(&super::FollowerStats) -> Option<f64>| -> Vec<Option<f64>> {
+            followers.iter().map(f).collect()
+        };
         Summary {
             run_id: identity.run_id,
-            vehicles: identity.vehicles,
+            vehicles: params.vehicles,
             ticks: self.ticks,
             complete: self.ticks == identity.ticks_planned,
             collisions: self.collisions,
             min_gap: self.min_gap,
             emergency_ticks: self.emergency_ticks,
+            spacing_error_l2: each(|f| f.spacing_error_l2),
+            spacing_error_linf: each(|f| f.spacing_error_linf),
+            string_gain_l2: each(|f| f.string_gain_l2),
+            string_gain_linf: each(|f| f.string_gain_linf),
+            min_ttc: each(|f| f.min_ttc),
+            jerk_rms: each(|f| f.jerk_rms),
+            hard_brake_ticks: followers.iter().map(|f| f.hard_brake_ticks).collect(),
             fallbacks: self.fallbacks,
             deadline_misses: self.deadline_misses,
             agent_restarts: self.agent_restarts,
@@ -226,13 +308,13 @@ impl SummaryBuilder {
             packets_delivered: self.packets_delivered,
             packets_rejected: self.packets_rejected,
             packets_stale: self.packets_stale,
-            channel: self.bursts.finish(&identity.channel),
+            channel: self.bursts.finish(&params.channel),
             commands_rejected: self.commands_rejected,
             stalls: self.stalls,
             solve_time_us: Percentiles::nearest_rank(&self.solve_times),
             trajectory_digest: identity.digest,
-            seed: identity.seed,
-            controller: identity.controller,
+            seed: params.seed,
+            controller: params.controller.clone(),
             log: identity.log,
             wall_time_s: identity.wall_time_s,
             real_time_factor: if identity.wall_time_s > 0.0 {
@@ -241,6 +323,8 @@ impl SummaryBuilder {
                 0.0
             },
             deterministic: identity.deterministic,
+            params,
+            version: identity.version,
         }
     }
 }
@@ -250,16 +334,8 @@ impl SummaryBuilder {
 pub struct RunIdentity {
     /// Run id.
     pub run_id: String,
-    /// Vehicles.
-    pub vehicles: u32,
-    /// Sampling time (s).
-    pub ts: f64,
     /// Trajectory digest.
     pub digest: String,
-    /// Seed.
-    pub seed: u64,
-    /// Controller name.
-    pub controller: String,
     /// Log path.
     pub log: String,
     /// Wall time (s).
@@ -268,8 +344,10 @@ pub struct RunIdentity {
     pub deterministic: bool,
     /// Ticks the run was asked for.
     pub ticks_planned: u64,
-    /// The run's channel.
-    pub channel: ChannelConfig,
+    /// The resolved scenario.
+    pub params: RunParams,
+    /// The program's version and build commit.
+    pub version: String,
 }
 
 impl Summary {
