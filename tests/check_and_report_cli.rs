@@ -159,6 +159,56 @@ const FORMAT_1_LOG: &str = concat!(
 /// Its trajectory digest, as that build printed it.
 const FORMAT_1_DIGEST: &str = "93b3b0866707dafcab5d2203d11679665551a0a53f1b8bba493908edabd75a00";
 
+/// A log of format 2, with radar measurements:
+/// `platoon sim configs/scenarios/noisy-radar.toml --duration 3`.
+const FORMAT_2_LOG: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/tests/fixtures/log-format-2.log"
+);
+/// Its trajectory digest, as the build that wrote it printed it.
+const FORMAT_2_DIGEST: &str = "9de3f37eb53864008447743439ba332c5033fd680891aa813f08431f2cb4ff87";
+
+#[test]
+fn a_log_of_format_2_reads_reports_and_matches_a_new_run() {
+    let log = platoon_files::read_log(std::path::Path::new(FORMAT_2_LOG)).unwrap();
+    assert_eq!(log.ticks.len(), 30);
+    assert_eq!(log.footer.as_ref().unwrap().digest, FORMAT_2_DIGEST);
+    let measured: Vec<f64> = log
+        .ticks
+        .iter()
+        .filter_map(|t| t.vehicles[3].measured_gap)
+        .collect();
+    assert_eq!(
+        measured.len(),
+        30,
+        "every follower record holds its radar's gap"
+    );
+    let (code, stdout, stderr) = platoon(&["report", FORMAT_2_LOG, "--json"]);
+    assert_eq!(code, 0, "{stderr}");
+    let report: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(report["ticks"], 30, "{report}");
+    // Read with today's metrics: the string gain of follower 2 is a number.
+    assert!(report["followers"][1]["string_gain_l2"].is_f64(), "{report}");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("new.log");
+    let config = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/configs/scenarios/noisy-radar.toml"
+    );
+    let (code, stdout, stderr) = platoon(&[
+        "sim",
+        config,
+        "--duration",
+        "3",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let summary: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
+    assert_eq!(summary["trajectory_digest"], FORMAT_2_DIGEST);
+}
+
 #[test]
 fn a_log_of_format_1_still_reads_reports_and_matches_a_new_run() {
     let bytes = std::fs::read(FORMAT_1_LOG).unwrap();
