@@ -188,7 +188,10 @@ fn a_log_of_format_2_reads_reports_and_matches_a_new_run() {
     let report: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     assert_eq!(report["ticks"], 30, "{report}");
     // Read with today's metrics: the string gain of follower 2 is a number.
-    assert!(report["followers"][1]["string_gain_l2"].is_f64(), "{report}");
+    assert!(
+        report["followers"][1]["string_gain_l2"].is_f64(),
+        "{report}"
+    );
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("new.log");
     let config = concat!(
