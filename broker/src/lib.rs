@@ -28,6 +28,8 @@ pub mod plan;
 pub mod report;
 pub mod sim;
 pub mod soak;
+pub mod sweep;
+pub mod verify;
 
 /// The program's version and the commit it was built from: `0.1.0 (1f8caca2b3d4)`
 /// (`unknown` outside a git checkout). Run summaries carry it.

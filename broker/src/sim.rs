@@ -11,9 +11,9 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use platoon_shared::config::LoadedConfig;
+use platoon_shared::config::{LoadedConfig, ScenarioConfig};
 use platoon_shared::metrics::{RunIdentity, RunParams, Summary, SummaryBuilder};
-use platoon_shared::runlog::{self, RunHeader};
+use platoon_shared::runlog::{self, RunHeader, TickRecord};
 use platoon_shared::step::StepInstance;
 use platoon_shared::tick::{Platoon, Reply, TickError, TickStart, VehicleCommand};
 use platoon_shared::vehicle::{VehicleController, VehicleSetup};
@@ -25,8 +25,8 @@ pub struct SimOptions {
     pub seed: u64,
     /// Ticks to run.
     pub ticks: u64,
-    /// Run log path.
-    pub out: PathBuf,
+    /// Run log path (`None`: no log; the digest is computed all the same).
+    pub out: Option<PathBuf>,
     /// Write every step problem as `DIR/t<tick>-v<vehicle>.json`.
     pub dump_instances: Option<PathBuf>,
     /// The run id.
@@ -70,76 +70,161 @@ pub enum SimError {
 }
 
 /// Runs the scenario until its last tick or until `terminate` is set; returns the
-/// summary (`complete` false when stopped early). The log is closed with its footer
-/// either way and holds every finished tick.
+/// summary (`complete` false when stopped early). The log, when there is one, is closed
+/// with its footer either way and holds every finished tick.
 pub fn run(
     loaded: &LoadedConfig,
     options: &SimOptions,
     terminate: &AtomicBool,
 ) -> Result<Summary, SimError> {
-    let c = &loaded.config;
     let header = RunHeader::new(&options.run_id, "sim", loaded, options.seed, options.ticks);
+    match &options.out {
+        Some(path) => {
+            let log_err = |source| SimError::Log {
+                path: path.display().to_string(),
+                source,
+            };
+            let log = platoon_files::create_log(path, &header).map_err(log_err)?;
+            run_into(loaded, options, terminate, log, &path.display().to_string())
+        }
+        None => {
+            let log = runlog::RunLogWriter::new(std::io::sink(), &header).map_err(|source| {
+                SimError::Log {
+                    path: String::new(),
+                    source,
+                }
+            })?;
+            run_into(loaded, options, terminate, log, "")
+        }
+    }
+}
+
+/// The records of a run of `loaded` with `seed` for `ticks` ticks, on one thread, no log
+/// written (how `verify` reruns a log).
+pub fn records(
+    loaded: &LoadedConfig,
+    seed: u64,
+    ticks: u64,
+    terminate: &AtomicBool,
+) -> Result<Vec<TickRecord>, SimError> {
+    let mut out = Vec::with_capacity(ticks as usize);
+    drive(
+        &loaded.config,
+        (seed, ticks, 1),
+        None,
+        terminate,
+        |record| {
+            out.push(record.clone());
+            Ok(())
+        },
+    )?;
+    Ok(out)
+}
+
+/// [`run`] into the open `log` (named `log_name` in errors and the summary).
+fn run_into<W: std::io::Write>(
+    loaded: &LoadedConfig,
+    options: &SimOptions,
+    terminate: &AtomicBool,
+    mut log: runlog::RunLogWriter<W>,
+    log_name: &str,
+) -> Result<Summary, SimError> {
+    let c = &loaded.config;
     let log_err = |source| SimError::Log {
-        path: options.out.display().to_string(),
+        path: log_name.to_string(),
         source,
     };
-    let mut log = platoon_files::create_log(&options.out, &header).map_err(log_err)?;
     if let Some(dir) = &options.dump_instances {
         std::fs::create_dir_all(dir).map_err(|source| SimError::Dump {
             path: dir.display().to_string(),
             source,
         })?;
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(options.threads.max(1))
-        .build()
-        .map_err(|e| SimError::Threads {
-            threads: options.threads,
-            detail: e.to_string(),
-        })?;
-    let mut platoon = Platoon::new(c, options.seed);
-    let mut controllers: Vec<VehicleController> = (0..c.vehicles)
-        .map(|i| VehicleController::new(VehicleSetup::from_config(c, i as u32)))
-        .collect();
     let mut summary = SummaryBuilder::new(c);
     let bar = progress_bar(options.progress, options.ticks);
     let started = Instant::now();
-    for _ in 0..options.ticks {
-        if terminate.load(Ordering::Relaxed) {
-            break;
-        }
-        let start = platoon.begin();
-        let dump = options.dump_instances.as_deref();
-        let replies = pool.install(|| step_controllers(&mut controllers, &start, dump))?;
-        let record = match platoon.finish(start, replies, Vec::new()) {
-            Ok(record) => record,
-            Err(e) => {
-                // The ticks already recorded stay readable: close the log first.
-                log.finish().map_err(log_err)?;
-                return Err(SimError::World(e));
+    let driven = drive(
+        c,
+        (options.seed, options.ticks, options.threads),
+        options.dump_instances.as_deref(),
+        terminate,
+        |record| {
+            summary.add(record);
+            log.write_tick(record).map_err(log_err)?;
+            if let Some(bar) = &bar {
+                bar.inc(1);
             }
-        };
-        summary.add(&record);
-        log.write_tick(&record).map_err(log_err)?;
-        if let Some(bar) = &bar {
-            bar.inc(1);
-        }
-    }
+            Ok(())
+        },
+    );
     if let Some(bar) = bar {
         bar.finish_and_clear();
+    }
+    if let Err(e) = driven {
+        // The ticks already recorded stay readable: close the log first.
+        if matches!(e, SimError::World(_)) {
+            log.finish().map_err(log_err)?;
+        }
+        return Err(e);
     }
     let wall_time_s = started.elapsed().as_secs_f64();
     let footer = log.finish().map_err(log_err)?;
     Ok(summary.finish(RunIdentity {
         run_id: options.run_id.clone(),
         digest: footer.digest,
-        log: options.out.display().to_string(),
+        log: log_name.to_string(),
         wall_time_s,
         deterministic: true,
         ticks_planned: options.ticks,
         params: RunParams::of(c, options.seed, options.ticks),
         version: crate::version(),
     }))
+}
+
+/// The tick loop: `(seed, ticks, threads)`; each record goes to `sink` as it is made.
+/// One thread steps the controllers in order without a pool (what a sweep's runs use);
+/// more solve the vehicles of a tick in parallel, with the same records.
+fn drive(
+    c: &ScenarioConfig,
+    (seed, ticks, threads): (u64, u64, usize),
+    dump: Option<&Path>,
+    terminate: &AtomicBool,
+    mut sink: impl FnMut(&TickRecord) -> Result<(), SimError>,
+) -> Result<(), SimError> {
+    let pool = if threads > 1 {
+        Some(
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .map_err(|e| SimError::Threads {
+                    threads,
+                    detail: e.to_string(),
+                })?,
+        )
+    } else {
+        None
+    };
+    let mut platoon = Platoon::new(c, seed);
+    let mut controllers: Vec<VehicleController> = (0..c.vehicles)
+        .map(|i| VehicleController::new(VehicleSetup::from_config(c, i as u32)))
+        .collect();
+    for _ in 0..ticks {
+        if terminate.load(Ordering::Relaxed) {
+            break;
+        }
+        let start = platoon.begin();
+        let replies = match &pool {
+            Some(pool) => pool.install(|| step_controllers(&mut controllers, &start, dump))?,
+            None => controllers
+                .iter_mut()
+                .enumerate()
+                .map(|(i, controller)| step_controller(i, controller, &start, dump))
+                .collect::<Result<Vec<_>, _>>()?,
+        };
+        let record = platoon.finish(start, replies, Vec::new())?;
+        sink(&record)?;
+    }
+    Ok(())
 }
 
 /// Every controller's reply to `start`, solved in parallel on the current rayon pool.

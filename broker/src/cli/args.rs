@@ -196,7 +196,7 @@ pub(super) fn ticks_of_duration(
 }
 
 /// `path` ends in `.ext` (case-insensitive); the only format written for `flag`.
-fn check_extension(flag: &str, path: &Path, ext: &str) -> Result<(), CliError> {
+pub(super) fn check_extension(flag: &str, path: &Path, ext: &str) -> Result<(), CliError> {
     let ok = path
         .extension()
         .and_then(|e| e.to_str())

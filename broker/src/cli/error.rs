@@ -16,6 +16,8 @@ use crate::launcher::LaunchError;
 use crate::report::ReportError;
 use crate::sim::SimError;
 use crate::soak::SoakError;
+use crate::sweep::SweepError;
+use crate::verify::VerifyError;
 
 /// A failure of a subcommand.
 #[derive(Debug, thiserror::Error)]
@@ -38,6 +40,12 @@ pub enum CliError {
     /// The soak could not be carried out (exit 1).
     #[error(transparent)]
     Soak(#[from] SoakError),
+    /// A sweep could not be carried out (exit 2 for bad input, 1 otherwise).
+    #[error(transparent)]
+    Sweep(#[from] SweepError),
+    /// A log could not be verified (exit 2 for a bad log, 1 when the rerun failed).
+    #[error(transparent)]
+    Verify(#[from] VerifyError),
     /// An output file (figure, table, LP file) could not be written (exit 1).
     #[error("{}: cannot write the {what}: {source}", path.display())]
     Output {
@@ -69,6 +77,9 @@ impl CliError {
     pub fn exit_code(&self) -> i32 {
         match self {
             CliError::Input(_) | CliError::Config(_) => 2,
+            CliError::Sweep(SweepError::Input(_) | SweepError::Config(_)) => 2,
+            CliError::Verify(VerifyError::Input(_)) => 2,
+            CliError::Sweep(_) | CliError::Verify(_) => 1,
             CliError::Sim(_)
             | CliError::Clock(_)
             | CliError::Launch(_)

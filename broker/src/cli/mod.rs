@@ -15,6 +15,7 @@ mod run;
 mod sim;
 mod soak;
 mod solve;
+mod sweep;
 
 use std::path::PathBuf;
 
@@ -95,6 +96,22 @@ pub enum Command {
     /// (internal) The clock agent of a run; started by `platoon run`.
     #[command(hide = true)]
     Clock(args::ClockArgs),
+    /// Monte Carlo sweeps: many seeded runs of a spec, collision probabilities with
+    /// confidence intervals.
+    Sweep {
+        /// `run` or `report`.
+        #[command(subcommand)]
+        command: sweep::SweepCommand,
+    },
+    /// Rerun the resolved config a run log records and compare it tick by tick (exit 0
+    /// equal, 1 different).
+    Verify {
+        /// The run log (of `sim` or `run`).
+        log: PathBuf,
+        /// Print the verdict as one JSON object on stdout.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 /// Runs one broker subcommand and returns the process exit code.
@@ -125,6 +142,8 @@ pub fn run(command: Command) -> i32 {
         } => run::run(&args, &realtime),
         Command::Soak(args) => soak::run(&args),
         Command::Clock(args) => run::clock(&args),
+        Command::Sweep { command } => sweep::run(command),
+        Command::Verify { log, json } => sweep::verify(&log, json),
     };
     match result {
         Ok(code) => code,

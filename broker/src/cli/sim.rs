@@ -23,7 +23,7 @@ pub fn run(
         threads,
         seed: resolved.seed,
         ticks: resolved.ticks,
-        out: resolved.out.clone(),
+        out: Some(resolved.out.clone()),
         dump_instances,
         run_id: resolved.run_id.clone(),
         progress: true,
