@@ -295,6 +295,33 @@ impl SweepReport {
         out
     }
 
+    /// The groups as a Markdown table (what docs/results.md publishes, and a test
+    /// recomputes from the committed results).
+    pub fn markdown(&self) -> String {
+        let mut out = String::from(
+            "| group | runs | runs with a collision | p(collision) | 95 % interval | min gap p5 [m] | emergency ticks per follower | max string gain | min TTC p5 [s] | delivered |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        );
+        for g in &self.groups {
+            let ci = g
+                .ci95
+                .map_or("-".to_string(), |[lo, hi]| format!("[{lo:.4}, {hi:.4}]"));
+            out.push_str(&format!(
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+                group_name(g),
+                g.runs,
+                g.collision_runs,
+                show(g.p_collision, 4),
+                ci,
+                show(g.min_gap.p5, 2),
+                show(g.emergency_ticks, 1),
+                show(g.string_gain_l2.max, 2),
+                show(g.min_ttc, 2),
+                show(g.delivered_ratio, 3),
+            ));
+        }
+        out
+    }
+
     /// One CSV row per group.
     pub fn write_csv(&self, path: &Path) -> std::io::Result<()> {
         let mut keys: Vec<String> = Vec::new();
