@@ -409,3 +409,54 @@ fn verify_says_equal_for_sim_and_run_logs_and_names_an_altered_tick() {
     let (code, _, stderr) = output(&["verify", junk.to_str().unwrap()], &[]);
     assert_eq!(code, 2, "{stderr}");
 }
+
+#[test]
+fn set_on_the_command_line_changes_every_run_and_is_part_of_the_sweep() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = spec(dir.path(), 1, 3.0);
+    let out = dir.path().join("set");
+    sweep(
+        &spec,
+        &out,
+        &["--set", "duration=2.0", "--set", "tau=0.9"],
+        &[],
+    );
+    for line in lines(&out) {
+        assert_eq!(line["summary"]["ticks"], 20, "{line}");
+        assert_eq!(line["summary"]["params"]["tau"], 0.9);
+    }
+    let copy = std::fs::read_to_string(out.join("spec.toml")).unwrap();
+    assert!(
+        copy.ends_with("# platoon sweep run --set tau=0.9"),
+        "{copy}"
+    );
+    // The same folder without the flags is another sweep: refused.
+    let (code, _, stderr) = output(
+        &[
+            "sweep",
+            "run",
+            spec.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert_eq!(code, 2, "{stderr}");
+    let (code, _, stderr) = output(
+        &[
+            "sweep",
+            "run",
+            spec.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--set",
+            "taux=1",
+        ],
+        &[],
+    );
+    assert_eq!(code, 2);
+    assert!(
+        stderr.contains("--set: controller=dhmpc, loss = 0.0") || stderr.contains("taux"),
+        "{stderr}"
+    );
+}

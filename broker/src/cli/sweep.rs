@@ -36,6 +36,9 @@ pub enum SweepCommand {
         /// Keep each run's log as DIR/logs/RUN_ID.log.
         #[arg(long)]
         logs: bool,
+        /// Change a config value of every run (after the spec's `set`); any number.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
         /// Print what the sweep did as one JSON object on stdout.
         #[arg(long)]
         json: bool,
@@ -48,6 +51,9 @@ pub enum SweepCommand {
         /// Print the report as one JSON object on stdout.
         #[arg(long)]
         json: bool,
+        /// Print the groups as a Markdown table instead of the plain one.
+        #[arg(long, conflicts_with = "json")]
+        markdown: bool,
         /// Also write one CSV row per group.
         #[arg(long, value_name = "FILE")]
         csv: Option<PathBuf>,
@@ -67,14 +73,22 @@ pub fn run(command: SweepCommand) -> Result<i32, CliError> {
             shard,
             only,
             logs,
+            set,
             json,
-        } => run_sweep(&spec, out, jobs, shard.as_deref(), only, logs, json),
+        } => run_sweep(
+            &spec,
+            out,
+            (jobs, shard.as_deref(), only),
+            (logs, json),
+            &set,
+        ),
         SweepCommand::Report {
             dirs,
             json,
+            markdown,
             csv,
             svg,
-        } => report(&dirs, json, csv.as_deref(), svg.as_deref()),
+        } => report(&dirs, (json, markdown), csv.as_deref(), svg.as_deref()),
     }
 }
 
@@ -127,14 +141,12 @@ fn shard_of(flag: Option<&str>) -> Result<Option<Shard>, InputError> {
 fn run_sweep(
     spec: &std::path::Path,
     out: PathBuf,
-    jobs: Option<u16>,
-    shard: Option<&str>,
-    only: Option<String>,
-    logs: bool,
-    json: bool,
+    (jobs, shard, only): (Option<u16>, Option<&str>, Option<String>),
+    (logs, json): (bool, bool),
+    set: &[String],
 ) -> Result<i32, CliError> {
     let shard = shard_of(shard)?;
-    let spec = SweepSpec::load(spec)?;
+    let spec = SweepSpec::load(spec)?.with_cli_set(set)?;
     let jobs = jobs.map_or_else(
         || std::thread::available_parallelism().map_or(1, std::num::NonZero::get),
         usize::from,
@@ -176,7 +188,7 @@ fn run_sweep(
 
 fn report(
     dirs: &[PathBuf],
-    json: bool,
+    (json, markdown): (bool, bool),
     csv: Option<&std::path::Path>,
     svg: Option<&std::path::Path>,
 ) -> Result<i32, CliError> {
@@ -215,6 +227,8 @@ fn report(
             "{}",
             serde_json::to_string(&report).unwrap_or_else(|_| "{}".into())
         );
+    } else if markdown {
+        print!("{}", report.markdown());
     } else {
         print!("{}", report.table());
     }

@@ -88,6 +88,8 @@ pub struct SweepSpec {
     pub seeds: Vec<u64>,
     /// Overrides of every run.
     pub set: Vec<(String, toml::Value)>,
+    /// `--set` overrides of the command line, applied after `set`.
+    pub cli_set: Vec<Override>,
     /// The variants (none: one unnamed variant).
     pub variants: Vec<Variant>,
     /// The axes, in file order.
@@ -226,9 +228,22 @@ impl SweepSpec {
             base: folder.join(&file.base),
             seeds,
             set,
+            cli_set: Vec::new(),
             variants,
             axes,
         })
+    }
+
+    /// Adds the command line's `--set` overrides (applied after the spec's `set`). They
+    /// are part of the sweep: the spec's copy in the results folder records them, so a
+    /// folder never mixes runs of different overrides.
+    pub fn with_cli_set(mut self, arguments: &[String]) -> Result<Self, ConfigError> {
+        self.cli_set = platoon_shared::config::overrides::parse_all(arguments)?;
+        for o in &self.cli_set {
+            self.text
+                .push_str(&format!("\n# platoon sweep run --set {}={}", o.key, o.raw));
+        }
+        Ok(self)
     }
 
     /// The number of runs: variants x axis values x seeds.
@@ -305,8 +320,13 @@ impl SweepSpec {
             parts.push(format!("seed {seed}"));
             parts.join(", ")
         };
-        let mut overrides = Vec::with_capacity(sourced.len());
-        for (source, key, value) in &sourced {
+        let mut overrides = Vec::with_capacity(sourced.len() + self.cli_set.len());
+        let spec_set = self.set.len();
+        for (n, (source, key, value)) in sourced.iter().enumerate() {
+            if n == spec_set {
+                // The command line's, after the spec's own `set`.
+                overrides.extend(self.cli_set.iter().cloned());
+            }
             let o = Override::parse(&format!("{key}={value}")).map_err(|e| {
                 CliPlanError::Input(bad(&self.path, source, format!("{}: {}", describe(), e)))
             })?;
@@ -314,11 +334,29 @@ impl SweepSpec {
         }
         let loaded = platoon_files::load_config_with(&self.base, &overrides).map_err(|e| {
             let source = match &e {
-                ConfigError::Override { key, .. } => sourced
-                    .iter()
-                    .rev()
-                    .find(|(_, k, _)| k == key)
-                    .map_or("set".to_string(), |(s, _, _)| s.clone()),
+                // The last to set the key: variant, axis or seed, else the command
+                // line, else the spec's `set`.
+                ConfigError::Override { key, .. } => {
+                    let (spec_set, later) = sourced.split_at(self.set.len());
+                    later
+                        .iter()
+                        .rev()
+                        .find(|(_, k, _)| k == key)
+                        .map(|(s, _, _)| s.clone())
+                        .or_else(|| {
+                            self.cli_set
+                                .iter()
+                                .any(|o| o.key == *key)
+                                .then(|| "--set".into())
+                        })
+                        .or_else(|| {
+                            spec_set
+                                .iter()
+                                .any(|(_, k, _)| k == key)
+                                .then(|| "set".into())
+                        })
+                        .unwrap_or_else(|| "set".into())
+                }
                 _ => return CliPlanError::Config(Box::new(e)),
             };
             let message = e.to_string();
