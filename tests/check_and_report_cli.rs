@@ -192,15 +192,18 @@ fn a_log_of_format_2_reads_reports_and_matches_a_new_run() {
         report["followers"][1]["string_gain_l2"].is_f64(),
         "{report}"
     );
+    let (digest, _) = rerun_3_seconds("configs/scenarios/noisy-radar.toml");
+    assert_eq!(digest, FORMAT_2_DIGEST);
+}
+
+/// `platoon sim CONFIG --duration 3` of this build: its digest and its log's bytes.
+fn rerun_3_seconds(config: &str) -> (String, Vec<u8>) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("new.log");
-    let config = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/configs/scenarios/noisy-radar.toml"
-    );
+    let config = format!("{}/{config}", env!("CARGO_MANIFEST_DIR"));
     let (code, stdout, stderr) = platoon(&[
         "sim",
-        config,
+        &config,
         "--duration",
         "3",
         "--json",
@@ -209,7 +212,8 @@ fn a_log_of_format_2_reads_reports_and_matches_a_new_run() {
     ]);
     assert_eq!(code, 0, "{stderr}");
     let summary: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
-    assert_eq!(summary["trajectory_digest"], FORMAT_2_DIGEST);
+    let digest = summary["trajectory_digest"].as_str().unwrap().to_string();
+    (digest, std::fs::read(&out).unwrap())
 }
 
 #[test]
@@ -232,24 +236,7 @@ fn a_log_of_format_1_still_reads_reports_and_matches_a_new_run() {
     assert_eq!(report["ticks"], 30, "{report}");
     // This build writes format 2, and the same run gives the same digest: the new field
     // is outside the digest.
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("new.log");
-    let config = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/configs/paper/case3-dh-dhsmpc.toml"
-    );
-    let (code, stdout, stderr) = platoon(&[
-        "sim",
-        config,
-        "--duration",
-        "3",
-        "--json",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(code, 0, "{stderr}");
-    let summary: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
-    assert_eq!(summary["trajectory_digest"], FORMAT_1_DIGEST);
-    let new = std::fs::read(&out).unwrap();
+    let (digest, new) = rerun_3_seconds("configs/paper/case3-dh-dhsmpc.toml");
+    assert_eq!(digest, FORMAT_1_DIGEST);
     assert_eq!(&new[8..12], &2u32.to_le_bytes());
 }

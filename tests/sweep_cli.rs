@@ -77,6 +77,23 @@ fn sweep(spec: &Path, out: &Path, extra: &[&str], envs: &[(&str, &str)]) -> Valu
     serde_json::from_str(stdout.trim()).unwrap()
 }
 
+/// `platoon sweep run SPEC --out OUT EXTRA...` that must fail with exit 2; its stderr.
+fn refused(spec: &Path, out: &Path, extra: &[&str]) -> String {
+    let mut args = vec![
+        "sweep",
+        "run",
+        spec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let (code, stdout, stderr) = output(&args, &[]);
+    assert_eq!(code, 2, "{args:?}: {stderr}");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(stdout.is_empty(), "{stdout}");
+    stderr
+}
+
 fn lines(dir: &Path) -> Vec<Value> {
     std::fs::read_to_string(dir.join("runs.jsonl"))
         .unwrap()
@@ -293,19 +310,7 @@ fn bad_specs_exit_2_naming_the_field_and_leave_the_folder_alone() {
         };
         let spec = write(name, &text);
         let out = dir.path().join(format!("{name}.out"));
-        let (code, stdout, stderr) = output(
-            &[
-                "sweep",
-                "run",
-                spec.to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-            ],
-            &[],
-        );
-        assert_eq!(code, 2, "{name}: {stderr}");
-        assert_eq!(stderr.lines().count(), 1, "{stderr}");
-        assert!(stdout.is_empty());
+        let stderr = refused(&spec, &out, &[]);
         assert!(
             stderr.starts_with(&format!("platoon: {}: ", spec.display())),
             "{stderr}"
@@ -319,17 +324,7 @@ fn bad_specs_exit_2_naming_the_field_and_leave_the_folder_alone() {
     sweep(&first, &out, &[], &[]);
     let before = std::fs::read(out.join("runs.jsonl")).unwrap();
     let other = write("other.toml", &format!("{base}set = {{ duration = 2.0 }}\n"));
-    let (code, _, stderr) = output(
-        &[
-            "sweep",
-            "run",
-            other.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        &[],
-    );
-    assert_eq!(code, 2, "{stderr}");
+    let stderr = refused(&other, &out, &[]);
     assert!(stderr.starts_with("platoon: --out: "), "{stderr}");
     assert!(stderr.contains("another spec"), "{stderr}");
     assert_eq!(std::fs::read(out.join("runs.jsonl")).unwrap(), before);
@@ -338,19 +333,7 @@ fn bad_specs_exit_2_naming_the_field_and_leave_the_folder_alone() {
         ("--shard", "x"),
         ("--only", "0000000000000000"),
     ] {
-        let (code, _, stderr) = output(
-            &[
-                "sweep",
-                "run",
-                first.to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-                flag,
-                value,
-            ],
-            &[],
-        );
-        assert_eq!(code, 2, "{flag} {value}: {stderr}");
+        let stderr = refused(&first, &out, &[flag, value]);
         assert!(
             stderr.starts_with(&format!("platoon: {flag}: ")),
             "{stderr}"
@@ -431,32 +414,11 @@ fn set_on_the_command_line_changes_every_run_and_is_part_of_the_sweep() {
         "{copy}"
     );
     // The same folder without the flags is another sweep: refused.
-    let (code, _, stderr) = output(
-        &[
-            "sweep",
-            "run",
-            spec.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        &[],
-    );
-    assert_eq!(code, 2, "{stderr}");
-    let (code, _, stderr) = output(
-        &[
-            "sweep",
-            "run",
-            spec.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--set",
-            "taux=1",
-        ],
-        &[],
-    );
-    assert_eq!(code, 2);
+    refused(&spec, &out, &[]);
+    let stderr = refused(&spec, &out, &["--set", "taux=1"]);
     assert!(
-        stderr.contains("--set: controller=dhmpc, loss = 0.0") || stderr.contains("taux"),
+        stderr.starts_with(&format!("platoon: {}: --set: ", spec.display()))
+            && stderr.contains("taux: unknown key"),
         "{stderr}"
     );
 }

@@ -250,47 +250,68 @@ pub fn group_name(g: &Group) -> String {
     }
 }
 
+/// The columns of the plain and the Markdown table (the same numbers in both).
+const COLUMNS: [&str; 10] = [
+    "group",
+    "runs",
+    "runs with a collision",
+    "p(collision)",
+    "95 % interval",
+    "min gap p5 [m]",
+    "emergency ticks per follower",
+    "max string gain",
+    "min TTC p5 [s]",
+    "delivered",
+];
+
+/// A group's cells under [`COLUMNS`].
+fn cells(g: &Group) -> [String; 10] {
+    let ci = g
+        .ci95
+        .map_or("-".to_string(), |[lo, hi]| format!("[{lo:.4}, {hi:.4}]"));
+    [
+        group_name(g),
+        g.runs.to_string(),
+        g.collision_runs.to_string(),
+        show(g.p_collision, 4),
+        ci,
+        show(g.min_gap.p5, 2),
+        show(g.emergency_ticks, 1),
+        show(g.string_gain_l2.max, 2),
+        show(g.min_ttc, 2),
+        show(g.delivered_ratio, 3),
+    ]
+}
+
 impl SweepReport {
-    /// The human-readable table.
+    /// The human-readable table: a line of totals, then the groups in aligned columns.
     pub fn table(&self) -> String {
+        let rows: Vec<[String; 10]> = self.groups.iter().map(cells).collect();
+        let mut widths = COLUMNS.map(str::len);
+        for row in &rows {
+            for (w, cell) in widths.iter_mut().zip(row) {
+                *w = (*w).max(cell.len());
+            }
+        }
+        let line = |row: &[String]| -> String {
+            let padded: Vec<String> = row
+                .iter()
+                .zip(widths)
+                .enumerate()
+                .map(|(i, (cell, w))| {
+                    if i == 0 {
+                        format!("{cell:<w$}")
+                    } else {
+                        format!("{cell:>w$}")
+                    }
+                })
+                .collect();
+            padded.join("  ").trim_end().to_string() + "\n"
+        };
         let mut out = format!("{} runs, {} groups\n", self.runs, self.groups.len());
-        let width = self
-            .groups
-            .iter()
-            .map(|g| group_name(g).len())
-            .max()
-            .unwrap_or(5)
-            .max(5);
-        out.push_str(&format!(
-            "{:<width$}  {:>5}  {:>9}  {:>9}  {:>19}  {:>11}  {:>9}  {:>9}  {:>8}  {:>6}\n",
-            "group",
-            "runs",
-            "collided",
-            "p",
-            "95 % interval",
-            "min gap p5",
-            "gain max",
-            "ttc p5",
-            "deliver",
-            "errors"
-        ));
-        for g in &self.groups {
-            let ci = g
-                .ci95
-                .map_or("-".to_string(), |[lo, hi]| format!("[{lo:.4}, {hi:.4}]"));
-            out.push_str(&format!(
-                "{:<width$}  {:>5}  {:>9}  {:>9}  {:>19}  {:>11}  {:>9}  {:>9}  {:>8}  {:>6}\n",
-                group_name(g),
-                g.runs,
-                g.collision_runs,
-                show(g.p_collision, 4),
-                ci,
-                show(g.min_gap.p5, 2),
-                show(g.string_gain_l2.max, 2),
-                show(g.min_ttc, 2),
-                show(g.delivered_ratio, 3),
-                g.runs_with_error
-            ));
+        out.push_str(&line(&COLUMNS.map(String::from)));
+        for row in &rows {
+            out.push_str(&line(row));
         }
         out
     }
@@ -298,26 +319,13 @@ impl SweepReport {
     /// The groups as a Markdown table (what docs/results.md publishes, and a test
     /// recomputes from the committed results).
     pub fn markdown(&self) -> String {
-        let mut out = String::from(
-            "| group | runs | runs with a collision | p(collision) | 95 % interval | min gap p5 [m] | emergency ticks per follower | max string gain | min TTC p5 [s] | delivered |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        let mut out = format!(
+            "| {} |\n|{}\n",
+            COLUMNS.join(" | "),
+            "---|".repeat(COLUMNS.len())
         );
         for g in &self.groups {
-            let ci = g
-                .ci95
-                .map_or("-".to_string(), |[lo, hi]| format!("[{lo:.4}, {hi:.4}]"));
-            out.push_str(&format!(
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
-                group_name(g),
-                g.runs,
-                g.collision_runs,
-                show(g.p_collision, 4),
-                ci,
-                show(g.min_gap.p5, 2),
-                show(g.emergency_ticks, 1),
-                show(g.string_gain_l2.max, 2),
-                show(g.min_ttc, 2),
-                show(g.delivered_ratio, 3),
-            ));
+            out.push_str(&format!("| {} |\n", cells(g).join(" | ")));
         }
         out
     }
