@@ -422,3 +422,43 @@ fn set_on_the_command_line_changes_every_run_and_is_part_of_the_sweep() {
         "{stderr}"
     );
 }
+
+#[test]
+fn a_failed_run_is_recorded_with_its_error_and_the_sweep_goes_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = spec(dir.path(), 1, 1.0);
+    // Run ids are canonical: a first sweep names the runs of the second.
+    let first = dir.path().join("first");
+    sweep(&spec, &first, &[], &[]);
+    let victim = lines(&first)[0]["run_id"].as_str().unwrap().to_string();
+    // In the second, that run's log path is a folder: its run fails, the others run.
+    let out = dir.path().join("second");
+    std::fs::create_dir_all(out.join("logs").join(format!("{victim}.log"))).unwrap();
+    let (code, _, stderr) = output(
+        &[
+            "sweep",
+            "run",
+            spec.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--logs",
+        ],
+        &[],
+    );
+    assert_eq!(code, 1, "{stderr}");
+    let all = lines(&out);
+    assert_eq!(all.len(), 4);
+    for line in &all {
+        let failed = line["run_id"] == victim.as_str();
+        assert_eq!(line["error"].is_string(), failed, "{line}");
+        assert_eq!(line["summary"].is_object(), !failed, "{line}");
+    }
+    let report = report(&[&out]);
+    let errors: u64 = report["groups"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|g| g["runs_with_error"].as_u64().unwrap())
+        .sum();
+    assert_eq!(errors, 1);
+}
