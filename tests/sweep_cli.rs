@@ -142,10 +142,7 @@ fn every_result_is_the_sim_of_its_resolved_config_whatever_the_job_count() {
     assert_eq!(digests(&one).len(), 12, "12 distinct runs");
     // Each line is `platoon sim` of its config: base, the spec's set, its axis values,
     // its seed.
-    for line in lines(&one)
-        .iter()
-        .filter(|l| l["index"].as_u64().unwrap() % 5 == 0)
-    {
+    for line in &lines(&one) {
         let p = &line["params"];
         let log = dir.path().join("check.log");
         let summary = common::sim(
