@@ -44,6 +44,7 @@ pub mod predictor;
 pub use platoon_qp as qp;
 pub mod runlog;
 pub mod sensor;
+pub mod shield;
 pub mod step;
 pub mod tick;
 pub mod vehicle;

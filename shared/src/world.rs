@@ -114,6 +114,18 @@ impl World {
         }
     }
 
+    /// A world whose vehicles are in the given states (leader first, one body per plant
+    /// of `setup`): a start other than the paper's, e.g. to test what keeps a gap.
+    pub fn from_bodies(setup: WorldSetup, bodies: Vec<Body>) -> Self {
+        let vehicles = setup.vehicles();
+        debug_assert_eq!(bodies.len(), vehicles);
+        Self {
+            setup,
+            bodies,
+            episodes: EpisodeTracker::new(vehicles),
+        }
+    }
+
     /// Vehicle `i`'s plant.
     pub fn plant(&self, i: usize) -> &PlantModel {
         &self.setup.plants[i]
