@@ -204,6 +204,10 @@ fn shards_merge_into_the_unsharded_report_and_slurm_picks_the_same_shards() {
         .iter()
         .all(|l| l["index"].as_u64().unwrap() % 2 == 0));
     assert_eq!(report(&[&s0, &s1]), report(&[&all]));
+    // Groups are named by their axis values in the spec's axis order.
+    let (code, table, _) = output(&["sweep", "report", all.to_str().unwrap()], &[]);
+    assert_eq!(code, 0);
+    assert!(table.contains("controller=dhmpc loss=0.0 "), "{table}");
     // A job array of 2 tasks numbered from 5: task 6 is shard 1/2.
     let slurm = dir.path().join("slurm");
     sweep(

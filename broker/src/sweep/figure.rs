@@ -39,7 +39,7 @@ fn numeric_axis(groups: &[Group]) -> Option<String> {
         .find(|k| {
             groups
                 .iter()
-                .all(|g| g.params.get(*k).is_some_and(Value::is_number))
+                .all(|g| g.params.get(k).is_some_and(Value::is_number))
         })
         .cloned()
 }

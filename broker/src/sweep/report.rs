@@ -39,13 +39,61 @@ pub struct MeanMax {
     pub max: Option<f64>,
 }
 
+/// A group's axis values in the spec's axis order (a JSON object in that order).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct AxisValues(pub Vec<(String, Value)>);
+
+impl AxisValues {
+    /// The value of axis `key`.
+    pub fn get(&self, key: &str) -> Option<&Value> {
+        self.0.iter().find(|(k, _)| k == key).map(|(_, v)| v)
+    }
+
+    /// Takes axis `key` out.
+    pub fn remove(&mut self, key: &str) -> Option<Value> {
+        let i = self.0.iter().position(|(k, _)| k == key)?;
+        Some(self.0.remove(i).1)
+    }
+
+    /// The axes, in order.
+    pub fn keys(&self) -> impl Iterator<Item = &String> {
+        self.0.iter().map(|(k, _)| k)
+    }
+
+    /// (axis, value), in order.
+    pub fn iter(&self) -> impl Iterator<Item = (&String, &Value)> {
+        self.0.iter().map(|(k, v)| (k, v))
+    }
+}
+
+impl Serialize for AxisValues {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_map(self.iter())
+    }
+}
+
+/// The axis keys of a spec's text, in file order.
+fn axis_order(spec: &str) -> Vec<String> {
+    let table: toml::Table = toml::from_str(spec).unwrap_or_default();
+    table
+        .get("axis")
+        .and_then(toml::Value::as_array)
+        .map(|axes| {
+            axes.iter()
+                .filter_map(|a| a.get("key").and_then(toml::Value::as_str))
+                .map(String::from)
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
 /// One group of runs: a variant and axis values, every seed.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Group {
     /// The variant.
     pub variant: Option<String>,
-    /// The axis values (the seed aside).
-    pub params: serde_json::Map<String, Value>,
+    /// The axis values (the seed aside), in the spec's axis order.
+    pub params: AxisValues,
     /// Runs with a summary.
     pub runs: u64,
     /// Runs with at least one collision.
@@ -141,6 +189,7 @@ pub fn merged_lines(dirs: &[PathBuf]) -> Result<(String, Vec<ResultLine>), Input
 
 /// The report of `lines` (ordered by index) of the spec `spec`.
 pub fn report(spec: &str, lines: &[ResultLine]) -> SweepReport {
+    let axes = axis_order(spec);
     let mut order: Vec<String> = Vec::new();
     let mut groups: BTreeMap<String, Vec<&ResultLine>> = BTreeMap::new();
     for line in lines {
@@ -155,14 +204,21 @@ pub fn report(spec: &str, lines: &[ResultLine]) -> SweepReport {
     SweepReport {
         spec: spec.to_string(),
         runs: lines.len(),
-        groups: order.iter().map(|k| group(&groups[k])).collect(),
+        groups: order.iter().map(|k| group(&groups[k], &axes)).collect(),
     }
 }
 
-/// The numbers of one group.
-fn group(lines: &[&ResultLine]) -> Group {
-    let mut params = lines[0].params.clone();
-    params.remove("seed");
+/// The numbers of one group, its axis values in the order of `axes` (others after them).
+fn group(lines: &[&ResultLine], axes: &[String]) -> Group {
+    let mut rest = lines[0].params.clone();
+    rest.remove("seed");
+    let mut params = AxisValues::default();
+    for key in axes {
+        if let Some(v) = rest.remove(key) {
+            params.0.push((key.clone(), v));
+        }
+    }
+    params.0.extend(rest);
     let summaries: Vec<&Value> = lines.iter().filter_map(|l| l.summary.as_ref()).collect();
     let runs = summaries.len() as u64;
     let numbers = |v: &Value| -> Vec<f64> {
