@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use platoon_broker::sweep::{report, SweepSpec};
+use platoon_broker::sweep::{report, run_id, SweepSpec};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -31,6 +31,20 @@ fn the_published_sweep_tables_are_the_committed_results() {
         );
         let spec = SweepSpec::load(&shipped).unwrap();
         assert_eq!(lines.len(), spec.run_count(), "{name}: every run recorded");
+        // Run ids are canonical: this build names every committed run as the build that
+        // ran it did, at its index (a change of the canonical form would orphan results).
+        let Ok(planned) = spec.plan(|_| true) else {
+            panic!("{name}: the shipped spec resolves")
+        };
+        for (line, run) in lines.iter().zip(&planned) {
+            assert_eq!(line.index, run.index);
+            assert_eq!(
+                line.run_id,
+                run_id::run_id(&run.loaded.config),
+                "{name} run {}",
+                run.index
+            );
+        }
         assert!(
             lines.iter().all(|l| l.error.is_none()),
             "{name}: no failed run"
