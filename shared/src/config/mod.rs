@@ -22,8 +22,9 @@
 //!   file and calls it): a config that loads is usable. Code that
 //!   changes a loaded config (command-line overrides of seed or duration) calls
 //!   [`ScenarioConfig::validate`] again and reports with [`ConfigError::invalid`].
-//! - **The file's text is kept** ([`LoadedConfig::text`]) so that run logs record exactly
-//!   what was run, comments included.
+//! - **The resolved text is kept** ([`LoadedConfig::text`]): the file's text, comments
+//!   included, with `--set` values edited in and a drive cycle's CSV by content, so that
+//!   run logs record exactly what was run.
 //!
 //! Layout: [`scenario`] (the top level and the derived quantities: step parameters,
 //! P, ticks, GP fit options), one file per section ([`vehicle`], [`mpc`], [`gp`],
@@ -73,12 +74,14 @@ pub use validate::{MAX_GP_WINDOW, MAX_SECONDS, MAX_TICKS, MAX_VEHICLES};
 pub use vehicle::VehicleConfig;
 pub use watchdog::WatchdogConfig;
 
-/// A config read from a file, with the text it was read from.
+/// A config read from a file, with its resolved text.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LoadedConfig {
     /// The parsed and validated config.
     pub config: ScenarioConfig,
-    /// The file's text exactly as read, recorded in run logs.
+    /// The resolved config text, recorded in run logs: the file's text exactly as read
+    /// when nothing was overridden, else that text with the `--set` values edited in and
+    /// a `leader.profile_csv` path replaced by the file's content.
     pub text: String,
     /// The path the file was read from, as given.
     pub path: PathBuf,

@@ -27,7 +27,8 @@ pub struct RunHeader {
     pub source: String,
     /// Path of the scenario config as given.
     pub config_path: String,
-    /// Full text of the scenario config.
+    /// Full text of the resolved scenario config (the file with `--set` values and a
+    /// drive cycle's content edited in): it alone reruns the run.
     pub config_text: String,
     /// Seed of the run (channel loss).
     pub seed: u64,
