@@ -272,13 +272,21 @@ impl SweepSpec {
         } else {
             self.variants.iter().map(Some).collect()
         };
+        // One read of the base file for every run.
+        let base_text = platoon_files::read_config_text(&self.base)
+            .map_err(|e| CliPlanError::Config(Box::new(e)))?;
         let mut runs = Vec::new();
         let mut index = 0;
         for variant in &variants {
             for combination in combinations(&self.axes) {
                 for &seed in &self.seeds {
                     if select(index) {
-                        runs.push(self.resolve(index, *variant, &combination, seed)?);
+                        runs.push(self.resolve(
+                            (&base_text, index),
+                            *variant,
+                            &combination,
+                            seed,
+                        )?);
                     }
                     index += 1;
                 }
@@ -287,10 +295,11 @@ impl SweepSpec {
         Ok(runs)
     }
 
-    /// Run `index`: the base with its overrides, in the spec's order.
+    /// Run `index` of the base config `base_text`: the base with its overrides, in the
+    /// spec's order.
     fn resolve(
         &self,
-        index: usize,
+        (base_text, index): (&str, usize),
         variant: Option<&Variant>,
         combination: &[(String, toml::Value)],
         seed: u64,
@@ -332,41 +341,42 @@ impl SweepSpec {
             })?;
             overrides.push(o);
         }
-        let loaded = platoon_files::load_config_with(&self.base, &overrides).map_err(|e| {
-            let source = match &e {
-                // The last to set the key: variant, axis or seed, else the command
-                // line, else the spec's `set`.
-                ConfigError::Override { key, .. } => {
-                    let (spec_set, later) = sourced.split_at(self.set.len());
-                    later
-                        .iter()
-                        .rev()
-                        .find(|(_, k, _)| k == key)
-                        .map(|(s, _, _)| s.clone())
-                        .or_else(|| {
-                            self.cli_set
-                                .iter()
-                                .any(|o| o.key == *key)
-                                .then(|| "--set".into())
-                        })
-                        .or_else(|| {
-                            spec_set
-                                .iter()
-                                .any(|(_, k, _)| k == key)
-                                .then(|| "set".into())
-                        })
-                        .unwrap_or_else(|| "set".into())
-                }
-                _ => return CliPlanError::Config(Box::new(e)),
-            };
-            let message = e.to_string();
-            let message = message.strip_prefix("--set ").unwrap_or(&message);
-            CliPlanError::Input(bad(
-                &self.path,
-                &source,
-                format!("{}: {message}", describe()),
-            ))
-        })?;
+        let loaded =
+            platoon_files::resolve_config(&self.base, base_text, &overrides).map_err(|e| {
+                let source = match &e {
+                    // The last to set the key: variant, axis or seed, else the command
+                    // line, else the spec's `set`.
+                    ConfigError::Override { key, .. } => {
+                        let (spec_set, later) = sourced.split_at(self.set.len());
+                        later
+                            .iter()
+                            .rev()
+                            .find(|(_, k, _)| k == key)
+                            .map(|(s, _, _)| s.clone())
+                            .or_else(|| {
+                                self.cli_set
+                                    .iter()
+                                    .any(|o| o.key == *key)
+                                    .then(|| "--set".into())
+                            })
+                            .or_else(|| {
+                                spec_set
+                                    .iter()
+                                    .any(|(_, k, _)| k == key)
+                                    .then(|| "set".into())
+                            })
+                            .unwrap_or_else(|| "set".into())
+                    }
+                    _ => return CliPlanError::Config(Box::new(e)),
+                };
+                let message = e.to_string();
+                let message = message.strip_prefix("--set ").unwrap_or(&message);
+                CliPlanError::Input(bad(
+                    &self.path,
+                    &source,
+                    format!("{}: {message}", describe()),
+                ))
+            })?;
         let mut params: Vec<(String, toml::Value)> = combination.to_vec();
         params.push(("seed".into(), seed_value));
         Ok(PlannedRun {

@@ -45,11 +45,26 @@ pub fn load_config_with(
     path: &Path,
     overrides: &[config::Override],
 ) -> Result<LoadedConfig, ConfigError> {
-    let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Unreadable {
+    let text = read_config_text(path)?;
+    resolve_config(path, &text, overrides)
+}
+
+/// The text of the config file at `path` (for [`resolve_config`], when one file is
+/// resolved many times, as a sweep's runs are).
+pub fn read_config_text(path: &Path) -> Result<String, ConfigError> {
+    std::fs::read_to_string(path).map_err(|e| ConfigError::Unreadable {
         file: path.display().to_string(),
         message: e.to_string(),
-    })?;
-    let (mut resolved, mut config) = config::parse_with(path, &text, overrides)?;
+    })
+}
+
+/// [`load_config_with`] of the file `path` whose text is `text` (already read).
+pub fn resolve_config(
+    path: &Path,
+    text: &str,
+    overrides: &[config::Override],
+) -> Result<LoadedConfig, ConfigError> {
+    let (mut resolved, mut config) = config::parse_with(path, text, overrides)?;
     if let Some(csv_path) = config.leader.profile_csv.clone() {
         let from_flag = overrides.iter().any(|o| o.key == "leader.profile_csv");
         let base = if from_flag { None } else { path.parent() };
