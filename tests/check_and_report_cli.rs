@@ -234,9 +234,9 @@ fn a_log_of_format_1_still_reads_reports_and_matches_a_new_run() {
     assert_eq!(code, 0, "{stderr}");
     let report: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     assert_eq!(report["ticks"], 30, "{report}");
-    // This build writes format 2, and the same run gives the same digest: the new field
-    // is outside the digest.
+    // This build writes format 3, and the same run gives the same digest: the new
+    // fields are outside the digest.
     let (digest, new) = rerun_3_seconds("configs/paper/case3-dh-dhsmpc.toml");
     assert_eq!(digest, FORMAT_1_DIGEST);
-    assert_eq!(&new[8..12], &2u32.to_le_bytes());
+    assert_eq!(&new[8..12], &3u32.to_le_bytes());
 }

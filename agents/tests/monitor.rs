@@ -43,6 +43,7 @@ fn telemetry(tick: u64, vehicles: u32, finished: bool) -> TelemetryMsg {
             has_gap: u8::from(id > 0),
             has_packet_age: u8::from(id > 0),
             watchdog: 0,
+            shield: u8::from(id > 0) * 2,
         })
         .collect();
     TelemetryMsg {

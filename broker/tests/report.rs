@@ -73,6 +73,7 @@ fn vehicle(speed: f64, accel: f64, gap: Option<f64>) -> VehicleTick {
         solve_time_us: 100.0,
         measured_gap: None,
         measured_dv: None,
+        shield: None,
     }
 }
 
@@ -568,9 +569,9 @@ fn the_csv_has_one_row_per_tick_and_vehicle() {
     assert_eq!(lines.len(), (TICKS * 3 + 1) as usize);
     assert_eq!(
         lines[0],
-        "tick,time_s,vehicle,position,speed,accel,input,mode,gap,link,packet_age,packets_lost,status,nodes,solve_time_us"
+        "tick,time_s,vehicle,position,speed,accel,input,mode,gap,link,packet_age,packets_lost,status,nodes,solve_time_us,shield,shield_lowered_by,shield_margin"
     );
-    assert!(lines.iter().all(|l| l.split(',').count() == 15));
+    assert!(lines.iter().all(|l| l.split(',').count() == 18));
     // Tick 0, leader: no gap, no packet age; state at time 0.1 s.
     let row: Vec<&str> = lines[1].split(',').collect();
     assert_eq!(&row[..3], &["0", "0.1", "0"]);

@@ -30,10 +30,14 @@
 //! a worst-case margin of [`SLACK`] (1e-9 m), so that floating-point rounding of the next
 //! tick's check cannot turn the invariant's continuation unsafe.
 
-use crate::config::PlantModel;
+use serde::{Deserialize, Serialize};
+
+use crate::config::fleet::SATURATION_TOLERANCE;
+use crate::config::{PlantModel, ScenarioConfig};
+use crate::vehicle::SensorReading;
 
 /// The follower's own model and limits, as the shield simulates it.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ShieldModel {
     /// Sampling time (s).
     pub ts: f64,
@@ -90,7 +94,7 @@ pub const SLACK: f64 = 1e-9;
 /// The smallest gap minus margin over the braking continuation of `u` (until both stand
 /// still): u is safe when it is >= 0.
 pub fn worst_margin(model: &ShieldModel, state: &ShieldState, u: f64) -> f64 {
-    let (ts, f) = (model.ts, model.plant.f);
+    let ts = model.ts;
     let (mut v, mut a, mut gap) = (state.v, state.a, state.gap);
     let mut vp = state.v_pred.max(0.0);
     let mut input = u;
@@ -98,14 +102,7 @@ pub fn worst_margin(model: &ShieldModel, state: &ShieldState, u: f64) -> f64 {
     for _ in 0..MAX_STEPS {
         // One plant tick of each, as world.rs integrates it.
         gap += ts * (vp - v);
-        let v_next = (v + ts * a).max(0.0);
-        let u = model.plant.saturate(input);
-        let mut a_next = model.plant.limit_accel((1.0 - ts * f) * a + ts * f * u);
-        if v_next == 0.0 {
-            a_next = a_next.max(0.0);
-        }
-        v = v_next;
-        a = a_next;
+        (v, a) = plant_step(model, v, a, input);
         vp = (vp + ts * state.a_pred_min).max(0.0);
         input = model.u_min();
         worst = worst.min(gap - model.margin);
@@ -115,6 +112,11 @@ pub fn worst_margin(model: &ShieldModel, state: &ShieldState, u: f64) -> f64 {
         }
     }
     worst
+}
+
+/// One tick of the follower's own model, as the plant integrates it.
+fn plant_step(model: &ShieldModel, v: f64, a: f64, input: f64) -> (f64, f64) {
+    model.plant.step(model.ts, v, a, input)
 }
 
 /// The largest safe input in [u_min, commanded] (see the module docs).
@@ -152,5 +154,89 @@ pub fn shield(model: &ShieldModel, state: &ShieldState, commanded: f64) -> Shiel
         u: lo,
         acted: true,
         worst_margin: lo_margin,
+    }
+}
+
+/// One follower's shield as configured: its own model, what it assumes of its
+/// predecessor, and the radar allowances.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ShieldSetup {
+    /// Its own model and margin.
+    pub model: ShieldModel,
+    /// The predecessor's braking bound from the config (its plant's acceleration limit,
+    /// less the plant's rounding tolerance; m/s^2).
+    pub pred_accel_min: f64,
+    /// Subtracted from the measured gap: `noise_sigmas` standard deviations (m).
+    pub gap_allowance: f64,
+    /// Subtracted from the measured predecessor speed (m/s).
+    pub speed_allowance: f64,
+}
+
+impl ShieldSetup {
+    /// The shield of vehicle `id` in `config`; `None` when `[shield]` is off and for the
+    /// leader (it has no predecessor).
+    pub fn from_config(config: &ScenarioConfig, id: usize) -> Option<Self> {
+        if !config.shield.enabled || id == 0 {
+            return None;
+        }
+        let k = config.shield.noise_sigmas;
+        Some(ShieldSetup {
+            model: ShieldModel {
+                ts: config.ts,
+                plant: PlantModel::of(&config.vehicle_model(id)),
+                margin: config.shield.margin,
+            },
+            pred_accel_min: config.plant_model(id - 1).accel[0] - SATURATION_TOLERANCE,
+            gap_allowance: k * config.sensor.gap_std,
+            speed_allowance: k * config.sensor.speed_std,
+        })
+    }
+
+    /// What the shield assumes from `reading` (the radar's, not the true values) and,
+    /// when a packet from the predecessor is held, the braking bound it states: that can
+    /// only tighten the config's (a packet claiming it cannot brake at all, or one that is
+    /// not a number, changes nothing). `None` without a radar target.
+    pub fn state(
+        &self,
+        reading: &SensorReading,
+        packet_accel_min: Option<f64>,
+    ) -> Option<ShieldState> {
+        let gap = reading.gap?;
+        let stated = packet_accel_min
+            .filter(|a| a.is_finite())
+            .map_or(f64::NEG_INFINITY, |a| a.min(0.0) - SATURATION_TOLERANCE);
+        Some(ShieldState {
+            v: reading.v,
+            a: reading.a,
+            gap: gap - self.gap_allowance,
+            v_pred: (reading.v + reading.dv - self.speed_allowance).max(0.0),
+            a_pred_min: self.pred_accel_min.max(stated),
+        })
+    }
+
+    /// The input to apply instead of `commanded`, given the reading and the packet's
+    /// bound; `None` without a radar target (the leader).
+    pub fn decide(
+        &self,
+        reading: &SensorReading,
+        packet_accel_min: Option<f64>,
+        commanded: f64,
+    ) -> Option<ShieldDecision> {
+        let state = self.state(reading, packet_accel_min)?;
+        Some(shield(&self.model, &state, commanded))
+    }
+
+    /// The accelerations a(1..=n) of the shielded continuation: `u` now, u_min after,
+    /// from acceleration `a` and speed `v`, integrated as the plant does (what the
+    /// vehicle broadcasts and remembers as its plan when the shield acted).
+    pub fn continuation(&self, v: f64, a: f64, u: f64, n: usize) -> Vec<f64> {
+        let (mut v, mut a, mut input) = (v, a, u);
+        let mut out = Vec::with_capacity(n);
+        for _ in 0..n {
+            (v, a) = plant_step(&self.model, v, a, input);
+            input = self.model.u_min();
+            out.push(a);
+        }
+        out
     }
 }

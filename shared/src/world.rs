@@ -188,13 +188,7 @@ impl World {
     pub fn step(&mut self, inputs: &[f64]) -> Vec<Event> {
         let ts = self.setup.ts;
         for ((body, &u), plant) in self.bodies.iter_mut().zip(inputs).zip(&self.setup.plants) {
-            let u = plant.saturate(u);
-            let f = plant.f;
-            let v = (body.speed + ts * body.accel).max(0.0);
-            let mut a = plant.limit_accel((1.0 - ts * f) * body.accel + ts * f * u);
-            if v == 0.0 {
-                a = a.max(0.0);
-            }
+            let (v, a) = plant.step(ts, body.speed, body.accel, u);
             body.position += ts * body.speed;
             body.speed = v;
             body.accel = a;

@@ -104,6 +104,7 @@ mod runlog_file {
                 solve_time_us: 123.5 + t as f64,
                 measured_gap: None,
                 measured_dv: None,
+                shield: None,
             })
             .collect::<Vec<_>>();
         let deliveries = (1..vehicles.len() as u32)
@@ -503,6 +504,7 @@ mod runlog_file {
                     solve_time_us: 212.0,
                     measured_gap: None,
                     measured_dv: None,
+                    shield: None,
                 })
                 .collect(),
             deliveries: (1..10u32)

@@ -24,7 +24,7 @@ fn opt<T: Into<Value>>(x: Option<T>) -> String {
 fn vehicle(row: &VehicleRow) -> String {
     format!(
         "{{\"id\": {}, \"gap\": {}, \"v\": {}, \"a\": {}, \"u\": {}, \"mode\": {}, \
-         \"packet_age\": {}, \"packets_lost\": {}, \"solve_time_us\": {}, \"watchdog\": {}}}",
+         \"packet_age\": {}, \"packets_lost\": {}, \"solve_time_us\": {}, \"watchdog\": {}, \"shield\": {}}}",
         row.id,
         opt(row.gap),
         num(row.v),
@@ -35,6 +35,7 @@ fn vehicle(row: &VehicleRow) -> String {
         row.packets_lost,
         num(row.solve_time_us),
         row.watchdog,
+        opt(row.shield),
     )
 }
 

@@ -8,6 +8,7 @@
 //! trusted.
 
 use iceoryx2_bb_container::vector::Vector;
+use platoon_wire::agent_to_broker::shield;
 use platoon_wire::telemetry::{TelemetryEntry, TelemetryMsg};
 use platoon_wire::{FORMAT_VERSION, MAX_VEHICLES};
 
@@ -36,6 +37,8 @@ pub(crate) struct VehicleRow {
     pub solve_time_us: f64,
     /// Whether the actuator watchdog drove the vehicle this tick.
     pub watchdog: bool,
+    /// Whether the safety shield lowered the input this tick; `None` without a shield.
+    pub shield: Option<bool>,
 }
 
 impl VehicleRow {
@@ -54,6 +57,11 @@ impl VehicleRow {
             packets_lost: entry.packets_lost,
             solve_time_us: entry.solve_time_us,
             watchdog: entry.watchdog == 1,
+            shield: match entry.shield {
+                shield::PASSED => Some(false),
+                shield::ACTED => Some(true),
+                _ => None,
+            },
         }
     }
 }
@@ -140,6 +148,7 @@ pub(crate) mod tests {
             has_gap: u8::from(vehicle > 0),
             has_packet_age: u8::from(vehicle > 0),
             watchdog: 0,
+            shield: 0,
         }
     }
 

@@ -21,7 +21,7 @@ use super::snapshot::{Snapshot, VehicleRow};
 use super::{MonitorError, View};
 
 /// The column titles, with units.
-const COLUMNS: [&str; 10] = [
+const COLUMNS: [&str; 11] = [
     "vehicle",
     "gap [m]",
     "v [m/s]",
@@ -32,9 +32,10 @@ const COLUMNS: [&str; 10] = [
     "lost",
     "solve [us]",
     "watchdog",
+    "shield",
 ];
 
-fn cells(row: &VehicleRow) -> [String; 10] {
+fn cells(row: &VehicleRow) -> [String; 11] {
     let dash = || "-".to_string();
     [
         if row.id == 0 {
@@ -51,6 +52,12 @@ fn cells(row: &VehicleRow) -> [String; 10] {
         row.packets_lost.to_string(),
         format!("{:.0}", row.solve_time_us),
         if row.watchdog { "ACTIVE" } else { "" }.to_string(),
+        match row.shield {
+            Some(true) => "ACTED",
+            Some(false) => "",
+            None => "-",
+        }
+        .to_string(),
     ]
 }
 

@@ -30,6 +30,9 @@ fn vehicle(row: &VehicleRow) -> String {
     if row.watchdog {
         s.push_str(" WATCHDOG");
     }
+    if row.shield == Some(true) {
+        s.push_str(" SHIELD");
+    }
     s
 }
 

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::*;
 use platoon_shared::vehicle::{Arrival, VehicleController, VehicleSetup};
-use platoon_wire::agent_to_broker::{kind, status, CommandMsg};
+use platoon_wire::agent_to_broker::{kind, shield, status, CommandMsg};
 use platoon_wire::broker_to_agent::TickMsg;
 use platoon_wire::iox;
 use platoon_wire::process::ProcessWatch;
@@ -160,10 +160,13 @@ impl Vehicle<'_> {
             u: 0.0,
             nodes: 0,
             solve_time_us: 0.0,
+            shield_lowered_by: 0.0,
+            shield_margin: 0.0,
             kind,
             mode: 0,
             status: status::OPTIMAL,
             has_packet: 0,
+            shield: shield::OFF,
             packets_rejected: 0,
             pid: std::process::id(),
             packet: WirePacket::empty(),
@@ -325,6 +328,8 @@ impl Vehicle<'_> {
         reply.solve_time_us = solve_time_us;
         reply.packets_rejected = rejected;
         reply.status = status::encode(out.command.status);
+        (reply.shield, reply.shield_lowered_by, reply.shield_margin) =
+            shield::encode(out.command.shield);
         if let Some(packet) = &out.packet {
             reply.packet = WirePacket::from_packet(packet)?;
             reply.has_packet = 1;

@@ -199,6 +199,14 @@ fn reply(msg: &CommandMsg, vehicles: usize, events: &mut Vec<Event>) -> Reply {
         Ok(state) => state,
         Err(e) => return Reply::Unreadable(format!("controller state: {e}")),
     };
+    let shield = match platoon_wire::agent_to_broker::shield::decode(
+        msg.shield,
+        msg.shield_lowered_by,
+        msg.shield_margin,
+    ) {
+        Ok(shield) => shield,
+        Err(reason) => return Reply::Unreadable(reason),
+    };
     Reply::command(VehicleCommand {
         u: msg.u,
         mode,
@@ -207,5 +215,6 @@ fn reply(msg: &CommandMsg, vehicles: usize, events: &mut Vec<Event>) -> Reply {
         solve_time_us: msg.solve_time_us,
         packet,
         state,
+        shield,
     })
 }

@@ -145,6 +145,7 @@ impl ClockPorts {
                 has_gap: u8::from(v.gap.is_some()),
                 has_packet_age: u8::from(v.packet_age.is_some()),
                 watchdog: u8::from(v.status == SolveStatus::Watchdog),
+                shield: platoon_wire::agent_to_broker::shield::encode(v.shield).0,
             };
             entries
                 .push(entry)

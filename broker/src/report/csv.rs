@@ -1,13 +1,17 @@
 //! Every vehicle at every tick as one CSV table, for spreadsheets and plotting scripts.
 //!
 //! Columns: `tick,time_s,vehicle,position,speed,accel,input,mode,gap,link,packet_age,
-//! packets_lost,status,nodes,solve_time_us`; one row per record and vehicle, leader
+//! packets_lost,status,nodes,solve_time_us,shield,shield_lowered_by,shield_margin`;
+//! one row per record and vehicle, leader
 //! first. `time_s` = (tick + 1) · ts, the time of the state after the tick's update (the
 //! record's `input`, `mode`, `link` and `status` belong to the tick itself, i.e. the
 //! interval [tick · ts, (tick + 1) · ts)). Floats are written in Rust's shortest
 //! round-trip form (`inf`, `NaN` as Rust prints them), `None` as an empty field; `link`
 //! is `idle`/`delivered`/`lost`, `status` is `optimal`/`budget_exhausted`/`fallback`/
-//! `watchdog`. No field needs quoting.
+//! `watchdog`. The three shield columns are empty when the shield was off (and for the
+//! leader): `shield` is 1 when it lowered the input, else 0; `shield_lowered_by`
+//! (m/s^2) how much; `shield_margin` (m) the worst-case margin of the applied input. No
+//! field needs quoting.
 
 use std::io::Write;
 use std::path::Path;
@@ -19,7 +23,7 @@ use super::ReportError;
 use platoon_shared::metrics::sampling_time;
 
 /// The header line (without newline).
-pub const CSV_HEADER: &str = "tick,time_s,vehicle,position,speed,accel,input,mode,gap,link,packet_age,packets_lost,status,nodes,solve_time_us";
+pub const CSV_HEADER: &str = "tick,time_s,vehicle,position,speed,accel,input,mode,gap,link,packet_age,packets_lost,status,nodes,solve_time_us,shield,shield_lowered_by,shield_margin";
 
 /// The config spelling of a link event.
 pub fn link_name(link: LinkEvent) -> &'static str {
@@ -51,7 +55,7 @@ pub fn write_csv_to<W: Write>(log: &RunLog, ts: f64, mut out: W) -> std::io::Res
         for (i, v) in r.vehicles.iter().enumerate() {
             writeln!(
                 out,
-                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
                 r.tick,
                 time,
                 i,
@@ -66,7 +70,10 @@ pub fn write_csv_to<W: Write>(log: &RunLog, ts: f64, mut out: W) -> std::io::Res
                 v.packets_lost,
                 status_name(v.status),
                 v.nodes,
-                v.solve_time_us
+                v.solve_time_us,
+                opt(v.shield.map(|s| u8::from(s.acted))),
+                opt(v.shield.map(|s| s.lowered_by)),
+                opt(v.shield.map(|s| s.worst_margin)),
             )?;
         }
     }

@@ -14,7 +14,8 @@
 //! the leader near-black, the followers the non-red colours of the usual ten-colour
 //! palette, red being reserved for collisions); a legend row under the title names them.
 //! The title gives the run id, controller, tau, communication period, loss, seed, and
-//! how many ticks the log holds.
+//! how many ticks the log holds. Where the safety shield lowered some follower's input,
+//! every panel is shaded ([`SHIELD_RGB`]) over those ticks, and the legend row says so.
 //!
 //! Structure of the SVG (what tests rely on): one `<polyline>` per vehicle per panel in
 //! which it appears, plus one per vehicle for its legend swatch, each with the vehicle's
@@ -54,6 +55,8 @@ const TITLE_H: u32 = 78;
 const LEGEND_ROW_H: u32 = 28;
 const LEGEND_PER_ROW: usize = 10;
 const COLLISION_RGB: RGBColor = RGBColor(0xE0, 0x00, 0x00);
+/// The shade of the ticks in which the safety shield lowered some follower's input.
+pub const SHIELD_RGB: RGBColor = RGBColor(0xFF, 0xE0, 0xA0);
 
 /// The colour of vehicle `i` (0 = leader), the same in every panel.
 pub fn vehicle_rgb(i: usize) -> (u8, u8, u8) {
@@ -211,16 +214,38 @@ fn build_panels(log: &RunLog, ts: f64) -> [Panel; 4] {
 
 type DrawResult = Result<(), DrawingAreaErrorKind<std::io::Error>>;
 
-/// Collision markers: (time, gap, follower).
-type Marks = Vec<(f64, f64, u32)>;
+/// What is drawn over (collisions) and under (the shield) the lines.
+struct Overlays {
+    /// Collision markers: (time, gap, follower).
+    marks: Vec<(f64, f64, u32)>,
+    /// Time spans in which the shield lowered some follower's input.
+    shield: Vec<(f64, f64)>,
+}
+
+/// The spans of consecutive ticks in which some follower's shield acted.
+fn shield_spans(log: &RunLog, ts: f64) -> Vec<(f64, f64)> {
+    let mut spans: Vec<(f64, f64)> = Vec::new();
+    for r in &log.ticks {
+        if !r.vehicles.iter().any(|v| v.shield.is_some_and(|s| s.acted)) {
+            continue;
+        }
+        let (t0, t1) = (r.tick as f64 * ts, (r.tick as f64 + 1.0) * ts);
+        match spans.last_mut() {
+            Some(last) if (last.1 - t0).abs() < 1e-9 * ts.max(1.0) => last.1 = t1,
+            _ => spans.push((t0, t1)),
+        }
+    }
+    spans
+}
 
 fn draw_panel(
     area: &DrawingArea<SVGBackend<'_>, Shift>,
     panel: &Panel,
     x_max: f64,
     bottom: bool,
-    marks: &Marks,
+    overlays: &Overlays,
 ) -> DrawResult {
+    let marks = &overlays.marks;
     let mut chart = ChartBuilder::on(area)
         .margin_left(12)
         .margin_right(30)
@@ -261,6 +286,12 @@ fn draw_panel(
     mesh.draw()?;
 
     let (y_lo, y_hi) = panel.y;
+    chart.draw_series(
+        overlays
+            .shield
+            .iter()
+            .map(|&(t0, t1)| Rectangle::new([(t0, y_lo), (t1, y_hi)], SHIELD_RGB.filled())),
+    )?;
     if panel.label == PANEL_LABELS[0] && y_lo < 0.0 && y_hi > 0.0 {
         chart.draw_series(DashedLineSeries::new(
             vec![(0.0, 0.0), (x_max, 0.0)],
@@ -324,8 +355,11 @@ fn draw(
     root.fill(&WHITE)?;
     let ts = sampling_time(log, cfg);
     let n = log.header.vehicles as usize;
+    let spans = shield_spans(log, ts);
     let rows = n.div_ceil(LEGEND_PER_ROW).max(1) as u32;
-    let head_h = TITLE_H + rows * LEGEND_ROW_H + 6;
+    // The shield's shade gets a legend row of its own.
+    let legend_rows = rows + u32::from(!spans.is_empty());
+    let head_h = TITLE_H + legend_rows * LEGEND_ROW_H + 6;
     let (head, body) = root.split_vertically(head_h);
 
     let (first, second) = title_lines(log, cfg);
@@ -372,7 +406,7 @@ fn draw(
     } else {
         1.0
     };
-    let marks: Marks = {
+    let marks = {
         // Episodes from the gaps, as in the metrics, marked at their first gap.
         let mut episodes = EpisodeTracker::new(n);
         let mut m = Vec::new();
@@ -384,6 +418,19 @@ fn draw(
         }
         m
     };
+    let overlays = Overlays {
+        marks,
+        shield: spans,
+    };
+    if !overlays.shield.is_empty() {
+        let y = (TITLE_H + 12 + rows * LEGEND_ROW_H) as i32;
+        let x = 130;
+        head.draw(&Rectangle::new(
+            [(x, y - 9), (x + 26, y + 9)],
+            SHIELD_RGB.filled(),
+        ))?;
+        head.draw(&Text::new("shield acted", (x + 32, y), legend_font()))?;
+    }
 
     let body_h = HEIGHT.saturating_sub(head_h);
     let extra_bottom = 32;
@@ -398,7 +445,7 @@ fn draw(
             rest = b;
             a
         };
-        draw_panel(&area, panel, x_max, bottom, &marks)?;
+        draw_panel(&area, panel, x_max, bottom, &overlays)?;
     }
     Ok(())
 }

@@ -90,6 +90,8 @@ pub enum Expect {
     OneOf(&'static [&'static str]),
     /// A string; the text says what it holds.
     Text(&'static str),
+    /// `true` or `false`.
+    Bool,
     /// A table; the text shows how it is written.
     Table(&'static str),
     /// An array of tables; the text shows how an entry is written.
@@ -120,6 +122,7 @@ impl fmt::Display for Expect {
                 write!(f, "one of {}", quoted.join(", "))
             }
             Expect::Text(what) => write!(f, "a string ({what})"),
+            Expect::Bool => write!(f, "true or false"),
             Expect::Table(how) => write!(f, "a table ({how})"),
             Expect::Tables(how) => write!(f, "an array of tables ({how} each)"),
         }
@@ -181,6 +184,8 @@ pub const DELAY_TICKS: IntRange = IntRange {
     max: 864_000,
     what: "ticks",
 };
+/// The config spellings of `mpc.prediction`.
+pub const PREDICTION_MODES: [&str; 2] = ["paper", "consistent"];
 /// The config spellings of the channel models.
 pub const CHANNEL_MODELS: [&str; 2] = ["bernoulli", "gilbert-elliott"];
 const PROBABILITY: Expect = Expect::Number {
@@ -239,6 +244,15 @@ pub const FIELDS: &[(&str, Expect)] = &[
     ("sensor", Expect::Table("[sensor]")),
     ("sensor.gap_std", METRES),
     ("sensor.speed_std", SPEED),
+    ("shield", Expect::Table("[shield]")),
+    ("shield.enabled", Expect::Bool),
+    ("shield.margin", METRES),
+    (
+        "shield.noise_sigmas",
+        Expect::Number {
+            unit: "(standard deviations)",
+        },
+    ),
     ("initial_speed", SPEED),
     ("vehicle", Expect::Table("[vehicle]")),
     ("vehicle.length", METRES),
@@ -298,6 +312,7 @@ pub const FIELDS: &[(&str, Expect)] = &[
     ),
     ("mpc.eps", PLAIN),
     ("mpc.node_budget", Expect::Integer(NODE_BUDGET)),
+    ("mpc.prediction", Expect::OneOf(&PREDICTION_MODES)),
     ("gp", Expect::Table("[gp]")),
     ("gp.window", Expect::Integer(GP_WINDOW)),
     (
@@ -508,6 +523,9 @@ mod tests {
             length: Some(1.0),
         });
         full.leader.profile_csv = Some("x.csv".into());
+        // Sections left out at their defaults are written once they differ.
+        full.shield.enabled = true;
+        full.mpc.prediction = crate::predictor::PredictionMode::Consistent;
         full.leader.profile_csv_text = Some("time_s,speed_mps".into());
         let default = toml::Value::try_from(full).unwrap();
         let mut paths = Vec::new();

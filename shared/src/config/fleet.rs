@@ -95,7 +95,7 @@ pub struct PlantOverride {
 }
 
 /// A vehicle's physics: what the plant integrates and saturates with.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PlantModel {
     /// Drive-line constant f (1/s).
     pub f: f64,
@@ -127,6 +127,20 @@ impl PlantModel {
             self.input[0] - SATURATION_TOLERANCE,
             self.input[1] + SATURATION_TOLERANCE,
         )
+    }
+
+    /// One forward-Euler tick of ts seconds from speed `v` and acceleration `a` with
+    /// input `u`: the new (speed, acceleration). The input and acceleration saturate,
+    /// speed never goes below zero, and a stopped vehicle does not accelerate backwards.
+    /// The plant integrates with it, and the safety shield simulates with it.
+    pub fn step(&self, ts: f64, v: f64, a: f64, u: f64) -> (f64, f64) {
+        let u = self.saturate(u);
+        let v_next = (v + ts * a).max(0.0);
+        let mut a_next = self.limit_accel((1.0 - ts * self.f) * a + ts * self.f * u);
+        if v_next == 0.0 {
+            a_next = a_next.max(0.0);
+        }
+        (v_next, a_next)
     }
 
     /// `a` clamped to the acceleration limits, widened by [`SATURATION_TOLERANCE`].

@@ -8,6 +8,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::miqp::DEFAULT_NODE_BUDGET;
+use crate::predictor::PredictionMode;
 
 /// Controller parameters of the step problem.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -33,6 +34,11 @@ pub struct MpcConfig {
     /// Most branch-and-bound node relaxations per step problem; when it runs out the
     /// incumbent (or the fallback) is used.
     pub node_budget: u64,
+    /// How a GP speed path becomes predicted accelerations: `"paper"` or
+    /// `"consistent"` (left out of a serialised config at its default, so the run ids
+    /// of earlier configs stay as they were).
+    #[serde(skip_serializing_if = "PredictionMode::is_paper")]
+    pub prediction: PredictionMode,
 }
 
 impl Default for MpcConfig {
@@ -48,6 +54,7 @@ impl Default for MpcConfig {
             p_hat_per_step: 0.01,
             eps: 1e-5,
             node_budget: DEFAULT_NODE_BUDGET,
+            prediction: PredictionMode::Paper,
         }
     }
 }

@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{
     ChannelConfig, GpConfig, LeaderConfig, MpcConfig, PlantOverride, RuntimeConfig, SensorConfig,
-    VehicleConfig, VehicleOverride, WatchdogConfig,
+    ShieldConfig, VehicleConfig, VehicleOverride, WatchdogConfig,
 };
 use crate::gp::{GpBounds, GpFitOptions};
 use crate::params::StepParams;
@@ -62,6 +62,9 @@ pub struct ScenarioConfig {
     pub watchdog: WatchdogConfig,
     /// Limits of the multi-process runtime.
     pub runtime: RuntimeConfig,
+    /// The safety shield (left out of a serialised config at its defaults).
+    #[serde(skip_serializing_if = "ShieldConfig::is_default")]
+    pub shield: ShieldConfig,
     /// Vehicles that differ from `[vehicle]` (plant and own model), in file order.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub vehicle_override: Vec<VehicleOverride>,
@@ -93,6 +96,7 @@ impl Default for ScenarioConfig {
             leader: LeaderConfig::default(),
             watchdog: WatchdogConfig::default(),
             runtime: RuntimeConfig::default(),
+            shield: ShieldConfig::default(),
             vehicle_override: Vec::new(),
             plant_override: Vec::new(),
         }

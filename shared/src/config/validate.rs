@@ -178,6 +178,7 @@ impl ScenarioConfig {
         self.validate_leader()?;
         self.validate_watchdog()?;
         self.validate_runtime()?;
+        self.validate_shield()?;
         for (params, q_name) in [
             (self.follower_params(), "mpc.q_follower"),
             (self.leader_params(), "mpc.q_leader"),
@@ -540,6 +541,32 @@ impl ScenarioConfig {
             w.brake_decel >= self.vehicle.u_min && w.brake_decel <= 0.0,
             "must be in [vehicle.u_min, 0]",
         )
+    }
+
+    fn validate_shield(&self) -> Result<(), FieldError> {
+        let s = &self.shield;
+        within("shield.margin", s.margin, [0.0, MAX_DISTANCE], "m")?;
+        within("shield.noise_sigmas", s.noise_sigmas, [0.0, 10.0], "")?;
+        if !s.enabled {
+            return Ok(());
+        }
+        // The shield's continuation brakes at u_min: a vehicle that cannot brake has no
+        // safe continuation to fall back on.
+        require(
+            self.vehicle.u_min < 0.0,
+            "vehicle.u_min",
+            "must be < 0 when shield.enabled (the shield brakes at u_min)",
+        )?;
+        for (j, o) in self.vehicle_override.iter().enumerate() {
+            if let Some(u_min) = o.u_min {
+                require(
+                    u_min < 0.0,
+                    &format!("vehicle_override[{j}].u_min"),
+                    "must be < 0 when shield.enabled (the shield brakes at u_min)",
+                )?;
+            }
+        }
+        Ok(())
     }
 
     fn validate_runtime(&self) -> Result<(), FieldError> {

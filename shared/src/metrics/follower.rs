@@ -14,6 +14,9 @@
 //!   ((a(t) - a(t-1)) / ts)^2, with a(0) = 0, the acceleration every vehicle starts with.
 //! - `hard_brake_ticks`: records whose applied input is <= u_min + 1e-9, u_min the
 //!   plant's (the hardest the vehicle can brake; the emergency brake or not).
+//! - `shield_ticks`: records in which the safety shield lowered the input;
+//!   `shield_min_margin` (m): the smallest worst-case gap minus margin the shield
+//!   computed for an applied input (`None` when the shield was off).
 
 use serde::Serialize;
 
@@ -42,6 +45,11 @@ pub struct FollowerStats {
     pub jerk_rms: Option<f64>,
     /// Records at the plant's lowest input.
     pub hard_brake_ticks: u64,
+    /// Records in which the safety shield lowered the input.
+    pub shield_ticks: u64,
+    /// The smallest worst-case margin of an input the shield let through (m); `None`
+    /// without a shield.
+    pub shield_min_margin: Option<f64>,
 }
 
 /// What the tracker needs of each vehicle.
@@ -64,6 +72,8 @@ pub struct FollowerTracker {
     jerk_sq: Vec<f64>,
     accel: Vec<f64>,
     hard: Vec<u64>,
+    shield_ticks: Vec<u64>,
+    shield_margin: Vec<Option<f64>>,
 }
 
 impl FollowerTracker {
@@ -87,6 +97,8 @@ impl FollowerTracker {
             jerk_sq: vec![0.0; n],
             accel: vec![0.0; n],
             hard: vec![0; n],
+            shield_ticks: vec![0; n],
+            shield_margin: vec![None; n],
         }
     }
 
@@ -101,6 +113,11 @@ impl FollowerTracker {
             self.jerk_sq[i] += jerk * jerk;
             self.accel[i] = v.accel;
             self.hard[i] += u64::from(v.input <= reference.u_min + HARD_BRAKE_TOLERANCE);
+            if let Some(shield) = v.shield {
+                self.shield_ticks[i] += u64::from(shield.acted);
+                let m = shield.worst_margin;
+                self.shield_margin[i] = Some(self.shield_margin[i].map_or(m, |x| x.min(m)));
+            }
             let Some(gap) = v.gap.filter(|_| i > 0) else {
                 continue;
             };
@@ -143,6 +160,8 @@ impl FollowerTracker {
                 min_ttc: self.ttc[i],
                 jerk_rms: self.jerk_rms(i),
                 hard_brake_ticks: self.hard[i],
+                shield_ticks: self.shield_ticks[i],
+                shield_min_margin: self.shield_margin[i],
             });
         }
         out

@@ -80,6 +80,11 @@ pub struct FollowerMetrics {
     pub jerk_rms: Option<f64>,
     /// Records at the plant's lowest input.
     pub hard_brake_ticks: u64,
+    /// Records in which the safety shield lowered the input.
+    pub shield_ticks: u64,
+    /// The smallest worst-case margin of an input the shield let through (m); `None`
+    /// without a shield.
+    pub shield_min_margin: Option<f64>,
 }
 
 /// Comfort of one vehicle.
@@ -268,6 +273,8 @@ fn follower_metrics(
                 min_ttc: None,
                 jerk_rms: None,
                 hard_brake_ticks: 0,
+                shield_ticks: 0,
+                shield_min_margin: None,
             };
             let s = stats.get(i - 1).cloned().unwrap_or(none);
             FollowerMetrics {
@@ -284,6 +291,8 @@ fn follower_metrics(
                 min_ttc: s.min_ttc,
                 jerk_rms: s.jerk_rms,
                 hard_brake_ticks: s.hard_brake_ticks,
+                shield_ticks: s.shield_ticks,
+                shield_min_margin: s.shield_min_margin,
             }
         })
         .collect()
@@ -438,6 +447,7 @@ impl Metrics {
                 opt(self.string_stability.max_string_gain_linf, 3)
             ),
         );
+        self.push_shield(&mut out);
         self.push_collisions(&mut out);
         self.push_load(&mut out);
         push(
@@ -544,6 +554,33 @@ impl Metrics {
             f.map_or("-".into(), |f| opt(f.min_ttc, 2)),
             f.map_or("-".into(), |f| f.hard_brake_ticks.to_string()),
         )
+    }
+
+    /// The safety shield's line, when it was on: how often it acted, per follower, and
+    /// the smallest worst-case margin it computed.
+    fn push_shield(&self, out: &mut String) {
+        if !self.params.shield {
+            return;
+        }
+        let per: Vec<String> = self
+            .followers
+            .iter()
+            .map(|f| f.shield_ticks.to_string())
+            .collect();
+        let total: u64 = self.followers.iter().map(|f| f.shield_ticks).sum();
+        let margin = self
+            .followers
+            .iter()
+            .filter_map(|f| f.shield_min_margin)
+            .reduce(f64::min);
+        push(
+            out,
+            &format!(
+                "shield: lowered the input on {total} follower-ticks (per follower {}); smallest worst-case gap minus margin {} m",
+                per.join(" "),
+                opt(margin, 3)
+            ),
+        );
     }
 
     /// The collision episodes.

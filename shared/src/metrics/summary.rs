@@ -108,6 +108,10 @@ pub struct RunParams {
     pub duration: f64,
     /// `[[vehicle_override]]` and `[[plant_override]]` entries.
     pub overrides: usize,
+    /// Whether the safety shield was on.
+    pub shield: bool,
+    /// `mpc.prediction`: `"paper"` or `"consistent"`.
+    pub prediction: String,
 }
 
 impl RunParams {
@@ -125,6 +129,8 @@ impl RunParams {
             seed,
             duration: ticks as f64 * config.ts,
             overrides: config.vehicle_override.len() + config.plant_override.len(),
+            shield: config.shield.enabled,
+            prediction: config.mpc.prediction.name().to_string(),
         }
     }
 }
@@ -160,6 +166,11 @@ pub struct Summary {
     pub jerk_rms: Vec<Option<f64>>,
     /// Each follower's ticks at its plant's lowest input.
     pub hard_brake_ticks: Vec<u64>,
+    /// Each follower's ticks in which the safety shield lowered its input.
+    pub shield_ticks: Vec<u64>,
+    /// The smallest worst-case gap minus margin the shield computed for an applied
+    /// input over the run and every follower (m); null when the shield was off.
+    pub shield_min_margin: Option<f64>,
     /// Ticks decided by the fallback (all vehicles).
     pub fallbacks: u64,
     /// Commands that missed their deadline.
@@ -301,6 +312,11 @@ impl SummaryBuilder {
             min_ttc: each(|f| f.min_ttc),
             jerk_rms: each(|f| f.jerk_rms),
             hard_brake_ticks: followers.iter().map(|f| f.hard_brake_ticks).collect(),
+            shield_ticks: followers.iter().map(|f| f.shield_ticks).collect(),
+            shield_min_margin: followers
+                .iter()
+                .filter_map(|f| f.shield_min_margin)
+                .reduce(f64::min),
             fallbacks: self.fallbacks,
             deadline_misses: self.deadline_misses,
             agent_restarts: self.agent_restarts,

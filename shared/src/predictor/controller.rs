@@ -62,3 +62,35 @@ impl std::fmt::Display for ControllerKind {
         f.write_str(self.name())
     }
 }
+
+/// How a GP-predicted speed path becomes predicted accelerations (`mpc.prediction`).
+///
+/// In configs: `"paper"` (the default) or `"consistent"`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PredictionMode {
+    /// As the paper: the GP mean's differences, clamped to the sender's acceleration
+    /// bounds. A zero-mean GP extrapolated past a braking window bends below zero speed,
+    /// so the paper's prediction can say that a car about to stop keeps braking
+    /// (through standstill into reverse) and then accelerates hard.
+    #[default]
+    Paper,
+    /// Physically consistent: the GP mean's speed path is clamped to [0, v_max] before it
+    /// is differenced, so a predicted stop stays a stop.
+    Consistent,
+}
+
+impl PredictionMode {
+    /// The config spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            PredictionMode::Paper => "paper",
+            PredictionMode::Consistent => "consistent",
+        }
+    }
+
+    /// Whether this is the default (the field is then not serialised).
+    pub fn is_paper(&self) -> bool {
+        *self == PredictionMode::Paper
+    }
+}

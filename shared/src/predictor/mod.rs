@@ -48,7 +48,7 @@ pub mod prediction;
 pub mod profile;
 pub mod shift;
 
-pub use controller::ControllerKind;
+pub use controller::{ControllerKind, PredictionMode};
 pub use instance::{follower_instance, leader_instance, Measurement};
 pub use levels::UncertaintyLevels;
 pub use packet::{GpModel, MbcPacket};

@@ -1,6 +1,6 @@
 //! The predictor: formulation §3 as one pure function.
 
-use super::controller::ControllerKind;
+use super::controller::{ControllerKind, PredictionMode};
 use super::levels::UncertaintyLevels;
 use super::packet::MbcPacket;
 use super::prediction::{Prediction, StepSource};
@@ -39,8 +39,12 @@ use crate::params::StepParams;
 /// [`StepSource::Acc`]. Likewise a step whose value would not be finite (a non-finite
 /// horizon entry, an empty horizon for DHMPC, a GP slope that overflows) runs ACC. The
 /// `levels` are copied as given (check them with [`UncertaintyLevels::validate`]).
+///
+/// With [`PredictionMode::Consistent`] the GP mean is clamped to [0, `params.v_max`]
+/// before it is differenced (mu above); the horizon's values are used as they are.
 pub fn predict(
     kind: ControllerKind,
+    mode: PredictionMode,
     params: &StepParams,
     levels: &UncertaintyLevels,
     tick: u64,
@@ -87,7 +91,15 @@ pub fn predict(
         }
     }
     if !gp_steps.is_empty() {
-        fill_from_gp(&mut prediction, &gp_steps, packet, age, params, levels);
+        fill_from_gp(
+            &mut prediction,
+            &gp_steps,
+            packet,
+            age,
+            params,
+            levels,
+            mode,
+        );
     }
     prediction
 }
@@ -101,6 +113,7 @@ fn fill_from_gp(
     age: u64,
     params: &StepParams,
     levels: &UncertaintyLevels,
+    mode: PredictionMode,
 ) {
     let Ok(posterior) = packet.gp.posterior() else {
         return;
@@ -109,6 +122,13 @@ fn fill_from_gp(
     for &k in steps {
         let (mu0, sigma0) = posterior.predict(gp_time(age, k, ts));
         let (mu1, sigma1) = posterior.predict(gp_time(age, k + 1, ts));
+        let (mu0, mu1) = match mode {
+            PredictionMode::Paper => (mu0, mu1),
+            // NaN stays NaN through the clamp and is caught below.
+            PredictionMode::Consistent => {
+                (mu0.clamp(0.0, params.v_max), mu1.clamp(0.0, params.v_max))
+            }
+        };
         let slope = (mu1 - mu0) / ts;
         let dsigma = sigma1 - sigma0;
         if !(slope.is_finite() && dsigma.is_finite()) {

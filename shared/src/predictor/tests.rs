@@ -54,6 +54,7 @@ fn packet(tick_sent: u64, horizon: &[f64], gp: GpModel) -> MbcPacket {
 fn run(kind: ControllerKind, tick: u64, p: Option<&MbcPacket>, lost: bool) -> Prediction {
     predict(
         kind,
+        PredictionMode::Paper,
         &params(),
         &UncertaintyLevels::default(),
         tick,
@@ -154,10 +155,26 @@ fn dhmpc_horizon_of_one_is_extended_flat() {
     params.horizon = 1;
     let p = packet(0, &[1.2], gentle_gp());
     let levels = UncertaintyLevels::default();
-    let pred = predict(ControllerKind::Dhmpc, &params, &levels, 1, Some(&p), false);
+    let pred = predict(
+        ControllerKind::Dhmpc,
+        PredictionMode::Paper,
+        &params,
+        &levels,
+        1,
+        Some(&p),
+        false,
+    );
     assert_eq!(pred.pred_accel, vec![1.2]);
     assert_eq!(pred.source, vec![StepSource::Horizon]);
-    let pred = predict(ControllerKind::Dhmpc, &params, &levels, 6, Some(&p), false);
+    let pred = predict(
+        ControllerKind::Dhmpc,
+        PredictionMode::Paper,
+        &params,
+        &levels,
+        6,
+        Some(&p),
+        false,
+    );
     assert_eq!(pred.pred_accel, vec![1.2]);
     assert_eq!(pred.source, vec![StepSource::Extrapolated]);
     assert_eq!(extrapolate(&[], 3, -4.0, 3.0), None);
@@ -276,6 +293,7 @@ fn gp_levels_are_symmetric_zero_sum_and_widen() {
     };
     let five = predict(
         ControllerKind::Dhsmpc,
+        PredictionMode::Paper,
         &params(),
         &levels,
         41,

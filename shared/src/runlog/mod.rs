@@ -20,8 +20,9 @@
 //! increasing `tick`, then at most one [`RunFooter`] (tick count and trajectory digest)
 //! and nothing after it. Payloads are capped at [`MAX_PAYLOAD_LEN`].
 //!
-//! The reader reads every format version this build knows: the current one and
-//! version 1 (deliveries without `silent`, converted on reading).
+//! The reader reads every format version this build knows: the current one, version 2
+//! (vehicles without the shield's record) and version 1 (deliveries without `silent`
+//! either), converted on reading.
 //!
 //! ## Why frames with a CRC
 //!
@@ -49,6 +50,7 @@ mod framing;
 mod reader;
 pub mod record;
 mod v1;
+mod v2;
 mod writer;
 
 pub use digest::TrajectoryDigest;

@@ -6,6 +6,7 @@ use super::digest::TrajectoryDigest;
 use super::framing::{decode, next_frame, Kind, Next, PREAMBLE_LEN};
 use super::record::{RunFooter, RunHeader, TickRecord, FORMAT_VERSION, MAGIC};
 use super::v1::TickRecordV1;
+use super::v2::TickRecordV2;
 use super::RunLogError;
 
 /// A run log as read.
@@ -70,10 +71,10 @@ pub fn read_bytes(bytes: &[u8]) -> Result<RunLog, RunLogError> {
         match kind {
             Kind::Header => return Err(corrupt(offset, "second header frame".into())),
             Kind::Tick => {
-                let record: TickRecord = if version == 1 {
-                    decode_payload::<TickRecordV1>(payload, offset, kind)?.into()
-                } else {
-                    decode_payload(payload, offset, kind)?
+                let record: TickRecord = match version {
+                    1 => decode_payload::<TickRecordV1>(payload, offset, kind)?.into(),
+                    2 => decode_payload::<TickRecordV2>(payload, offset, kind)?.into(),
+                    _ => decode_payload(payload, offset, kind)?,
                 };
                 if let Some(last) = ticks.last().filter(|last| record.tick <= last.tick) {
                     return Err(corrupt(
@@ -175,7 +176,7 @@ fn check_footer(
 }
 
 /// Format versions this build reads.
-const READABLE_VERSIONS: [u32; 2] = [1, FORMAT_VERSION];
+const READABLE_VERSIONS: [u32; 3] = [1, 2, FORMAT_VERSION];
 
 /// Checks magic and version of what is present of the first 12 bytes; the version.
 pub fn check_preamble(bytes: &[u8]) -> Result<u32, RunLogError> {
@@ -247,6 +248,7 @@ mod tests {
             solve_time_us: 150.0,
             measured_gap: None,
             measured_dv: None,
+            shield: None,
         };
         TickRecord {
             tick: t,

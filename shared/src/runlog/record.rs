@@ -13,8 +13,9 @@ use crate::vehicle::Mode;
 pub const MAGIC: [u8; 8] = *b"PLATOON\0";
 /// Version of the log format written by this build. Version 2 added
 /// [`Delivery::silent`] and the radar's measurements ([`VehicleTick::measured_gap`],
-/// [`VehicleTick::measured_dv`]); logs of version 1 are still read ([`super::read_bytes`]).
-pub const FORMAT_VERSION: u32 = 2;
+/// [`VehicleTick::measured_dv`]); version 3 the safety shield ([`VehicleTick::shield`]).
+/// Logs of versions 1 and 2 are still read ([`super::read_bytes`]).
+pub const FORMAT_VERSION: u32 = 3;
 
 /// What the run was: everything needed to rerun it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -121,6 +122,34 @@ pub struct VehicleTick {
     /// The speed difference to the predecessor the radar measured at the start of the
     /// tick (m/s); `None` for the leader and in logs of format 1.
     pub measured_dv: Option<f64>,
+    /// What the safety shield did to the input; `None` when `[shield]` is off, for the
+    /// leader, and in logs of formats 1 and 2. Not part of the trajectory digest (the
+    /// input it applied is).
+    pub shield: Option<ShieldTick>,
+}
+
+/// What the safety shield did to one vehicle's input in one tick.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ShieldTick {
+    /// Whether it lowered the input it was given.
+    pub acted: bool,
+    /// The input it was given (the controller's, or the watchdog's) minus the input it
+    /// let through (m/s^2; 0 when it did not act).
+    pub lowered_by: f64,
+    /// The smallest worst-case gap minus the margin of the input it let through (m):
+    /// never below 0 from a safe start.
+    pub worst_margin: f64,
+}
+
+impl ShieldTick {
+    /// The record of a shield decision on the input `given`.
+    pub fn of(decision: &crate::shield::ShieldDecision, given: f64) -> Self {
+        ShieldTick {
+            acted: decision.acted,
+            lowered_by: (given - decision.u).max(0.0),
+            worst_margin: decision.worst_margin,
+        }
+    }
 }
 
 /// One delivery decision of the channel.

@@ -47,6 +47,7 @@ impl From<VehicleTickV1> for VehicleTick {
             // Not recorded in version 1.
             measured_gap: None,
             measured_dv: None,
+            shield: None,
         }
     }
 }

@@ -11,7 +11,7 @@
 
 use crate::params::StepParams;
 use crate::predictor::MbcPacket;
-use crate::runlog::SolveStatus;
+use crate::runlog::{ShieldTick, SolveStatus};
 use crate::vehicle::{ControllerState, Mode, StepOutput};
 
 /// How far outside [u_min, u_max] an input may lie and still be applied as it is (the
@@ -35,6 +35,8 @@ pub struct VehicleCommand {
     pub packet: Option<MbcPacket>,
     /// The vehicle's controller state after this tick (kept for a restart hand-over).
     pub state: ControllerState,
+    /// What the vehicle's safety shield did to its input (`u` is what it let through).
+    pub shield: Option<ShieldTick>,
 }
 
 impl VehicleCommand {
@@ -49,6 +51,7 @@ impl VehicleCommand {
             solve_time_us,
             packet: out.packet,
             state,
+            shield: out.command.shield,
         }
     }
 }

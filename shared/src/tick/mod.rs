@@ -27,7 +27,7 @@ pub use command::{Reply, VehicleCommand, INPUT_TOLERANCE};
 use crate::channel::{ChainState, Channel};
 use crate::config::ScenarioConfig;
 use crate::predictor::MbcPacket;
-use crate::runlog::{Delivery, Event, LinkEvent, SolveStatus, TickRecord, VehicleTick};
+use crate::runlog::{Delivery, Event, LinkEvent, ShieldTick, SolveStatus, TickRecord, VehicleTick};
 use crate::sensor::RadarNoise;
 use crate::vehicle::{Arrival, Mode, SensorReading, VehicleController, VehicleSetup};
 use crate::watchdog::{watchdog, WatchdogInput};
@@ -314,6 +314,7 @@ impl Platoon {
                     status: command.status,
                     nodes: command.nodes,
                     solve_time_us: command.solve_time_us,
+                    shield: command.shield,
                 }
             }
             Err(rejected) => {
@@ -322,19 +323,25 @@ impl Platoon {
                     None => events.push(Event::DeadlineMiss { vehicle }),
                 }
                 let (u, mode) = self.watchdog(i, &start.readings[i]);
-                let u = self.world.plant(i).saturate(u);
+                let plant = *self.world.plant(i);
                 let slot = &mut self.vehicles[i];
+                // The shield sits between the watchdog and the actuator, as it sits
+                // after the controller in the vehicle.
+                let (u, shield) =
+                    slot.shadow
+                        .skip(&start.readings[i], start.inbox[i].clone(), (u, mode), |u| {
+                            plant.saturate(u)
+                        });
                 slot.applied = (u, mode);
                 // The radio is silent while the watchdog drives.
                 slot.outbox = None;
-                slot.shadow
-                    .skip(&start.readings[i], start.inbox[i].clone(), (u, mode));
                 Row {
                     u,
                     mode,
                     status: SolveStatus::Watchdog,
                     nodes: 0,
                     solve_time_us: 0.0,
+                    shield,
                 }
             }
         }
@@ -383,6 +390,7 @@ impl Platoon {
             solve_time_us: row.solve_time_us,
             measured_gap: measured.gap,
             measured_dv: (i > 0).then_some(measured.dv),
+            shield: row.shield,
         }
     }
 }
@@ -394,6 +402,7 @@ struct Row {
     status: SolveStatus,
     nodes: u64,
     solve_time_us: f64,
+    shield: Option<ShieldTick>,
 }
 
 /// What vehicle `i`'s link did, from the tick's delivery decisions.

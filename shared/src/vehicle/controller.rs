@@ -12,7 +12,8 @@ use crate::miqp::{solve_step, SearchOptions, SearchStatus, SolveOptions};
 use crate::predictor::{
     follower_instance, leader_instance, predict, GpModel, MbcPacket, Measurement,
 };
-use crate::runlog::SolveStatus;
+use crate::runlog::{ShieldTick, SolveStatus};
+use crate::shield::ShieldDecision;
 use crate::step::StepInstance;
 
 /// What the vehicle remembers between ticks; a plain value (see the module docs).
@@ -49,6 +50,9 @@ pub struct Command {
     pub nodes: u64,
     /// The fallback rule, when the fallback decided.
     pub fallback_rule: Option<FallbackRule>,
+    /// What the safety shield did to the MPC's or fallback's input (`u` is what it let
+    /// through); `None` when it is off, and for the leader.
+    pub shield: Option<ShieldTick>,
 }
 
 /// Everything one tick of the controller produces.
@@ -142,6 +146,7 @@ impl VehicleController {
                     status,
                     nodes: outcome.nodes,
                     fallback_rule: None,
+                    shield: None,
                 };
                 (command, sol.a[1..=n].to_vec())
             }
@@ -154,10 +159,12 @@ impl VehicleController {
                     status: SolveStatus::Fallback,
                     nodes: outcome.nodes,
                     fallback_rule: Some(fb.rule),
+                    shield: None,
                 };
                 (command, fb.broadcast)
             }
         };
+        let (command, broadcast) = self.shielded(reading, command, broadcast);
         self.state.u_prev = command.u;
         self.state.mode_prev = command.mode;
         let packet = if self.setup.transmits_at(tick) {
@@ -173,13 +180,68 @@ impl VehicleController {
     }
 
     /// A tick the vehicle's process missed (dead, hung, restarting): what the vehicle
-    /// would have sensed and received is remembered, and the input the actuator
-    /// watchdog applied becomes its previous input. The clock agent keeps its copy of a
-    /// vehicle's state current this way, so a restarted process resumes from the truth.
-    pub fn skip(&mut self, reading: &SensorReading, arrival: Arrival, applied: (f64, Mode)) {
+    /// would have sensed and received is remembered; the actuator watchdog's input
+    /// `watchdog` passes the safety shield (as the vehicle's own input would), `actuate`
+    /// turns what it lets through into what the actuator applies, and that becomes the
+    /// previous input. The clock agent keeps its copy of a vehicle's state current this
+    /// way, so a restarted process resumes from the truth. Returns the applied input and
+    /// the shield's record.
+    pub fn skip(
+        &mut self,
+        reading: &SensorReading,
+        arrival: Arrival,
+        watchdog: (f64, Mode),
+        actuate: impl FnOnce(f64) -> f64,
+    ) -> (f64, Option<ShieldTick>) {
         self.sense(reading, arrival);
-        self.state.u_prev = applied.0;
-        self.state.mode_prev = applied.1;
+        let decision = self.shield(reading, watchdog.0);
+        let u = actuate(decision.map_or(watchdog.0, |d| d.u));
+        self.state.u_prev = u;
+        self.state.mode_prev = watchdog.1;
+        (u, decision.map(|d| ShieldTick::of(&d, watchdog.0)))
+    }
+
+    /// The safety shield's decision on the input `given` at this tick's `reading`, with
+    /// the predecessor's braking bound of the packet held (if any); `None` when the
+    /// shield is off, and for the leader.
+    pub fn shield(&self, reading: &SensorReading, given: f64) -> Option<ShieldDecision> {
+        let shield = self.setup.shield.as_ref()?;
+        let stated = self.state.last_packet.as_ref().map(|p| p.accel_bounds[0]);
+        shield.decide(reading, stated, given)
+    }
+
+    /// `command` (and the accelerations to broadcast) after the safety shield. When it
+    /// lowers the input, the plan becomes the shielded continuation (the input now, u_min
+    /// after): that is what is broadcast and remembered, so the next tick's warm start,
+    /// fallback and jerk bound start from what the vehicle really does.
+    fn shielded(
+        &mut self,
+        reading: &SensorReading,
+        mut command: Command,
+        broadcast: Vec<f64>,
+    ) -> (Command, Vec<f64>) {
+        let (Some(decision), Some(setup)) = (self.shield(reading, command.u), self.setup.shield)
+        else {
+            return (command, broadcast);
+        };
+        command.shield = Some(ShieldTick::of(&decision, command.u));
+        if !decision.acted {
+            return (command, broadcast);
+        }
+        let n = self.setup.params.horizon;
+        let accel = setup.continuation(reading.v, reading.a, decision.u, n);
+        let mut u = vec![setup.model.u_min(); n];
+        if let Some(first) = u.first_mut() {
+            *first = decision.u;
+        }
+        self.state.last_plan = Some(LastPlan {
+            tick: command.tick,
+            u,
+            xi_big_e: vec![u8::from(command.mode); n],
+            accel: accel.clone(),
+        });
+        command.u = decision.u;
+        (command, accel)
     }
 
     /// The sensing half of a tick: deliveries, losses, the own speed window.
@@ -215,6 +277,7 @@ impl VehicleController {
         }
         let prediction = predict(
             s.kind,
+            s.prediction,
             &s.params,
             &s.levels,
             reading.tick,

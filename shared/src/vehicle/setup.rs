@@ -4,7 +4,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::gp::GpFitOptions;
 use crate::params::StepParams;
-use crate::predictor::{ControllerKind, SpeedProfile, UncertaintyLevels};
+use crate::predictor::{ControllerKind, PredictionMode, SpeedProfile, UncertaintyLevels};
+use crate::shield::ShieldSetup;
 
 /// Everything fixed about one vehicle for a run.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -29,6 +30,10 @@ pub struct VehicleSetup {
     pub node_budget: u64,
     /// Speed at tick 0, which also fills the initial speed window (m/s).
     pub initial_speed: f64,
+    /// How it turns a GP speed path into predicted accelerations.
+    pub prediction: PredictionMode,
+    /// Its safety shield; `None` when `[shield]` is off, and for the leader.
+    pub shield: Option<ShieldSetup>,
 }
 
 impl VehicleSetup {
@@ -98,6 +103,8 @@ impl VehicleSetup {
             profile: config.speed_profile(),
             node_budget: config.mpc.node_budget,
             initial_speed: config.initial_speed,
+            prediction: config.mpc.prediction,
+            shield: ShieldSetup::from_config(config, id as usize),
         }
     }
 }

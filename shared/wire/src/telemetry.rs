@@ -34,6 +34,9 @@ pub struct TelemetryEntry {
     pub has_packet_age: u8,
     /// 1 if the actuator watchdog drove the vehicle this tick.
     pub watchdog: u8,
+    /// The safety shield this tick ([`crate::agent_to_broker::shield`]: off, passed,
+    /// acted).
+    pub shield: u8,
 }
 
 /// Telemetry of one tick.
