@@ -231,3 +231,70 @@ fn a_safe_command_passes_unchanged_and_an_unsafe_start_brakes_fully() {
     );
     assert!(worst_margin(&m, &s, -4.0) >= 0.0, "a car is");
 }
+
+fn config_error(text: &str) -> String {
+    platoon_shared::config::parse(std::path::Path::new("s.toml"), text)
+        .expect_err(text)
+        .to_string()
+}
+
+#[test]
+fn the_shield_and_prediction_settings_are_checked_by_name() {
+    let on = platoon_shared::config::parse(
+        std::path::Path::new("s.toml"),
+        "[shield]\nenabled = true\n[mpc]\nprediction = \"consistent\"\n",
+    )
+    .unwrap();
+    assert!(on.shield.enabled);
+    assert_eq!(on.shield.margin, 0.5);
+    assert_eq!(on.shield.noise_sigmas, 3.0);
+    for (text, field) in [
+        ("[shield]\nmargin = -1.0\n", "shield.margin"),
+        ("[shield]\nnoise_sigmas = 11.0\n", "shield.noise_sigmas"),
+        ("[shield]\nenabled = 1\n", "shield.enabled"),
+        ("[shield]\nbrake = true\n", "brake"),
+        ("[mpc]\nprediction = \"clamped\"\n", "mpc.prediction"),
+        (
+            "[shield]\nenabled = true\n[[vehicle_override]]\nids = [3]\nu_min = 0.0\n",
+            "vehicle_override[0].u_min",
+        ),
+    ] {
+        let message = config_error(text);
+        assert!(message.contains(field), "{text}: {message}");
+        assert!(!message.contains("ShieldConfig"), "{message}");
+    }
+}
+
+/// The shield's setup takes the predecessor's bound from its plant, and a packet can only
+/// tighten it: a packet claiming a harder brake, or no brake at all, or not a number,
+/// changes nothing but what can only be true.
+#[test]
+fn a_packet_tightens_the_predecessors_bound_and_never_loosens_it() {
+    use platoon_shared::shield::ShieldSetup;
+    use platoon_shared::vehicle::SensorReading;
+    let mut config = platoon_shared::config::ScenarioConfig::default();
+    config.shield.enabled = true;
+    let setup = ShieldSetup::from_config(&config, 1).unwrap();
+    assert!(
+        ShieldSetup::from_config(&config, 0).is_none(),
+        "the leader has none"
+    );
+    let reading = SensorReading {
+        tick: 0,
+        gap: Some(20.9),
+        dv: 0.0,
+        v: 27.0,
+        a: 0.0,
+    };
+    let bound = |stated| setup.state(&reading, stated).unwrap().a_pred_min;
+    let tol = platoon_shared::config::fleet::SATURATION_TOLERANCE;
+    assert_eq!(bound(None), -4.0 - tol);
+    assert_eq!(bound(Some(-3.0)), -3.0 - tol, "tightened");
+    assert_eq!(bound(Some(-6.0)), -4.0 - tol, "never loosened");
+    assert_eq!(
+        bound(Some(2.0)),
+        -tol,
+        "a claim of no brake at all is read as 0"
+    );
+    assert_eq!(bound(Some(f64::NAN)), -4.0 - tol);
+}

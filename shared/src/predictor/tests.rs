@@ -672,3 +672,50 @@ proptest! {
         prop_assert_eq!(follower_instance(&params(), &m, 0.0, 0, &pred).validate(), Ok(()));
     }
 }
+
+/// A predecessor braking into standstill: its zero-mean GP, fitted as a sender fits it,
+/// extrapolates the speed through zero. The paper's prediction keeps the deceleration
+/// below zero speed; the consistent one clamps the speed path to [0, v_max] first, so the
+/// predicted speed stops at 0 (checked against the posterior evaluated directly).
+#[test]
+fn the_consistent_prediction_stops_a_braking_predecessor_at_zero_speed() {
+    let speeds = vec![2.0, 1.6, 1.2, 0.8, 0.4];
+    let options = crate::gp::GpFitOptions::default();
+    let hyper = crate::gp::fit(&TIMES, &speeds, &options).unwrap().hyper;
+    let gp = GpModel {
+        hyper,
+        times: TIMES.to_vec(),
+        speeds,
+    };
+    let posterior = GpPosterior::new(&gp.times, &gp.speeds, gp.hyper).unwrap();
+    let p = packet(40, &HORIZON, gp);
+    let params = params();
+    let levels = UncertaintyLevels::default();
+    let at = |mode| {
+        predict(
+            ControllerKind::Dhsmpc,
+            mode,
+            &params,
+            &levels,
+            41,
+            Some(&p),
+            false,
+        )
+    };
+    let (paper, consistent) = (at(PredictionMode::Paper), at(PredictionMode::Consistent));
+    let mean = |k: usize| posterior.predict(gp_time(1, k, params.ts)).0;
+    assert!(mean(7) < 0.0, "the mean goes through zero: {}", mean(7));
+    let mut speed = mean(0).clamp(0.0, params.v_max);
+    for k in 0..params.horizon {
+        let clamped = |k| mean(k).clamp(0.0, params.v_max);
+        let expect = ((clamped(k + 1) - clamped(k)) / params.ts).clamp(params.a_min, params.a_max);
+        assert!(close(consistent.pred_accel[k], expect, 1e-12), "step {k}");
+        speed += params.ts * consistent.pred_accel[k];
+        assert!(speed >= -1e-9, "step {k}: predicted speed {speed}");
+        // Uncertainty levels and probabilities are the paper's.
+        assert_eq!(consistent.levels[k], paper.levels[k]);
+        assert_eq!(consistent.probs[k], paper.probs[k]);
+    }
+    assert_ne!(paper.pred_accel, consistent.pred_accel);
+    assert_eq!(consistent.pred_accel[params.horizon - 1], 0.0);
+}

@@ -268,3 +268,49 @@ fn a_tick_that_leaves_the_finite_numbers_is_an_error() {
         .to_string()
         .starts_with(&format!("tick {}: vehicle ", err.tick)));
 }
+
+/// Follower 1's process is dead from the start while the leader brakes to a stop at its
+/// hardest: the watchdog alone (hold, then -2 m/s^2) would run it into the leader; with
+/// the shield between the watchdog and the actuator it stops behind it.
+fn dead_follower_behind_a_stop(shield: bool) -> (f64, u64) {
+    let mut c = ScenarioConfig {
+        vehicles: 2,
+        duration: 20.0,
+        ..ScenarioConfig::default()
+    };
+    c.leader.profile = vec![crate::predictor::SpeedSegment {
+        from: 0.0,
+        speed: 0.0,
+    }];
+    c.shield.enabled = shield;
+    let mut platoon = Platoon::new(&c, 1);
+    let mut leader = VehicleController::new(VehicleSetup::from_config(&c, 0));
+    let (mut min_gap, mut shielded) = (f64::INFINITY, 0);
+    for _ in 0..c.ticks() {
+        let start = platoon.begin();
+        let out = leader.step(&start.readings[0], start.inbox[0].clone());
+        let replies = vec![
+            Reply::command(VehicleCommand::from_step(out, leader.state().clone(), 0.0)),
+            Reply::Missing,
+        ];
+        let record = platoon.finish(start, replies, Vec::new()).unwrap();
+        let follower = &record.vehicles[1];
+        assert_eq!(follower.status, SolveStatus::Watchdog);
+        assert_eq!(follower.shield.is_some(), shield);
+        shielded += u64::from(follower.shield.is_some_and(|s| s.acted));
+        min_gap = min_gap.min(follower.gap.unwrap());
+    }
+    (min_gap, shielded)
+}
+
+#[test]
+fn the_shield_filters_the_watchdogs_input_of_a_dead_vehicle() {
+    let (unshielded_gap, _) = dead_follower_behind_a_stop(false);
+    assert!(
+        unshielded_gap < 0.0,
+        "the watchdog alone collides: {unshielded_gap}"
+    );
+    let (gap, acted) = dead_follower_behind_a_stop(true);
+    assert!(acted > 0, "the shield lowered the watchdog's input");
+    assert!(gap >= 0.5 - 1e-9, "the margin holds: {gap}");
+}

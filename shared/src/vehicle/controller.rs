@@ -29,7 +29,9 @@ pub struct ControllerState {
     pub packets_lost: u64,
     /// Input applied on the previous tick.
     pub u_prev: f64,
-    /// Mode applied on the previous tick.
+    /// Mode applied on the previous tick; [`Mode::Emergency`] after a tick in which the
+    /// safety shield lowered the input, so that the next step's comfort (rate) bound
+    /// yields to the shield's brake as it yields to an emergency brake.
     pub mode_prev: Mode,
     /// The last plan solved to feasibility, and the tick it was solved at.
     pub last_plan: Option<LastPlan>,
@@ -166,7 +168,7 @@ impl VehicleController {
         };
         let (command, broadcast) = self.shielded(reading, command, broadcast);
         self.state.u_prev = command.u;
-        self.state.mode_prev = command.mode;
+        self.state.mode_prev = mode_after(command.mode, command.shield);
         let packet = if self.setup.transmits_at(tick) {
             self.packet(tick, broadcast)
         } else {
@@ -196,9 +198,10 @@ impl VehicleController {
         self.sense(reading, arrival);
         let decision = self.shield(reading, watchdog.0);
         let u = actuate(decision.map_or(watchdog.0, |d| d.u));
+        let record = decision.map(|d| ShieldTick::of(&d, watchdog.0));
         self.state.u_prev = u;
-        self.state.mode_prev = watchdog.1;
-        (u, decision.map(|d| ShieldTick::of(&d, watchdog.0)))
+        self.state.mode_prev = mode_after(watchdog.1, record);
+        (u, record)
     }
 
     /// The safety shield's decision on the input `given` at this tick's `reading`, with
@@ -291,7 +294,7 @@ impl VehicleController {
                 .unwrap_or(s.params.tau * reading.v + s.params.d_standstill),
             dv: reading.dv,
             v: reading.v,
-            a: reading.a,
+            a: self.standstill_consistent(reading),
         };
         follower_instance(
             &s.params,
@@ -300,6 +303,21 @@ impl VehicleController {
             u8::from(self.state.mode_prev),
             &prediction,
         )
+    }
+
+    /// The measured acceleration as the step problem sees it. The plant stops a vehicle
+    /// at zero speed, the step problem's model does not: a vehicle braking into
+    /// standstill within this tick (v + ts a < 0) makes the problem's first speed row
+    /// infeasible. With the shield on, which brakes vehicles into standstill on purpose,
+    /// the problem is given the deceleration the plant will realise, -v / ts, instead
+    /// (without it, the paper's reading stands and the fallback decides that tick).
+    fn standstill_consistent(&self, reading: &SensorReading) -> f64 {
+        let ts = self.setup.params.ts;
+        if self.setup.shield.is_some() && reading.v + ts * reading.a < 0.0 {
+            -reading.v / ts
+        } else {
+            reading.a
+        }
     }
 
     /// The previous tick's plan shifted by one step (its last input repeated).
@@ -342,5 +360,18 @@ impl VehicleController {
             },
             accel_bounds: [s.params.a_min, s.params.a_max],
         })
+    }
+}
+
+/// The mode the next tick's step problem sees as the previous one: the applied mode, or
+/// emergency when the shield lowered the input. Its rate bound is then relaxed at the
+/// first step as after an emergency brake (formulation section 2), so a vehicle the
+/// shield braked hard near standstill may release the brake at once instead of finding
+/// its next problem infeasible.
+fn mode_after(mode: Mode, shield: Option<ShieldTick>) -> Mode {
+    if shield.is_some_and(|s| s.acted) {
+        Mode::Emergency
+    } else {
+        mode
     }
 }
