@@ -1,5 +1,6 @@
-//! The exact two-sided 95 % Clopper-Pearson interval of a binomial proportion
-//! (sweeps.md section 3), from statrs' Beta quantile.
+//! The 95 % intervals a sweep report states: the exact two-sided Clopper-Pearson
+//! interval of a binomial proportion (sweeps.md section 3), from statrs' Beta quantile,
+//! and the normal-approximation interval of a mean.
 //!
 //! lo = 0 when k = 0, hi = 1 when k = n; otherwise lo is the 0.025 quantile of
 //! Beta(k, n - k + 1) and hi the 0.975 quantile of Beta(k + 1, n - k). "Exact" means the
@@ -7,6 +8,7 @@
 //! needs (the normal approximation gives [0, 0] for zero collisions).
 
 use statrs::distribution::{Beta, ContinuousCDF};
+use statrs::statistics::Statistics;
 
 /// The interval for `k` successes in `n` trials (`None` for n = 0 or k > n).
 pub fn clopper_pearson(k: u64, n: u64) -> Option<[f64; 2]> {
@@ -25,6 +27,18 @@ pub fn clopper_pearson(k: u64, n: u64) -> Option<[f64; 2]> {
         Beta::new(k + 1.0, n - k).ok()?.inverse_cdf(0.975)
     };
     Some([lo, hi])
+}
+
+/// mean ± 1.96 standard errors of independent values `x` (the sample standard deviation
+/// over sqrt(n)); `None` below 2 values. For a mean over hundreds of runs the normal
+/// approximation is what the reports use; for proportions they use Clopper-Pearson.
+pub fn mean_interval(x: &[f64]) -> Option<[f64; 2]> {
+    if x.len() < 2 {
+        return None;
+    }
+    let mean = x.iter().mean();
+    let half = 1.96 * x.iter().std_dev() / (x.len() as f64).sqrt();
+    Some([mean - half, mean + half])
 }
 
 #[cfg(test)]
@@ -72,5 +86,16 @@ mod tests {
         assert_eq!(clopper_pearson(4, 4).unwrap()[1], 1.0);
         assert_eq!(clopper_pearson(0, 0), None);
         assert_eq!(clopper_pearson(5, 4), None);
+    }
+
+    /// By hand: 1, 2, 3, 4 have mean 2.5 and sample variance 5/3, so the half-width is
+    /// 1.96 sqrt(5/12).
+    #[test]
+    fn the_mean_interval_is_the_mean_plus_minus_two_standard_errors() {
+        let [lo, hi] = mean_interval(&[1.0, 2.0, 3.0, 4.0]).unwrap();
+        let half = 1.96 * (5.0f64 / 12.0).sqrt();
+        assert!((lo - (2.5 - half)).abs() < 1e-12 && (hi - (2.5 + half)).abs() < 1e-12);
+        assert_eq!(mean_interval(&[7.0, 7.0, 7.0]), Some([7.0, 7.0]));
+        assert_eq!(mean_interval(&[1.0]), None);
     }
 }

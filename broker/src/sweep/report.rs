@@ -15,7 +15,7 @@ use serde_json::Value;
 
 use platoon_shared::metrics::nearest_rank;
 
-use super::interval::clopper_pearson;
+use super::interval::{clopper_pearson, mean_interval};
 use super::results::{self, ResultLine, RESULTS, RESULTS_GZ, SPEC_COPY};
 use crate::input::InputError;
 
@@ -114,6 +114,20 @@ pub struct Group {
     pub min_ttc: Option<f64>,
     /// Delivered / scheduled packets, mean over the runs.
     pub delivered_ratio: Option<f64>,
+    /// Ticks at the lowest input per follower and run (`hard_brake_ticks`).
+    pub hard_brake_ticks: Option<f64>,
+    /// Followers' RMS jerk (m/s^3), mean over follower-runs.
+    pub jerk_rms: Option<f64>,
+    /// Its 95 % interval: mean ± 1.96 standard errors of the runs' own means (the runs
+    /// are independent, the followers of one run are not).
+    pub jerk_rms_ci95: Option<[f64; 2]>,
+    /// Runs in which the safety shield lowered some input; `None` when no run had the
+    /// shield on.
+    pub shield_runs: Option<u64>,
+    /// `shield_runs / runs` with its exact 95 % Clopper-Pearson interval.
+    pub shield_ci95: Option<[f64; 2]>,
+    /// Ticks in which the shield lowered the input, per follower and run.
+    pub shield_ticks: Option<f64>,
     /// Runs that failed.
     pub runs_with_error: u64,
 }
@@ -253,6 +267,7 @@ fn group(lines: &[&ResultLine], axes: &[String]) -> Group {
         }
     }
     let mean = |v: &[f64]| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
+    let comfort = Comfort::of(&summaries);
     let sorted = |mut v: Vec<f64>| {
         v.sort_by(f64::total_cmp);
         v
@@ -279,7 +294,60 @@ fn group(lines: &[&ResultLine], axes: &[String]) -> Group {
         },
         min_ttc: nearest_rank(&ttcs, 0.05),
         delivered_ratio: mean(&ratios),
+        hard_brake_ticks: comfort.hard_brake_ticks,
+        jerk_rms: comfort.jerk_rms,
+        jerk_rms_ci95: comfort.jerk_rms_ci95,
+        shield_runs: comfort.shield_runs,
+        shield_ci95: comfort.shield_runs.and_then(|k| clopper_pearson(k, runs)),
+        shield_ticks: comfort.shield_ticks,
         runs_with_error: lines.iter().filter(|l| l.error.is_some()).count() as u64,
+    }
+}
+
+/// Comfort and the shield's interventions over a group's runs.
+struct Comfort {
+    hard_brake_ticks: Option<f64>,
+    jerk_rms: Option<f64>,
+    jerk_rms_ci95: Option<[f64; 2]>,
+    shield_runs: Option<u64>,
+    shield_ticks: Option<f64>,
+}
+
+impl Comfort {
+    fn of(summaries: &[&Value]) -> Self {
+        let numbers = |v: &Value| -> Vec<f64> {
+            v.as_array()
+                .map(|a| a.iter().filter_map(Value::as_f64).collect())
+                .unwrap_or_default()
+        };
+        let per_follower = |key: &str| -> Option<f64> {
+            let all: Vec<f64> = summaries.iter().flat_map(|s| numbers(&s[key])).collect();
+            (!all.is_empty()).then(|| all.iter().sum::<f64>() / all.len() as f64)
+        };
+        let run_means: Vec<f64> = summaries
+            .iter()
+            .filter_map(|s| {
+                let j = numbers(&s["jerk_rms"]);
+                (!j.is_empty()).then(|| j.iter().sum::<f64>() / j.len() as f64)
+            })
+            .collect();
+        let shielded: Vec<&&Value> = summaries
+            .iter()
+            .filter(|s| s["params"]["shield"] == Value::Bool(true))
+            .collect();
+        let shield_runs = (!shielded.is_empty()).then(|| {
+            shielded
+                .iter()
+                .filter(|s| numbers(&s["shield_ticks"]).iter().any(|&t| t > 0.0))
+                .count() as u64
+        });
+        Comfort {
+            hard_brake_ticks: per_follower("hard_brake_ticks"),
+            jerk_rms: per_follower("jerk_rms"),
+            jerk_rms_ci95: mean_interval(&run_means),
+            shield_runs,
+            shield_ticks: shield_runs.and_then(|_| per_follower("shield_ticks")),
+        }
     }
 }
 
@@ -306,44 +374,74 @@ pub fn group_name(g: &Group) -> String {
     }
 }
 
-/// The columns of the plain and the Markdown table (the same numbers in both).
-const COLUMNS: [&str; 10] = [
-    "group",
-    "runs",
-    "runs with a collision",
-    "p(collision)",
-    "95 % interval",
-    "min gap p5 [m]",
-    "emergency ticks per follower",
-    "max string gain",
-    "min TTC p5 [s]",
-    "delivered",
-];
+/// The columns of the plain and the Markdown table (the same numbers in both); the
+/// shield's only when some run had it on.
+fn columns(shield: bool) -> Vec<&'static str> {
+    let mut c = vec![
+        "group",
+        "runs",
+        "runs with a collision",
+        "p(collision)",
+        "95 % interval",
+        "min gap p5 [m]",
+        "emergency ticks per follower",
+        "hard-brake ticks per follower",
+        "jerk RMS [m/s^3]",
+        "max string gain",
+        "min TTC p5 [s]",
+        "delivered",
+    ];
+    if shield {
+        c.extend([
+            "shield runs",
+            "shield runs 95 % interval",
+            "shield ticks per follower",
+        ]);
+    }
+    c
+}
 
-/// A group's cells under [`COLUMNS`].
-fn cells(g: &Group) -> [String; 10] {
-    let ci = g
-        .ci95
-        .map_or("-".to_string(), |[lo, hi]| format!("[{lo:.4}, {hi:.4}]"));
-    [
+/// `[lo, hi]` with `d` decimals, `-` without an interval.
+fn interval(ci: Option<[f64; 2]>, d: usize) -> String {
+    ci.map_or("-".to_string(), |[lo, hi]| format!("[{lo:.d$}, {hi:.d$}]"))
+}
+
+/// A group's cells under [`columns`].
+fn cells(g: &Group, shield: bool) -> Vec<String> {
+    let mut c = vec![
         group_name(g),
         g.runs.to_string(),
         g.collision_runs.to_string(),
         show(g.p_collision, 4),
-        ci,
+        interval(g.ci95, 4),
         show(g.min_gap.p5, 2),
         show(g.emergency_ticks, 1),
+        show(g.hard_brake_ticks, 1),
+        match g.jerk_rms_ci95 {
+            Some(_) => format!("{} {}", show(g.jerk_rms, 3), interval(g.jerk_rms_ci95, 3)),
+            None => show(g.jerk_rms, 3),
+        },
         show(g.string_gain_l2.max, 2),
         show(g.min_ttc, 2),
         show(g.delivered_ratio, 3),
-    ]
+    ];
+    if shield {
+        c.extend([
+            g.shield_runs.map_or("-".to_string(), |k| k.to_string()),
+            interval(g.shield_ci95, 4),
+            show(g.shield_ticks, 2),
+        ]);
+    }
+    c
 }
 
 impl SweepReport {
     /// The human-readable table: a line of totals, then the groups in aligned columns.
     pub fn table(&self) -> String {
-        let rows: Vec<[String; 10]> = self.groups.iter().map(cells).collect();
-        let mut widths = COLUMNS.map(str::len);
+        let shield = self.has_shield();
+        let rows: Vec<Vec<String>> = self.groups.iter().map(|g| cells(g, shield)).collect();
+        let columns = columns(shield);
+        let mut widths: Vec<usize> = columns.iter().map(|c| c.len()).collect();
         for row in &rows {
             for (w, cell) in widths.iter_mut().zip(row) {
                 *w = (*w).max(cell.len());
@@ -352,7 +450,7 @@ impl SweepReport {
         let line = |row: &[String]| -> String {
             let padded: Vec<String> = row
                 .iter()
-                .zip(widths)
+                .zip(widths.iter().copied())
                 .enumerate()
                 .map(|(i, (cell, w))| {
                     if i == 0 {
@@ -365,7 +463,8 @@ impl SweepReport {
             padded.join("  ").trim_end().to_string() + "\n"
         };
         let mut out = format!("{} runs, {} groups\n", self.runs, self.groups.len());
-        out.push_str(&line(&COLUMNS.map(String::from)));
+        let head: Vec<String> = columns.iter().map(ToString::to_string).collect();
+        out.push_str(&line(&head));
         for row in &rows {
             out.push_str(&line(row));
         }
@@ -375,15 +474,22 @@ impl SweepReport {
     /// The groups as a Markdown table (what docs/results.md publishes, and a test
     /// recomputes from the committed results).
     pub fn markdown(&self) -> String {
+        let shield = self.has_shield();
+        let columns = columns(shield);
         let mut out = format!(
             "| {} |\n|{}\n",
-            COLUMNS.join(" | "),
-            "---|".repeat(COLUMNS.len())
+            columns.join(" | "),
+            "---|".repeat(columns.len())
         );
         for g in &self.groups {
-            out.push_str(&format!("| {} |\n", cells(g).join(" | ")));
+            out.push_str(&format!("| {} |\n", cells(g, shield).join(" | ")));
         }
         out
+    }
+
+    /// Whether some group's runs had the shield on.
+    fn has_shield(&self) -> bool {
+        self.groups.iter().any(|g| g.shield_runs.is_some())
     }
 
     /// One CSV row per group.
@@ -415,6 +521,14 @@ impl SweepReport {
                 "string_gain_l2_max",
                 "min_ttc_p5",
                 "delivered_ratio",
+                "hard_brake_ticks",
+                "jerk_rms",
+                "jerk_rms_ci95_lo",
+                "jerk_rms_ci95_hi",
+                "shield_runs",
+                "shield_ci95_lo",
+                "shield_ci95_hi",
+                "shield_ticks",
                 "runs_with_error",
             ]
             .map(String::from),
@@ -445,6 +559,14 @@ impl SweepReport {
                 cell(g.string_gain_l2.max),
                 cell(g.min_ttc),
                 cell(g.delivered_ratio),
+                cell(g.hard_brake_ticks),
+                cell(g.jerk_rms),
+                cell(g.jerk_rms_ci95.map(|c| c[0])),
+                cell(g.jerk_rms_ci95.map(|c| c[1])),
+                g.shield_runs.map_or(String::new(), |k| k.to_string()),
+                cell(g.shield_ci95.map(|c| c[0])),
+                cell(g.shield_ci95.map(|c| c[1])),
+                cell(g.shield_ticks),
                 g.runs_with_error.to_string(),
             ]);
             w.write_record(&row)?;
