@@ -202,3 +202,56 @@ fn run_equals_sim_with_the_shield() {
     assert_eq!(run["shield_ticks"], sim["shield_ticks"]);
     assert_eq!(run["shield_min_margin"], sim["shield_min_margin"]);
 }
+
+/// Outside its assumptions the shield promises nothing, and this is the counterexample
+/// docs/safety.md states: with vehicles 3 and 6 driven by a slower drive line (f = 4)
+/// than the model the shield simulates (f = 10), DHMPC collides on seed 1 with the
+/// shield on, and the shield's own record says why: at some tick no input was safe any
+/// more (a negative worst-case margin).
+#[test]
+fn a_slower_drive_line_than_the_model_breaks_the_guarantee() {
+    let dir = tempfile::tempdir().unwrap();
+    let mismatch = format!(
+        "{}/configs/scenarios/mismatch.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let log = dir.path().join("mismatch.log");
+    let summary = common::sim(
+        &mismatch,
+        &log,
+        &["--set", "shield.enabled=true", "--set", "controller=dhmpc"],
+    );
+    let collisions = summary["collisions"].as_array().unwrap();
+    assert!(!collisions.is_empty(), "seed 1 collides: {summary}");
+    assert_eq!(
+        collisions[0]["follower"], 3,
+        "behind its own slow drive line"
+    );
+    assert!(summary["shield_min_margin"].as_f64().unwrap() < 0.0);
+}
+
+/// The summary table a person reads has the shield's column only when it was on.
+#[test]
+fn the_summary_table_shows_the_shield_only_when_it_was_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("blackout.log");
+    let log = log.to_str().unwrap();
+    let config = safety("blackout-shield");
+    let (code, on, _) = common::platoon_output(&["sim", &config, "--out", log]);
+    assert_eq!(code, 0);
+    assert!(on.contains("shield ticks"), "{on}");
+    assert!(on.contains("shield: smallest worst-case margin"), "{on}");
+    let (code, off, _) = common::platoon_output(&[
+        "sim",
+        &config,
+        "--out",
+        log,
+        "--set",
+        "shield.enabled=false",
+    ]);
+    assert_eq!(code, 0);
+    assert!(
+        !off.contains("shield ticks") && !off.contains("margin"),
+        "{off}"
+    );
+}

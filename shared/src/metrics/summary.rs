@@ -374,20 +374,24 @@ impl Summary {
             "run {}  {} vehicles  {} ticks  controller {}  seed {}\n",
             self.run_id, self.vehicles, self.ticks, self.controller, self.seed
         ));
-        out.push_str("follower  min gap [m]  emergency ticks  collisions\n");
+        // The shield's column only when it was on (the paper's tables stay as they are).
+        let shield = self.params.shield;
+        out.push_str("follower  min gap [m]  emergency ticks  collisions");
+        out.push_str(if shield { "  shield ticks\n" } else { "\n" });
         for (i, (g, e)) in self.min_gap.iter().zip(&self.emergency_ticks).enumerate() {
             let c = self
                 .collisions
                 .iter()
                 .filter(|c| c.follower as usize == i + 1)
                 .count();
-            out.push_str(&format!(
-                "{:>8}  {:>11.3}  {:>15}  {:>10}\n",
-                i + 1,
-                g,
-                e,
-                c
-            ));
+            out.push_str(&format!("{:>8}  {:>11.3}  {:>15}  {:>10}", i + 1, g, e, c));
+            match self.shield_ticks.get(i) {
+                Some(t) if shield => out.push_str(&format!("  {t:>12}\n")),
+                _ => out.push('\n'),
+            }
+        }
+        if let (true, Some(m)) = (shield, self.shield_min_margin) {
+            out.push_str(&format!("shield: smallest worst-case margin {m:.3} m\n"));
         }
         out.push_str(&format!(
             "packets: {} scheduled, {} delivered, {} rejected\n",
