@@ -52,15 +52,27 @@ fn packet(tick_sent: u64, horizon: &[f64], gp: GpModel) -> MbcPacket {
 }
 
 fn run(kind: ControllerKind, tick: u64, p: Option<&MbcPacket>, lost: bool) -> Prediction {
+    let levels = UncertaintyLevels::default();
     predict(
         kind,
         PredictionMode::Paper,
         &params(),
-        &UncertaintyLevels::default(),
+        &levels,
         tick,
         p,
         lost,
     )
+}
+
+/// The paper's prediction with these parameters and levels, the packet not lost.
+fn run_with(
+    kind: ControllerKind,
+    params: &StepParams,
+    levels: &UncertaintyLevels,
+    tick: u64,
+    p: Option<&MbcPacket>,
+) -> Prediction {
+    predict(kind, PredictionMode::Paper, params, levels, tick, p, false)
 }
 
 fn assert_deterministic_step(pred: &Prediction, k: usize) {
@@ -155,26 +167,10 @@ fn dhmpc_horizon_of_one_is_extended_flat() {
     params.horizon = 1;
     let p = packet(0, &[1.2], gentle_gp());
     let levels = UncertaintyLevels::default();
-    let pred = predict(
-        ControllerKind::Dhmpc,
-        PredictionMode::Paper,
-        &params,
-        &levels,
-        1,
-        Some(&p),
-        false,
-    );
+    let pred = run_with(ControllerKind::Dhmpc, &params, &levels, 1, Some(&p));
     assert_eq!(pred.pred_accel, vec![1.2]);
     assert_eq!(pred.source, vec![StepSource::Horizon]);
-    let pred = predict(
-        ControllerKind::Dhmpc,
-        PredictionMode::Paper,
-        &params,
-        &levels,
-        6,
-        Some(&p),
-        false,
-    );
+    let pred = run_with(ControllerKind::Dhmpc, &params, &levels, 6, Some(&p));
     assert_eq!(pred.pred_accel, vec![1.2]);
     assert_eq!(pred.source, vec![StepSource::Extrapolated]);
     assert_eq!(extrapolate(&[], 3, -4.0, 3.0), None);
@@ -291,15 +287,7 @@ fn gp_levels_are_symmetric_zero_sum_and_widen() {
         z: vec![-2.0, -1.0, 0.0, 1.0, 2.0],
         p: vec![0.1, 0.2, 0.4, 0.2, 0.1],
     };
-    let five = predict(
-        ControllerKind::Dhsmpc,
-        PredictionMode::Paper,
-        &params(),
-        &levels,
-        41,
-        Some(&p),
-        false,
-    );
+    let five = run_with(ControllerKind::Dhsmpc, &params(), &levels, 41, Some(&p));
     for k in 0..7 {
         let d = pred.levels[k][2] / 3.0f64.sqrt();
         assert!(close(five.levels[k][4], 2.0 * d, 1e-12));
