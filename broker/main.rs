@@ -5,6 +5,8 @@
 //! The clock agent, simulator and tools live in `platoon-broker`, the vehicle agents and
 //! monitors in `platoon-agents`; neither links the other. Only this file sees both.
 
+mod shell;
+
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
@@ -27,6 +29,10 @@ enum Top {
     Vehicle(platoon_agents::vehicle::VehicleArgs),
     /// Watch a live run: every vehicle's gap, speed, input, mode, link and solve time.
     Monitor(platoon_agents::monitor::MonitorArgs),
+    /// Print a shell completion script (`source <(platoon completions bash)`).
+    Completions(shell::CompletionsArgs),
+    /// Print the man page (roff), or write one per subcommand with --dir.
+    Man(shell::ManArgs),
 }
 
 fn main() {
@@ -42,6 +48,8 @@ fn main() {
         Top::Broker(command) => platoon_broker::cli::run(command),
         Top::Vehicle(args) => platoon_agents::vehicle::run(&args),
         Top::Monitor(args) => platoon_agents::monitor::run(&args),
+        Top::Completions(args) => shell::completions::<Cli>(&args),
+        Top::Man(args) => shell::man::<Cli>(&args),
     };
     std::process::exit(code);
 }

@@ -272,3 +272,50 @@ fn soak_without_json_prints_a_human_summary() {
         "not JSON"
     );
 }
+
+/// Completion scripts and man pages come from the command-line definition itself: every
+/// public subcommand is in them, the internal ones are not.
+#[test]
+fn completions_and_man_pages_cover_every_public_subcommand() {
+    let public = [
+        "run",
+        "sim",
+        "sweep",
+        "monitor",
+        "report",
+        "verify",
+        "completions",
+    ];
+    for shell in ["bash", "zsh", "fish"] {
+        let out = output(&["completions", shell]);
+        assert_eq!(out.status.code(), Some(0), "{shell}");
+        let script = String::from_utf8(out.stdout).unwrap();
+        for sub in public {
+            assert!(script.contains(sub), "{shell} completes {sub}");
+        }
+        assert!(!script.contains("vehicle-id"), "{shell}: no internal flag");
+    }
+    let tcsh = output(&["completions", "tcsh"]);
+    assert_eq!(tcsh.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&tcsh.stderr).contains("possible values: bash"));
+
+    let page = String::from_utf8(output(&["man"]).stdout).unwrap();
+    assert!(page.contains(".TH platoon 1"), "{page}");
+    for sub in public {
+        assert!(page.contains(sub), "man page names {sub}");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = output(&["man", "--dir", path_str(dir.path())]);
+    assert_eq!(out.status.code(), Some(0));
+    let run_page = std::fs::read_to_string(dir.path().join("platoon-run.1")).unwrap();
+    assert!(
+        run_page.contains("realtime"),
+        "platoon-run.1 documents --realtime"
+    );
+    assert!(
+        !dir.path().join("platoon-vehicle.1").exists(),
+        "internal: no page"
+    );
+    let missing = dir.path().join("missing");
+    assert_bad_input(&output(&["man", "--dir", path_str(&missing)]), &["--dir"]);
+}
