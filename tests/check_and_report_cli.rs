@@ -113,7 +113,7 @@ fn report_reads_a_log_warns_on_a_cut_one_and_rejects_garbage() {
     assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
     assert_eq!(
         std::fs::read_to_string(&csv).unwrap().lines().count(),
-        30 * 10 + 1
+        (30 + 1) * 10 + 1
     );
 
     // Cut the log in the middle of a record: a warning with "truncated", the rest reported.

@@ -566,25 +566,37 @@ fn the_csv_has_one_row_per_tick_and_vehicle() {
     csv::write_csv(&rep.log, &rep.config, &path).unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
     let lines: Vec<&str> = text.lines().collect();
-    assert_eq!(lines.len(), (TICKS * 3 + 1) as usize);
+    // A header, the initial state of the 3 vehicles, then every record.
+    assert_eq!(lines.len(), (3 + TICKS * 3 + 1) as usize);
     assert_eq!(
         lines[0],
-        "tick,time_s,vehicle,position,speed,accel,input,mode,gap,link,packet_age,packets_lost,status,nodes,solve_time_us,shield,shield_lowered_by,shield_margin"
+        "tick,time_s,vehicle,position,speed,accel,input,mode,gap,spacing_error,ttc,link,packet_age,packets_lost,status,nodes,solve_time_us,shield,shield_lowered_by,shield_margin"
     );
-    assert!(lines.iter().all(|l| l.split(',').count() == 18));
+    assert!(lines.iter().all(|l| l.split(',').count() == 20));
+    // Time 0, follower 1: the config's start, at its desired gap (spacing error 0).
+    let row: Vec<&str> = lines[2].split(',').collect();
+    assert_eq!(&row[..3], &["", "0.0", "1"]);
+    assert_eq!(row[4], "27.0");
+    assert!(close(row[9].parse().unwrap(), 0.0), "{row:?}");
+    assert_eq!(row[6], "", "no input before the first tick");
     // Tick 0, leader: no gap, no packet age; state at time 0.1 s.
-    let row: Vec<&str> = lines[1].split(',').collect();
+    let row: Vec<&str> = lines[4].split(',').collect();
     assert_eq!(&row[..3], &["0", "0.1", "0"]);
-    assert_eq!(row[4], "27");
+    assert_eq!(row[4], "27.0");
     assert_eq!(row[8], "");
-    assert_eq!(row[10], "");
-    assert_eq!(row[12], "optimal");
-    // Tick 10, follower 1: emergency mode, gap 18 m.
-    let row: Vec<&str> = lines[1 + 10 * 3 + 1].split(',').collect();
+    assert_eq!(row[9], "");
+    assert_eq!(row[12], "");
+    assert_eq!(row[14], "optimal");
+    // Tick 10, follower 1: emergency mode, gap 18 m, spacing error and no closing in.
+    let row: Vec<&str> = lines[4 + 10 * 3 + 1].split(',').collect();
     assert_eq!(row[0], "10");
     assert_eq!(row[2], "1");
     assert_eq!(row[7], "1");
-    assert!(close(row[8].parse().unwrap(), gap_with_error(2.0)));
+    let gap: f64 = row[8].parse().unwrap();
+    assert!(close(gap, gap_with_error(2.0)));
+    let speed: f64 = row[4].parse().unwrap();
+    let error: f64 = row[9].parse().unwrap();
+    assert!(close(error, gap - (TAU * speed + D_S)), "{row:?}");
     // Watchdog and fallback statuses are spelt out.
     assert!(text.contains(",watchdog,"));
     assert!(text.contains(",fallback,"));
@@ -645,8 +657,9 @@ fn an_empty_log_reports_missing_values_and_still_draws() {
     let svg = figure::render_svg(&rep.log, &rep.config).unwrap();
     assert!(svg.contains(figure::PANEL_LABELS[3]));
     let mut out = Vec::new();
-    csv::write_csv_to(&rep.log, 0.1, &mut out).unwrap();
-    assert_eq!(String::from_utf8(out).unwrap().lines().count(), 1);
+    csv::write_csv_to(&rep.log, &rep.config, &mut out).unwrap();
+    // The header and the initial state of the 3 vehicles.
+    assert_eq!(String::from_utf8(out).unwrap().lines().count(), 4);
 
     // A log of the leader alone: no followers, no ratios, one speed line.
     let mut h = header();
@@ -702,12 +715,55 @@ fn closing_ticks() -> Vec<TickRecord> {
         .collect()
 }
 
+/// The CSV of `ticks` checked row by row: where `ttc` is given it is gap over closing
+/// speed, recomputed from the row and its predecessor's; otherwise the follower is not
+/// closing in. Returns each follower's smallest `ttc` (index 0 = follower 1).
+fn csv_min_ttc(ticks: &[TickRecord]) -> Vec<Option<f64>> {
+    let rep = report_of(ticks);
+    let mut out = Vec::new();
+    csv::write_csv_to(&rep.log, &rep.config, &mut out).unwrap();
+    let text = String::from_utf8(out).unwrap();
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    let mut min = vec![None; 2];
+    for pair in rows.windows(2) {
+        let (pred, row) = (&pair[0], &pair[1]);
+        let Ok(follower) = row[2].parse::<usize>() else {
+            continue;
+        };
+        if follower == 0 {
+            continue;
+        }
+        let (gap, v, vp): (f64, f64, f64) = (
+            row[8].parse().unwrap(),
+            row[4].parse().unwrap(),
+            pred[4].parse().unwrap(),
+        );
+        if row[10].is_empty() {
+            assert!(v <= vp || gap <= 0.0, "{row:?}");
+            continue;
+        }
+        let ttc: f64 = row[10].parse().unwrap();
+        assert!(close(ttc, gap / (v - vp)), "{row:?}");
+        let m: &mut Option<f64> = &mut min[follower - 1];
+        *m = Some(m.map_or(ttc, |x: f64| x.min(ttc)));
+    }
+    min
+}
+
 #[test]
 fn time_to_collision_and_hard_brakes_of_a_small_log() {
     let ticks = closing_ticks();
     let m = report_of(&ticks).metrics;
     assert_close(m.followers[0].min_ttc, 5.0);
     assert_close(m.followers[1].min_ttc, 4.0 / 6.0);
+    // The CSV's per-row TTC gives the same smallest values.
+    let from_csv = csv_min_ttc(&ticks);
+    assert_close(from_csv[0], 5.0);
+    assert_close(from_csv[1], 4.0 / 6.0);
     assert_eq!(m.followers[0].hard_brake_ticks, 2);
     assert_eq!(m.followers[1].hard_brake_ticks, 0);
     // Never closing: no time to collision.

@@ -1,29 +1,75 @@
-//! Every vehicle at every tick as one CSV table, for spreadsheets and plotting scripts.
+//! Every vehicle at every tick as one CSV table, for spreadsheets and plotting scripts,
+//! written by the `csv` crate from one row type ([`Row`]), so the header and the fields
+//! cannot drift apart. The schema, with units, is in docs/interfaces.md ("CSV").
 //!
-//! Columns: `tick,time_s,vehicle,position,speed,accel,input,mode,gap,link,packet_age,
-//! packets_lost,status,nodes,solve_time_us,shield,shield_lowered_by,shield_margin`;
-//! one row per record and vehicle, leader
-//! first. `time_s` = (tick + 1) · ts, the time of the state after the tick's update (the
-//! record's `input`, `mode`, `link` and `status` belong to the tick itself, i.e. the
-//! interval [tick · ts, (tick + 1) · ts)). Floats are written in Rust's shortest
-//! round-trip form (`inf`, `NaN` as Rust prints them), `None` as an empty field; `link`
-//! is `idle`/`delivered`/`lost`, `status` is `optimal`/`budget_exhausted`/`fallback`/
-//! `watchdog`. The three shield columns are empty when the shield was off (and for the
-//! leader): `shield` is 1 when it lowered the input, else 0; `shield_lowered_by`
-//! (m/s^2) how much; `shield_margin` (m) the worst-case margin of the applied input. No
-//! field needs quoting.
+//! The first rows (one per vehicle, `tick` empty, `time_s` = 0) are the initial state
+//! the resolved config gives; then one row per record and vehicle, leader first, where
+//! `time_s` = (tick + 1) · ts is the time of the state after the tick's update (the
+//! record's `input`, `mode`, `link` and `status` belong to the tick itself, the
+//! interval [tick · ts, (tick + 1) · ts)). Floats are shortest round-trip decimals
+//! (`NaN`, `inf`), a missing value is an empty field.
 
 use std::io::Write;
 use std::path::Path;
 
+use serde::Serialize;
+
 use platoon_shared::config::ScenarioConfig;
-use platoon_shared::runlog::{LinkEvent, RunLog, SolveStatus};
+use platoon_shared::metrics::follower::{spacing_error, time_to_collision};
+use platoon_shared::metrics::sampling_time;
+use platoon_shared::runlog::{LinkEvent, RunLog, SolveStatus, VehicleTick};
+use platoon_shared::world::{World, WorldSetup};
 
 use super::ReportError;
-use platoon_shared::metrics::sampling_time;
 
-/// The header line (without newline).
-pub const CSV_HEADER: &str = "tick,time_s,vehicle,position,speed,accel,input,mode,gap,link,packet_age,packets_lost,status,nodes,solve_time_us,shield,shield_lowered_by,shield_margin";
+/// The column names, in order (the header line).
+pub const CSV_COLUMNS: [&str; 20] = [
+    "tick",
+    "time_s",
+    "vehicle",
+    "position",
+    "speed",
+    "accel",
+    "input",
+    "mode",
+    "gap",
+    "spacing_error",
+    "ttc",
+    "link",
+    "packet_age",
+    "packets_lost",
+    "status",
+    "nodes",
+    "solve_time_us",
+    "shield",
+    "shield_lowered_by",
+    "shield_margin",
+];
+
+/// One row of the table (field names are the column names).
+#[derive(Serialize)]
+struct Row {
+    tick: Option<u64>,
+    time_s: f64,
+    vehicle: usize,
+    position: f64,
+    speed: f64,
+    accel: f64,
+    input: Option<f64>,
+    mode: Option<u8>,
+    gap: Option<f64>,
+    spacing_error: Option<f64>,
+    ttc: Option<f64>,
+    link: Option<&'static str>,
+    packet_age: Option<u64>,
+    packets_lost: Option<u64>,
+    status: Option<&'static str>,
+    nodes: Option<u64>,
+    solve_time_us: Option<f64>,
+    shield: Option<u8>,
+    shield_lowered_by: Option<f64>,
+    shield_margin: Option<f64>,
+}
 
 /// The config spelling of a link event.
 pub fn link_name(link: LinkEvent) -> &'static str {
@@ -44,50 +90,176 @@ pub fn status_name(status: SolveStatus) -> &'static str {
     }
 }
 
-/// Writes the table of `log` to `out`, with sampling time `ts`.
-pub fn write_csv_to<W: Write>(log: &RunLog, ts: f64, mut out: W) -> std::io::Result<()> {
-    fn opt<T: std::fmt::Display>(x: Option<T>) -> String {
-        x.map_or_else(String::new, |x| x.to_string())
+/// What a follower's gap says: its spacing error and time to collision.
+struct Spacing {
+    tau: f64,
+    d_standstill: Vec<f64>,
+}
+
+impl Spacing {
+    fn of(cfg: &ScenarioConfig) -> Self {
+        Spacing {
+            tau: cfg.tau,
+            d_standstill: (0..cfg.vehicles)
+                .map(|i| cfg.vehicle_model(i).d_standstill)
+                .collect(),
+        }
     }
-    writeln!(out, "{CSV_HEADER}")?;
+
+    /// (spacing error, TTC) of vehicle `i` with `gap` at `speed` behind `pred_speed`.
+    fn at(
+        &self,
+        i: usize,
+        gap: Option<f64>,
+        speed: f64,
+        pred_speed: Option<f64>,
+    ) -> [Option<f64>; 2] {
+        let (Some(gap), Some(pred_speed), Some(&d_s)) = (gap, pred_speed, self.d_standstill.get(i))
+        else {
+            return [None, None];
+        };
+        [
+            Some(spacing_error(gap, speed, self.tau, d_s)),
+            time_to_collision(gap, speed, pred_speed),
+        ]
+    }
+}
+
+/// The rows of time 0: the config's initial state.
+fn initial_rows(cfg: &ScenarioConfig, spacing: &Spacing) -> Vec<Row> {
+    let world = World::new(WorldSetup::from_config(cfg));
+    let bodies = world.bodies();
+    (0..bodies.len())
+        .map(|i| {
+            let b = bodies[i];
+            let gap = world.gap(i);
+            let pred = i.checked_sub(1).map(|p| bodies[p].speed);
+            let [spacing_error, ttc] = spacing.at(i, gap, b.speed, pred);
+            Row {
+                tick: None,
+                time_s: 0.0,
+                vehicle: i,
+                position: b.position,
+                speed: b.speed,
+                accel: b.accel,
+                input: None,
+                mode: None,
+                gap,
+                spacing_error,
+                ttc,
+                link: None,
+                packet_age: None,
+                packets_lost: None,
+                status: None,
+                nodes: None,
+                solve_time_us: None,
+                shield: None,
+                shield_lowered_by: None,
+                shield_margin: None,
+            }
+        })
+        .collect()
+}
+
+/// The row of vehicle `i` in the record of `tick`.
+fn row(tick: u64, time_s: f64, i: usize, v: &VehicleTick, spacing: [Option<f64>; 2]) -> Row {
+    Row {
+        tick: Some(tick),
+        time_s,
+        vehicle: i,
+        position: v.position,
+        speed: v.speed,
+        accel: v.accel,
+        input: Some(v.input),
+        mode: Some(u8::from(v.mode)),
+        gap: v.gap,
+        spacing_error: spacing[0],
+        ttc: spacing[1],
+        link: Some(link_name(v.link)),
+        packet_age: v.packet_age,
+        packets_lost: Some(v.packets_lost),
+        status: Some(status_name(v.status)),
+        nodes: Some(v.nodes),
+        solve_time_us: Some(v.solve_time_us),
+        shield: v.shield.map(|s| u8::from(s.acted)),
+        shield_lowered_by: v.shield.map(|s| s.lowered_by),
+        shield_margin: v.shield.map(|s| s.worst_margin),
+    }
+}
+
+/// Writes the table of `log`, whose header's config is `cfg`, to `out`.
+pub fn write_csv_to<W: Write>(log: &RunLog, cfg: &ScenarioConfig, out: W) -> std::io::Result<()> {
+    let ts = sampling_time(log, cfg);
+    let spacing = Spacing::of(cfg);
+    let mut w = csv::WriterBuilder::new()
+        .has_headers(false)
+        .from_writer(out);
+    w.write_record(CSV_COLUMNS)?;
+    for r in initial_rows(cfg, &spacing) {
+        w.serialize(r)?;
+    }
     for r in &log.ticks {
         let time = (r.tick as f64 + 1.0) * ts;
         for (i, v) in r.vehicles.iter().enumerate() {
-            writeln!(
-                out,
-                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-                r.tick,
-                time,
-                i,
-                v.position,
-                v.speed,
-                v.accel,
-                v.input,
-                u8::from(v.mode),
-                opt(v.gap),
-                link_name(v.link),
-                opt(v.packet_age),
-                v.packets_lost,
-                status_name(v.status),
-                v.nodes,
-                v.solve_time_us,
-                opt(v.shield.map(|s| u8::from(s.acted))),
-                opt(v.shield.map(|s| s.lowered_by)),
-                opt(v.shield.map(|s| s.worst_margin)),
-            )?;
+            let pred = i
+                .checked_sub(1)
+                .and_then(|p| r.vehicles.get(p))
+                .map(|p| p.speed);
+            let s = spacing.at(i, v.gap, v.speed, pred);
+            w.serialize(row(r.tick, time, i, v, s))?;
         }
     }
-    out.flush()
+    w.flush()
 }
 
 /// Writes the table of `log` (whose header's config is `cfg`) to the file `path`.
 pub fn write_csv(log: &RunLog, cfg: &ScenarioConfig, path: &Path) -> Result<(), ReportError> {
     let write = || -> std::io::Result<()> {
         let file = std::fs::File::create(path)?;
-        write_csv_to(log, sampling_time(log, cfg), std::io::BufWriter::new(file))
+        write_csv_to(log, cfg, std::io::BufWriter::new(file))
     };
     write().map_err(|source| ReportError::Write {
         path: path.to_path_buf(),
         source,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The header the file starts with is the row type's own field list.
+    #[test]
+    fn the_columns_are_the_row_fields() {
+        let spacing = Spacing {
+            tau: 0.7,
+            d_standstill: vec![2.0],
+        };
+        let mut w = csv::Writer::from_writer(Vec::new());
+        let row = Row {
+            tick: None,
+            time_s: 0.0,
+            vehicle: 0,
+            position: 0.0,
+            speed: 0.0,
+            accel: 0.0,
+            input: None,
+            mode: None,
+            gap: None,
+            spacing_error: spacing.at(0, None, 0.0, None)[0],
+            ttc: None,
+            link: None,
+            packet_age: None,
+            packets_lost: None,
+            status: None,
+            nodes: None,
+            solve_time_us: None,
+            shield: None,
+            shield_lowered_by: None,
+            shield_margin: None,
+        };
+        w.serialize(row).unwrap();
+        let text = String::from_utf8(w.into_inner().unwrap()).unwrap();
+        assert_eq!(text.lines().next().unwrap(), CSV_COLUMNS.join(","));
+    }
 }

@@ -26,6 +26,19 @@ use crate::runlog::TickRecord;
 /// How close to u_min an input counts as a hard brake (m/s^2).
 pub const HARD_BRAKE_TOLERANCE: f64 = 1e-9;
 
+/// Spacing error e = gap - (tau v + d_s) (m) of a follower at speed `speed` with time
+/// gap `tau` and standstill distance `d_standstill`.
+pub fn spacing_error(gap: f64, speed: f64, tau: f64, d_standstill: f64) -> f64 {
+    gap - (tau * speed + d_standstill)
+}
+
+/// Time to collision gap / (v - v_pred) (s) while closing in on a positive gap; `None`
+/// otherwise.
+pub fn time_to_collision(gap: f64, speed: f64, pred_speed: f64) -> Option<f64> {
+    let closing = speed - pred_speed;
+    (gap > 0.0 && closing > 0.0).then(|| gap / closing)
+}
+
 /// The metrics of one follower.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct FollowerStats {
@@ -121,12 +134,10 @@ impl FollowerTracker {
             let Some(gap) = v.gap.filter(|_| i > 0) else {
                 continue;
             };
-            let e = gap - (self.tau * v.speed + reference.d_standstill);
+            let e = spacing_error(gap, v.speed, self.tau, reference.d_standstill);
             self.sum_sq[i] += e * e;
             self.linf[i] = Some(self.linf[i].map_or(e.abs(), |m| m.max(e.abs())));
-            let closing = v.speed - record.vehicles[i - 1].speed;
-            if gap > 0.0 && closing > 0.0 {
-                let ttc = gap / closing;
+            if let Some(ttc) = time_to_collision(gap, v.speed, record.vehicles[i - 1].speed) {
                 self.ttc[i] = Some(self.ttc[i].map_or(ttc, |m| m.min(ttc)));
             }
         }
