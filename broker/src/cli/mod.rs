@@ -9,6 +9,7 @@ mod args;
 mod check;
 mod conclude;
 mod error;
+mod export;
 mod gp;
 mod report;
 mod run;
@@ -112,6 +113,15 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Convert a run log for other tools: `--mcap FILE` writes an MCAP file (Foxglove)
+    /// with one channel per vehicle and one for the platoon.
+    Export {
+        /// The run log.
+        log: PathBuf,
+        /// The MCAP file to write.
+        #[arg(long, value_name = "FILE")]
+        mcap: PathBuf,
+    },
 }
 
 /// Runs one broker subcommand and returns the process exit code.
@@ -144,6 +154,7 @@ pub fn run(command: Command) -> i32 {
         Command::Clock(args) => run::clock(&args),
         Command::Sweep { command } => sweep::run(command),
         Command::Verify { log, json } => sweep::verify(&log, json),
+        Command::Export { log, mcap } => export::run(&log, &mcap).map(|()| 0),
     };
     match result {
         Ok(code) => code,

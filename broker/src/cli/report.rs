@@ -47,7 +47,7 @@ pub fn run(log: &Path, svg: Option<&Path>, csv: Option<&Path>, json: bool) -> Re
 }
 
 /// A log that cannot be reported: exit 2, one line naming the file.
-fn input_error(log: &Path, e: &ReportError) -> CliError {
+pub(super) fn input_error(log: &Path, e: &ReportError) -> CliError {
     let message = match e {
         ReportError::Log(inner) => inner.to_string(),
         other => other.to_string(),

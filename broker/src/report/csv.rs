@@ -46,18 +46,19 @@ pub const CSV_COLUMNS: [&str; 20] = [
     "shield_margin",
 ];
 
-/// One row of the table (field names are the column names).
+/// One row of the table (field names are the column names); also the message of a
+/// vehicle's MCAP channel.
 #[derive(Serialize)]
-struct Row {
-    tick: Option<u64>,
-    time_s: f64,
-    vehicle: usize,
+pub(super) struct Row {
+    pub(super) tick: Option<u64>,
+    pub(super) time_s: f64,
+    pub(super) vehicle: usize,
     position: f64,
     speed: f64,
     accel: f64,
     input: Option<f64>,
     mode: Option<u8>,
-    gap: Option<f64>,
+    pub(super) gap: Option<f64>,
     spacing_error: Option<f64>,
     ttc: Option<f64>,
     link: Option<&'static str>,
@@ -187,16 +188,20 @@ fn row(tick: u64, time_s: f64, i: usize, v: &VehicleTick, spacing: [Option<f64>;
     }
 }
 
-/// Writes the table of `log`, whose header's config is `cfg`, to `out`.
-pub fn write_csv_to<W: Write>(log: &RunLog, cfg: &ScenarioConfig, out: W) -> std::io::Result<()> {
+/// Calls `f` with every row of `log` (whose header's config is `cfg`) in table order:
+/// the initial state if `initial`, then each record's vehicles, leader first.
+pub(super) fn visit_rows<E>(
+    log: &RunLog,
+    cfg: &ScenarioConfig,
+    initial: bool,
+    mut f: impl FnMut(Row) -> Result<(), E>,
+) -> Result<(), E> {
     let ts = sampling_time(log, cfg);
     let spacing = Spacing::of(cfg);
-    let mut w = csv::WriterBuilder::new()
-        .has_headers(false)
-        .from_writer(out);
-    w.write_record(CSV_COLUMNS)?;
-    for r in initial_rows(cfg, &spacing) {
-        w.serialize(r)?;
+    if initial {
+        for r in initial_rows(cfg, &spacing) {
+            f(r)?;
+        }
     }
     for r in &log.ticks {
         let time = (r.tick as f64 + 1.0) * ts;
@@ -206,9 +211,19 @@ pub fn write_csv_to<W: Write>(log: &RunLog, cfg: &ScenarioConfig, out: W) -> std
                 .and_then(|p| r.vehicles.get(p))
                 .map(|p| p.speed);
             let s = spacing.at(i, v.gap, v.speed, pred);
-            w.serialize(row(r.tick, time, i, v, s))?;
+            f(row(r.tick, time, i, v, s))?;
         }
     }
+    Ok(())
+}
+
+/// Writes the table of `log`, whose header's config is `cfg`, to `out`.
+pub fn write_csv_to<W: Write>(log: &RunLog, cfg: &ScenarioConfig, out: W) -> std::io::Result<()> {
+    let mut w = csv::WriterBuilder::new()
+        .has_headers(false)
+        .from_writer(out);
+    w.write_record(CSV_COLUMNS)?;
+    visit_rows(log, cfg, true, |r| w.serialize(r))?;
     w.flush()
 }
 

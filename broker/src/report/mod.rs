@@ -10,7 +10,8 @@
 //!   human-readable [`Metrics::table`] and a JSON form (serde);
 //! - the seed paper's figure ([`figure::write_svg`]): gap, speed, acceleration and
 //!   emergency flag of every vehicle over time, four stacked panels;
-//! - a flat CSV of every vehicle at every tick ([`csv::write_csv`]).
+//! - a flat CSV of every vehicle at every tick ([`csv::write_csv`]);
+//! - an MCAP file for Foxglove ([`mcap::write_mcap`]).
 //!
 //! Logs of `sim` and `run` are read alike. A cut-off log (no footer) is reported from its
 //! complete ticks with `truncated = true`; the command line warns about it
@@ -19,6 +20,7 @@
 
 pub mod csv;
 pub mod figure;
+pub mod mcap;
 
 use std::path::{Path, PathBuf};
 
