@@ -5,6 +5,7 @@
 //! The clock agent, simulator and tools live in `platoon-broker`, the vehicle agents and
 //! monitors in `platoon-agents`; neither links the other. Only this file sees both.
 
+mod logging;
 mod shell;
 
 use clap::{Parser, Subcommand};
@@ -18,6 +19,8 @@ use clap::{Parser, Subcommand};
 struct Cli {
     #[command(subcommand)]
     command: Top,
+    #[command(flatten)]
+    verbosity: logging::Verbosity,
 }
 
 #[derive(Subcommand)]
@@ -44,6 +47,7 @@ fn main() {
             std::process::exit(code);
         }
     };
+    logging::init(log_prefix(&cli.command), cli.verbosity);
     let code = match cli.command {
         Top::Broker(command) => platoon_broker::cli::run(command),
         Top::Vehicle(args) => platoon_agents::vehicle::run(&args),
@@ -52,4 +56,16 @@ fn main() {
         Top::Man(args) => shell::man::<Cli>(&args),
     };
     std::process::exit(code);
+}
+
+/// What the log lines of this process start with.
+fn log_prefix(command: &Top) -> String {
+    match command {
+        Top::Broker(platoon_broker::cli::Command::Clock(_)) => "clock: ".to_string(),
+        Top::Broker(command) => format!("platoon {}: ", command.name()),
+        Top::Vehicle(args) => format!("vehicle {}: ", args.vehicle_id),
+        Top::Monitor(_) => "monitor: ".to_string(),
+        Top::Completions(_) => "platoon completions: ".to_string(),
+        Top::Man(_) => "platoon man: ".to_string(),
+    }
 }

@@ -319,3 +319,54 @@ fn completions_and_man_pages_cover_every_public_subcommand() {
     let missing = dir.path().join("missing");
     assert_bad_input(&output(&["man", "--dir", path_str(&missing)]), &["--dir"]);
 }
+
+/// Logging of every process of a run: `-q` leaves stderr empty for a clean run, `-v`
+/// adds the clock agent's per-tick lines, a vehicle's own warnings carry its id, and
+/// none of it reaches stdout (`--json` stays one JSON object).
+#[test]
+fn quiet_verbose_and_prefixed_logs_never_touch_stdout() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("x.log");
+    let case3 = config("case3-dh-dhsmpc");
+    let run = |extra: &[&str]| {
+        let mut args = vec!["run", &case3, "--out", path_str(&log)];
+        args.extend_from_slice(extra);
+        let out = output(&args);
+        assert_eq!(out.status.code(), Some(0), "{out:?}");
+        out
+    };
+    let quiet = run(&["-q", "--json", "--duration", "1"]);
+    assert_eq!(
+        String::from_utf8_lossy(&quiet.stderr),
+        "",
+        "-q: nothing on stderr"
+    );
+    let verbose = run(&["-v", "--json", "--duration", "1"]);
+    let stderr = String::from_utf8_lossy(&verbose.stderr);
+    for tick in 0..10 {
+        assert!(
+            stderr.contains(&format!("clock: debug: tick {tick}: ")),
+            "{stderr}"
+        );
+    }
+    assert!(
+        stderr.starts_with("platoon run: run case3-dh-dhsmpc-"),
+        "{stderr}"
+    );
+    for out in [&quiet, &verbose] {
+        let summary: Value = serde_json::from_slice(&out.stdout).expect("exactly JSON");
+        assert_eq!(summary["ticks"], 10);
+    }
+    // Vehicle 2 sends garbage: vehicle 3's process warns, prefixed with its id.
+    let faulty = run(&["--fault", "2:garbage-packets", "--duration", "2"]);
+    let stderr = String::from_utf8_lossy(&faulty.stderr);
+    assert!(
+        stderr.contains("vehicle 3: warning: tick 1: rejected a packet"),
+        "{stderr}"
+    );
+    assert!(
+        !stderr.contains("clock: debug"),
+        "no debug lines without -v"
+    );
+}

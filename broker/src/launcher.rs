@@ -87,6 +87,10 @@ pub fn run_id_of_banner(line: &str) -> Option<String> {
     (!id.is_empty()).then(|| id.to_string())
 }
 
+/// The environment variable through which the launcher gives the clock agent and the
+/// vehicles its own log level (`RUST_LOG`, when set, still decides in every process).
+pub const LOG_LEVEL_VAR: &str = "PLATOON_LOG";
+
 /// A child process of the run.
 struct Agent {
     name: String,
@@ -96,8 +100,10 @@ struct Agent {
 
 impl Agent {
     fn spawn(name: String, exe: &Path, args: &[String]) -> Result<Self, LaunchError> {
+        let level = tracing::level_filters::LevelFilter::current().to_string();
         let spawned = Command::new(exe)
             .args(args)
+            .env(LOG_LEVEL_VAR, level)
             .stdin(Stdio::null())
             .process_group(0)
             .spawn();
@@ -267,10 +273,7 @@ impl Restarts {
         self.recent[i].retain(|at| now.duration_since(*at) < window);
         if (self.recent[i].len() as u32) < self.max_restarts {
             self.recent[i].push(now);
-            eprintln!(
-                "platoon run: {} exited with {status}; restarting",
-                agent.name
-            );
+            tracing::warn!("{} exited with {status}; restarting", agent.name);
             self.pending
                 .push((i, now.checked_add(self.backoff).unwrap_or(now)));
             return None;

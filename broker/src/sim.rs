@@ -152,7 +152,7 @@ fn run_into<W: std::io::Write>(
             summary.add(record);
             log.write_tick(record).map_err(log_err)?;
             if let Some(bar) = &bar {
-                bar.inc(1);
+                tick_message(bar, record.tick, c.ts, started);
             }
             Ok(())
         },
@@ -280,9 +280,17 @@ pub fn progress_bar(enabled: bool, ticks: u64) -> Option<indicatif::ProgressBar>
     }
     let bar = indicatif::ProgressBar::new(ticks);
     let style = indicatif::ProgressStyle::with_template(
-        "{bar:40} {pos}/{len} ticks  {elapsed} (eta {eta})",
+        "{bar:40} {pos}/{len} ticks  {msg}  {elapsed} (eta {eta})",
     )
     .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
     bar.set_style(style);
     Some(bar)
+}
+
+/// Advances `bar` past `tick` and shows the simulated time and the real-time factor.
+pub fn tick_message(bar: &indicatif::ProgressBar, tick: u64, ts: f64, started: Instant) {
+    let simulated = (tick + 1) as f64 * ts;
+    let factor = simulated / started.elapsed().as_secs_f64().max(1e-9);
+    bar.set_message(format!("t {simulated:.1} s, {factor:.1}x real time"));
+    bar.inc(1);
 }

@@ -97,7 +97,7 @@ pub fn soak(options: &SoakOptions) -> Result<(Value, i32), SoakError> {
     let started_run = start_run(options)?;
     let mut child = started_run.child;
     let run_id = started_run.run_id;
-    eprintln!("platoon soak: run {run_id}, log {}", options.out.display());
+    tracing::info!("run {run_id}, log {}", options.out.display());
     let mut watch = Watch::new(options, child.id());
     let bar = crate::sim::progress_bar(options.progress, (options.duration * 10.0) as u64);
     let started = Instant::now();

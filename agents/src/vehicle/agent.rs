@@ -303,10 +303,7 @@ impl Vehicle<'_> {
             );
             accepted
                 .map_err(|reason| {
-                    eprintln!(
-                        "platoon vehicle {id}: tick {}: rejected: {reason}",
-                        msg.tick
-                    );
+                    tracing::warn!("tick {}: rejected a packet: {reason}", msg.tick);
                     rejected = 1;
                 })
                 .ok()

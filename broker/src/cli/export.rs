@@ -23,7 +23,7 @@ pub fn run(log: &Path, out: &Path) -> Result<(), CliError> {
     }
     let rep = report::report(log).map_err(|e| input_error(log, &e))?;
     if let Some(warning) = rep.truncation_warning(log) {
-        eprintln!("platoon: warning: {warning}");
+        tracing::warn!("{warning}");
     }
     mcap::write_mcap(&rep.log, &rep.config, out).map_err(|e| output_error(out, "MCAP file", e))
 }

@@ -124,6 +124,26 @@ pub enum Command {
     },
 }
 
+impl Command {
+    /// The subcommand's name as typed (`sweep run`, `clock` for the internal clock agent):
+    /// what its log lines start with.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Command::Solve { .. } => "solve",
+            Command::Gp { .. } => "gp",
+            Command::Check { .. } => "check",
+            Command::Report { .. } => "report",
+            Command::Sim { .. } => "sim",
+            Command::Run { .. } => "run",
+            Command::Soak(_) => "soak",
+            Command::Clock(_) => "clock",
+            Command::Sweep { command } => command.name(),
+            Command::Verify { .. } => "verify",
+            Command::Export { .. } => "export",
+        }
+    }
+}
+
 /// Runs one broker subcommand and returns the process exit code.
 pub fn run(command: Command) -> i32 {
     let result = match command {

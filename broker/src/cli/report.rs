@@ -25,7 +25,7 @@ pub fn run(log: &Path, svg: Option<&Path>, csv: Option<&Path>, json: bool) -> Re
     }
     let rep = report::report(log).map_err(|e| input_error(log, &e))?;
     if let Some(warning) = rep.truncation_warning(log) {
-        eprintln!("platoon: warning: {warning}");
+        tracing::warn!("{warning}");
     }
     if let Some(path) = svg {
         figure::write_svg(&rep.log, &rep.config, path)

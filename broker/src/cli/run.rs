@@ -29,11 +29,8 @@ pub fn run(args: &RunArgs, realtime: &RealtimeArgs) -> Result<i32, CliError> {
         fault,
     };
     launcher::preflight(&options)?;
-    eprintln!(
-        "platoon run: run {}, log {}",
-        resolved.run_id,
-        resolved.out.display()
-    );
+    // The launcher's first line, which scripts and the soak read the run id from.
+    tracing::info!("run {}, log {}", resolved.run_id, resolved.out.display());
     let outcome = launcher::launch(&options, &terminate);
     if let Some(failure) = &outcome.failure {
         eprintln!("platoon run: {failure}");

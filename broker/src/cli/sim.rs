@@ -26,13 +26,9 @@ pub fn run(
         out: Some(resolved.out.clone()),
         dump_instances,
         run_id: resolved.run_id.clone(),
-        progress: true,
+        progress: tracing::enabled!(tracing::Level::INFO),
     };
-    eprintln!(
-        "platoon sim: run {}, log {}",
-        resolved.run_id,
-        resolved.out.display()
-    );
+    tracing::info!("run {}, log {}", resolved.run_id, resolved.out.display());
     let terminate = platoon_wire::process::termination_flag();
     let summary = sim::run(&resolved.loaded, &options, &terminate)?;
     let interrupted = terminate.load(Ordering::Relaxed) && !summary.complete;

@@ -51,7 +51,7 @@ pub fn run(args: &SoakArgs) -> Result<i32, CliError> {
             .out
             .clone()
             .unwrap_or_else(|| soak::default_log(&args.config, args.seed)),
-        progress: true,
+        progress: tracing::enabled!(tracing::Level::INFO),
     };
     let (summary, code) = soak::soak(&options)?;
     if args.json {

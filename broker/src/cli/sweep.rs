@@ -63,6 +63,16 @@ pub enum SweepCommand {
     },
 }
 
+impl SweepCommand {
+    /// `sweep run` or `sweep report`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            SweepCommand::Run { .. } => "sweep run",
+            SweepCommand::Report { .. } => "sweep report",
+        }
+    }
+}
+
 /// Runs one sweep subcommand.
 pub fn run(command: SweepCommand) -> Result<i32, CliError> {
     match command {
@@ -157,7 +167,7 @@ fn run_sweep(
         shard,
         only,
         logs,
-        progress: true,
+        progress: tracing::enabled!(tracing::Level::INFO),
     };
     let terminate = platoon_wire::process::termination_flag();
     let outcome = sweep::runner::run(&spec, &options, &terminate)?;
@@ -167,8 +177,8 @@ fn run_sweep(
             serde_json::to_string(&outcome).unwrap_or_else(|_| "{}".into())
         );
     } else {
-        eprintln!(
-            "platoon sweep: {} of {} runs done now, {} already recorded, {} failed, {:.1} s; results in {}",
+        tracing::info!(
+            "{} of {} runs done now, {} already recorded, {} failed, {:.1} s; results in {}",
             outcome.done,
             outcome.runs,
             outcome.skipped,
@@ -246,16 +256,20 @@ pub fn verify(log: &std::path::Path, json: bool) -> Result<i32, CliError> {
     }
     match verdict.first_difference {
         None => {
-            eprintln!(
-                "platoon verify: {}: equal ({} ticks, digest {})",
-                verdict.log, verdict.ticks, verdict.digest_rerun
+            tracing::info!(
+                "{}: equal ({} ticks, digest {})",
+                verdict.log,
+                verdict.ticks,
+                verdict.digest_rerun
             );
             Ok(0)
         }
         Some(tick) => {
-            eprintln!(
-                "platoon verify: {}: different from tick {tick} on (digest {} in the log, {} rerun)",
-                verdict.log, verdict.digest_log, verdict.digest_rerun
+            tracing::info!(
+                "{}: different from tick {tick} on (digest {} in the log, {} rerun)",
+                verdict.log,
+                verdict.digest_log,
+                verdict.digest_rerun
             );
             Ok(1)
         }

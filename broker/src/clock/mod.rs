@@ -16,6 +16,7 @@ mod barrier;
 mod error;
 mod ports;
 mod supervise;
+mod watch;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -75,6 +76,7 @@ pub fn run(options: &ClockOptions, terminate: &AtomicBool) -> Result<ClockReport
     let mut executed = 0;
     let mut interrupted = false;
     let mut barrier_us: Vec<f64> = Vec::new();
+    let progress = watch::RunProgress::new(plan.ticks, c.ts);
     for tick in 0..plan.ticks {
         if terminate.load(Ordering::Relaxed) {
             interrupted = true;
@@ -100,7 +102,8 @@ pub fn run(options: &ClockOptions, terminate: &AtomicBool) -> Result<ClockReport
         ports.publish_tick(tick, &start.readings, &start.inbox)?;
         let deadline = pacing.deadline(tick_start, hang_timeout);
         let replies = barrier::collect(&ports, &mut slots, tick, deadline, terminate, &mut events)?;
-        barrier_us.push(published.elapsed().as_secs_f64() * 1e6);
+        let barrier = published.elapsed().as_secs_f64() * 1e6;
+        barrier_us.push(barrier);
         supervise::watch_silence(&mut slots, &replies, tick_start, hang_timeout, &mut events);
         let record = match platoon.finish(start, replies, events) {
             Ok(record) => record,
@@ -113,8 +116,10 @@ pub fn run(options: &ClockOptions, terminate: &AtomicBool) -> Result<ClockReport
         };
         log.write_tick(&record).map_err(log_err)?;
         ports.publish_telemetry(&record, false)?;
+        progress.tick(&record, barrier);
         executed += 1;
     }
+    progress.finish();
     if options.barrier_stats {
         print_barrier_stats(&barrier_us, attached);
     }

@@ -34,7 +34,7 @@ impl Progress {
             bar
         });
         if enabled && skipped > 0 {
-            eprintln!("platoon sweep: {skipped} runs already recorded, skipped");
+            tracing::info!("{skipped} runs already recorded, skipped");
         }
         Self {
             bar,
@@ -74,8 +74,8 @@ impl Progress {
         *last = Instant::now();
         let elapsed = self.started.elapsed().as_secs_f64();
         let left = (self.total - done) as f64 * elapsed / done as f64;
-        eprintln!(
-            "platoon sweep: {done}/{} runs, {failures} failed, {elapsed:.0} s, eta {left:.0} s",
+        tracing::info!(
+            "{done}/{} runs, {failures} failed, {elapsed:.0} s, eta {left:.0} s",
             self.total
         );
     }

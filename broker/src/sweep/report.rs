@@ -185,10 +185,7 @@ pub fn merged_lines(dirs: &[PathBuf]) -> Result<(String, Vec<ResultLine>), Input
         let file = results_file(dir)?;
         let read = results::read(&file)?;
         if read.partial_tail {
-            eprintln!(
-                "platoon sweep report: {}: a partial last line was ignored",
-                file.display()
-            );
+            tracing::warn!("{}: a partial last line was ignored", file.display());
         }
         for line in read.lines {
             if seen.insert(line.run_id.clone()) {

@@ -130,8 +130,8 @@ impl Appender {
                     .map_err(|e| InputError::new(&path, "", format!("cannot write: {e}")))?;
                 f.set_len(read.complete_bytes)
                     .map_err(|e| InputError::new(&path, "", format!("cannot cut: {e}")))?;
-                eprintln!(
-                    "platoon sweep: {}: a partial last line was dropped; its run is done again",
+                tracing::warn!(
+                    "{}: a partial last line was dropped; its run is done again",
                     path.display()
                 );
             }
