@@ -75,7 +75,7 @@ fn output_paths_are_checked_before_the_run_starts() {
         (
             "--svg",
             path_str(&dir.path().join("fig.pdf")).to_string(),
-            "SVG",
+            ".svg or .png",
         ),
         ("--svg", path_str(&under_a_file).to_string(), "--svg"),
         (

@@ -799,3 +799,19 @@ fn time_to_collision_and_hard_brakes_of_a_small_log() {
     assert_eq!(json["params"]["channel"]["model"], "bernoulli");
     assert!(json["string_gain_l2"][0].is_null());
 }
+
+/// The comparison figure's string-stability panel and the metrics compute the spacing-
+/// error norm independently (a sum over the log there, the follower tracker here): the
+/// same numbers.
+#[test]
+fn the_string_stability_panel_is_the_metrics_spacing_error_norm() {
+    let rep = report_of(&closing_ticks());
+    let runs = [platoon_broker::report::compare::Run::of("a".into(), &rep)];
+    let norms = platoon_broker::report::compare::string_norms(&runs);
+    let points = &norms[0].2;
+    assert_eq!(points.len(), rep.metrics.followers.len());
+    for (&(follower, norm), f) in points.iter().zip(&rep.metrics.followers) {
+        assert_eq!(follower as u32, f.follower);
+        assert_close(f.spacing_error_l2, norm);
+    }
+}

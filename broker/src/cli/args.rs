@@ -131,7 +131,10 @@ impl RunArgs {
         let inputs = [self.config.as_path()];
         check_output("--out", &out, &inputs)?;
         if let Some(svg) = &self.svg {
-            check_extension("--svg", svg, "svg")?;
+            if crate::report::figure::FigureFormat::of(svg).is_none() {
+                let why = format!("{}: a figure is .svg or .png", svg.display());
+                return Err(InputError::flag("--svg", why).into());
+            }
             check_output("--svg", svg, &inputs)?;
         }
         if let Some(csv) = &self.csv {

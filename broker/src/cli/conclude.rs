@@ -54,7 +54,7 @@ fn write_outputs(args: &RunArgs, log: &Path) -> Result<(), CliError> {
         source: Box::new(source),
     })?;
     if let Some(path) = &args.svg {
-        figure::write_svg(&rep.log, &rep.config, path)
+        figure::write_figure(&rep.log, &rep.config, path)
             .map_err(|e| super::report::output_error(path, "figure", e))?;
     }
     if let Some(path) = &args.csv {

@@ -56,17 +56,24 @@ pub enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
     },
-    /// Report a run log: metrics table (or --json), optional figure and CSV.
+    /// Report run logs: metrics table (or --json), optional figure and CSV; several logs
+    /// are laid side by side in one figure.
     Report {
-        /// The run log (of `sim` or `run`).
-        log: PathBuf,
-        /// Write the four-panel figure (gap, speed, acceleration, emergency flag).
-        #[arg(long)]
+        /// The run logs (of `sim` or `run`); several to compare (same vehicle count).
+        #[arg(required = true, value_name = "LOG")]
+        logs: Vec<PathBuf>,
+        /// Write the figure, SVG or PNG by the file's extension: the paper's four panels
+        /// for one log, the --plot panels of every log otherwise.
+        #[arg(long, value_name = "FILE")]
         svg: Option<PathBuf>,
-        /// Write one row per tick and vehicle.
+        /// The figure's panels (comma-separated or repeated).
+        #[arg(long, value_enum, value_delimiter = ',', value_name = "PANELS")]
+        plot: Vec<crate::report::compare::PanelKind>,
+        /// Write one row per tick and vehicle (one log only).
         #[arg(long)]
         csv: Option<PathBuf>,
-        /// Print the metrics as one JSON object.
+        /// Print the metrics as one JSON object (an array of {"log", "metrics"} for
+        /// several logs).
         #[arg(long)]
         json: bool,
     },
@@ -156,11 +163,19 @@ pub fn run(command: Command) -> i32 {
         Command::Gp { file } => gp::run(&file).map(|()| 0),
         Command::Check { config, set } => check::run(&config, &set).map(|()| 0),
         Command::Report {
-            log,
+            logs,
             svg,
+            plot,
             csv,
             json,
-        } => report::run(&log, svg.as_deref(), csv.as_deref(), json).map(|()| 0),
+        } => report::run(&report::ReportArgs {
+            logs,
+            svg,
+            plot,
+            csv,
+            json,
+        })
+        .map(|()| 0),
         Command::Sim {
             run,
             dump_instances,

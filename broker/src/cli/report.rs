@@ -1,47 +1,137 @@
-//! `platoon report RUN_LOG [--svg FILE] [--csv FILE] [--json]`: the metrics of a run log,
-//! and optionally its figure and its per-tick table.
+//! `platoon report LOG... [--svg FILE] [--plot PANELS] [--csv FILE] [--json]`: the
+//! metrics of run logs, and optionally a figure and a per-tick table.
 //!
 //! Exit codes (interfaces.md): a file that is not a readable run log (missing, random
 //! bytes, damaged, a header whose config does not parse) is bad input, exit 2 with one
-//! line naming the file. A cut-off log (no footer) is reported from its complete ticks
-//! after a warning on stderr containing `truncated`, exit 0. A figure or table that cannot
-//! be written is a failure, exit 1, naming the file.
+//! line naming the file, as are a figure of another kind than `.svg`/`.png`, a CSV of
+//! several logs and logs of different vehicle counts in one figure: all checked before
+//! anything is written. A cut-off log (no footer) is reported from its complete ticks
+//! after a warning on stderr containing `truncated`, exit 0. A figure or table that
+//! cannot be written is a failure, exit 1, naming the file.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use super::CliError;
 use crate::input::InputError;
-use crate::report::{self, csv, figure, ReportError};
+use crate::report::compare::{self, PanelKind, Run};
+use crate::report::figure::{self, FigureFormat};
+use crate::report::{self, csv, Report, ReportError};
 
-/// Reports the run log at `log`: prints the metrics table on stdout (with `json`, one
-/// JSON object line of the metrics instead), writes the SVG figure to `svg` and the CSV
-/// table to `csv` if given.
-pub fn run(log: &Path, svg: Option<&Path>, csv: Option<&Path>, json: bool) -> Result<(), CliError> {
-    for (flag, path) in [("--svg", svg), ("--csv", csv)] {
-        if path.is_some_and(|p| super::args::same_file(p, log)) {
-            let why = format!("{}: is the run log being reported", log.display());
+/// What `platoon report` was asked.
+pub struct ReportArgs {
+    /// The run logs.
+    pub logs: Vec<PathBuf>,
+    /// The figure file.
+    pub svg: Option<PathBuf>,
+    /// The figure's panels (empty: the paper's figure for one log, every panel else).
+    pub plot: Vec<PanelKind>,
+    /// The CSV file.
+    pub csv: Option<PathBuf>,
+    /// JSON on stdout.
+    pub json: bool,
+}
+
+/// Reports the logs: prints the metrics (a table per log on stdout, or JSON), writes the
+/// figure and the CSV table if asked.
+pub fn run(args: &ReportArgs) -> Result<(), CliError> {
+    check_flags(args)?;
+    let mut reports = Vec::with_capacity(args.logs.len());
+    for log in &args.logs {
+        let rep = report::report(log).map_err(|e| input_error(log, &e))?;
+        if let Some(warning) = rep.truncation_warning(log) {
+            tracing::warn!("{warning}");
+        }
+        reports.push(rep);
+    }
+    if let Some(path) = &args.svg {
+        write_figure(args, &reports, path)?;
+    }
+    if let (Some(path), [rep]) = (&args.csv, reports.as_slice()) {
+        csv::write_csv(&rep.log, &rep.config, path).map_err(|e| output_error(path, "table", e))?;
+    }
+    print_metrics(args, &reports)
+}
+
+/// Every flag that can be checked before a log is read.
+fn check_flags(args: &ReportArgs) -> Result<(), CliError> {
+    for (flag, path) in [("--svg", &args.svg), ("--csv", &args.csv)] {
+        let Some(path) = path else { continue };
+        if let Some(log) = args.logs.iter().find(|l| super::args::same_file(path, l)) {
+            let why = format!("{}: is a run log being reported", log.display());
             return Err(InputError::flag(flag, why).into());
         }
     }
-    let rep = report::report(log).map_err(|e| input_error(log, &e))?;
-    if let Some(warning) = rep.truncation_warning(log) {
-        tracing::warn!("{warning}");
+    if let Some(svg) = &args.svg {
+        if FigureFormat::of(svg).is_none() {
+            let why = format!("{}: a figure is .svg or .png", svg.display());
+            return Err(InputError::flag("--svg", why).into());
+        }
     }
-    if let Some(path) = svg {
-        figure::write_svg(&rep.log, &rep.config, path)
-            .map_err(|e| output_error(path, "figure", e))?;
+    if args.csv.is_some() && args.logs.len() > 1 {
+        let why = "a table is written for one log at a time".to_string();
+        return Err(InputError::flag("--csv", why).into());
     }
-    if let Some(path) = csv {
-        csv::write_csv(&rep.log, &rep.config, path).map_err(|e| output_error(path, "table", e))?;
+    if !args.plot.is_empty() && args.svg.is_none() {
+        let why = "the panels are those of a figure: give --svg FILE".to_string();
+        return Err(InputError::flag("--plot", why).into());
     }
-    if json {
-        let line = serde_json::to_string(&rep.metrics).map_err(|e| CliError::Report {
-            path: log.to_path_buf(),
-            source: Box::new(ReportError::Json(e)),
-        })?;
-        println!("{line}");
-    } else {
-        print!("{}", rep.metrics.table());
+    Ok(())
+}
+
+/// The paper's figure for one log without `--plot`, the chosen panels otherwise.
+fn write_figure(args: &ReportArgs, reports: &[Report], path: &Path) -> Result<(), CliError> {
+    if let ([rep], true) = (reports, args.plot.is_empty()) {
+        return figure::write_figure(&rep.log, &rep.config, path)
+            .map_err(|e| output_error(path, "figure", e));
+    }
+    let runs: Vec<Run<'_>> = args
+        .logs
+        .iter()
+        .zip(reports)
+        .map(|(log, rep)| Run::of(legend_name(log, &args.logs), rep))
+        .collect();
+    compare::check_runs(&runs).map_err(|why| InputError::flag("--svg", why))?;
+    compare::write(&runs, &PanelKind::resolve(&args.plot), path)
+        .map_err(|e| output_error(path, "figure", e))
+}
+
+/// A log's name in a legend: its file name, or its path when two logs share the name.
+fn legend_name(log: &Path, all: &[PathBuf]) -> String {
+    let name = |p: &Path| p.file_name().map(|n| n.to_string_lossy().into_owned());
+    let own = name(log);
+    let shared = all.iter().filter(|p| name(p) == own).count() > 1;
+    match own {
+        Some(n) if !shared => n,
+        _ => log.display().to_string(),
+    }
+}
+
+fn print_metrics(args: &ReportArgs, reports: &[Report]) -> Result<(), CliError> {
+    let json_error = |e: serde_json::Error| CliError::Report {
+        path: args.logs[0].clone(),
+        source: Box::new(ReportError::Json(e)),
+    };
+    match (reports, args.json) {
+        ([rep], true) => println!(
+            "{}",
+            serde_json::to_string(&rep.metrics).map_err(json_error)?
+        ),
+        ([rep], false) => print!("{}", rep.metrics.table()),
+        (_, true) => {
+            let all: Vec<serde_json::Value> = args
+                .logs
+                .iter()
+                .zip(reports)
+                .map(|(log, rep)| serde_json::json!({"log": log, "metrics": rep.metrics}))
+                .collect();
+            println!("{}", serde_json::to_string(&all).map_err(json_error)?);
+        }
+        (_, false) => {
+            for (log, rep) in args.logs.iter().zip(reports) {
+                println!("== {}", log.display());
+                print!("{}", rep.metrics.table());
+            }
+        }
     }
     Ok(())
 }

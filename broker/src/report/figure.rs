@@ -212,7 +212,7 @@ fn build_panels(log: &RunLog, ts: f64) -> [Panel; 4] {
     ]
 }
 
-type DrawResult = Result<(), DrawingAreaErrorKind<std::io::Error>>;
+type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
 
 /// What is drawn over (collisions) and under (the shield) the lines.
 struct Overlays {
@@ -238,13 +238,13 @@ fn shield_spans(log: &RunLog, ts: f64) -> Vec<(f64, f64)> {
     spans
 }
 
-fn draw_panel(
-    area: &DrawingArea<SVGBackend<'_>, Shift>,
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
     panel: &Panel,
     x_max: f64,
     bottom: bool,
     overlays: &Overlays,
-) -> DrawResult {
+) -> DrawResult<DB> {
     let marks = &overlays.marks;
     let mut chart = ChartBuilder::on(area)
         .margin_left(12)
@@ -347,11 +347,11 @@ fn draw_panel(
     Ok(())
 }
 
-fn draw(
-    root: &DrawingArea<SVGBackend<'_>, Shift>,
+fn draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
     log: &RunLog,
     cfg: &ScenarioConfig,
-) -> DrawResult {
+) -> DrawResult<DB> {
     root.fill(&WHITE)?;
     let ts = sampling_time(log, cfg);
     let n = log.header.vehicles as usize;
@@ -460,6 +460,71 @@ pub fn render_svg(log: &RunLog, cfg: &ScenarioConfig) -> Result<String, ReportEr
             .map_err(|e| ReportError::Plot(e.to_string()))?;
     }
     Ok(buf)
+}
+
+/// The kind of figure file a path asks for, by its extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FigureFormat {
+    /// `.svg`: text rendered by the viewer.
+    Svg,
+    /// `.png`: a bitmap of [`WIDTH`] x [`HEIGHT`], text in the shipped DejaVu Sans.
+    Png,
+}
+
+impl FigureFormat {
+    /// The format of `path` (`.svg` or `.png`, any case); `None` for anything else.
+    pub fn of(path: &Path) -> Option<Self> {
+        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        match ext.as_str() {
+            "svg" => Some(FigureFormat::Svg),
+            "png" => Some(FigureFormat::Png),
+            _ => None,
+        }
+    }
+}
+
+/// The fonts a PNG's text is drawn with, compiled in so that no machine needs them.
+static FONT_REGULAR: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+static FONT_BOLD: &[u8] = include_bytes!("../../assets/DejaVuSans-Bold.ttf");
+
+/// Registers the shipped fonts as `sans-serif` for the bitmap backend (once).
+fn register_fonts() -> Result<(), ReportError> {
+    static REGISTERED: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    let ok = *REGISTERED.get_or_init(|| {
+        let font = |style, bytes| plotters::style::register_font(FONT, style, bytes).is_ok();
+        font(FontStyle::Normal, FONT_REGULAR) && font(FontStyle::Bold, FONT_BOLD)
+    });
+    ok.then_some(())
+        .ok_or_else(|| ReportError::Plot("the shipped font does not load".into()))
+}
+
+/// Draws `figure` on a bitmap and writes it as the PNG file `path`.
+pub fn write_png_with<F>(path: &Path, size: (u32, u32), figure: F) -> Result<(), ReportError>
+where
+    F: FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), String>,
+{
+    register_fonts()?;
+    let root = BitMapBackend::new(path, size).into_drawing_area();
+    figure(&root).map_err(ReportError::Plot)?;
+    root.present().map_err(|e| ReportError::Write {
+        path: path.to_path_buf(),
+        source: std::io::Error::other(e.to_string()),
+    })
+}
+
+/// Writes the figure of `log` (whose header's config is `cfg`) to `path`, as SVG or PNG
+/// by its extension (see [`FigureFormat`]; anything else is an error before drawing).
+pub fn write_figure(log: &RunLog, cfg: &ScenarioConfig, path: &Path) -> Result<(), ReportError> {
+    match FigureFormat::of(path) {
+        Some(FigureFormat::Svg) => write_svg(log, cfg, path),
+        Some(FigureFormat::Png) => write_png_with(path, (WIDTH, HEIGHT), |root| {
+            draw(root, log, cfg).map_err(|e| e.to_string())
+        }),
+        None => Err(ReportError::Plot(format!(
+            "{}: a figure is .svg or .png",
+            path.display()
+        ))),
+    }
 }
 
 /// Writes the figure of `log` (whose header's config is `cfg`) to the SVG file `path`.

@@ -11,13 +11,15 @@
 //! - the seed paper's figure ([`figure::write_svg`]): gap, speed, acceleration and
 //!   emergency flag of every vehicle over time, four stacked panels;
 //! - a flat CSV of every vehicle at every tick ([`csv::write_csv`]);
-//! - an MCAP file for Foxglove ([`mcap::write_mcap`]).
+//! - an MCAP file for Foxglove ([`mcap::write_mcap`]);
+//! - figures of chosen panels for one run or several side by side ([`compare`]).
 //!
 //! Logs of `sim` and `run` are read alike. A cut-off log (no footer) is reported from its
 //! complete ticks with `truncated = true`; the command line warns about it
 //! (`cli::report`). Anything the reader rejects, a header whose config text does not
 //! parse, or records that disagree with the header are a [`ReportError`].
 
+pub mod compare;
 pub mod csv;
 pub mod figure;
 pub mod mcap;
