@@ -241,3 +241,64 @@ fn a_monitor_attached_mid_run_sees_every_vehicle_and_changes_nothing() {
         files_with(&run_id)
     );
 }
+
+/// Two runs at once never confuse the monitor: by name it attaches to the one named,
+/// without `--run` to the newest, and off a terminal its lines stay within 80 columns.
+#[test]
+fn with_two_named_runs_the_monitor_attaches_by_name_or_to_the_newest() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let case3 = config("case3-dh-dhsmpc");
+    let paced = ["--duration", "20", "--realtime", "--rate", "4"];
+    let first = launch(
+        &case3,
+        &dir.path().join("a.log"),
+        &[&paced[..], &["--name", "trial-a"]].concat(),
+    );
+    // Start times in /proc have a 10 ms resolution: keep the runs apart.
+    std::thread::sleep(Duration::from_millis(500));
+    let second = launch(
+        &case3,
+        &dir.path().join("b.log"),
+        &[&paced[..], &["--name", "trial-b"]].concat(),
+    );
+    assert!(first.run_id.starts_with("trial-a-") && second.run_id.starts_with("trial-b-"));
+    let watched = |args: &[&str]| -> (i32, String) {
+        let out = platoon().arg("monitor").args(args).output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert!(!stderr.contains("panicked"), "{stderr}");
+        (
+            out.status.code().unwrap_or(-1),
+            String::from_utf8(out.stdout).unwrap(),
+        )
+    };
+    let run_of = |stdout: &str| -> String {
+        let line: serde_json::Value = serde_json::from_str(stdout.lines().next().unwrap()).unwrap();
+        line["run_id"].as_str().unwrap().to_string()
+    };
+    let (code, out) = watched(&["--run", "trial-a", "--json", "--count", "2"]);
+    assert_eq!(code, 0);
+    assert_eq!(run_of(&out), first.run_id);
+    let (code, out) = watched(&["--json", "--count", "2"]);
+    assert_eq!(code, 0);
+    assert_eq!(run_of(&out), second.run_id, "the newest run");
+    let (code, out) = watched(&["--run", &first.run_id, "--count", "12"]);
+    assert_eq!(code, 0);
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines[0], format!("run {}: 10 vehicles", first.run_id));
+    assert!(lines.len() >= 2, "{out}");
+    assert!(lines.iter().all(|l| l.len() <= 80), "{out}");
+    assert!(
+        lines[1].starts_with("tick ") && lines[1].contains("gap"),
+        "{out}"
+    );
+    let (code, out) = watched(&["--list"]);
+    assert_eq!(code, 0);
+    assert!(
+        out.contains(&first.run_id) && out.contains(&second.run_id),
+        "{out}"
+    );
+    for launched in [first, second] {
+        assert_eq!(launched.finish().0, 0);
+    }
+}

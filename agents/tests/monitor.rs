@@ -197,14 +197,14 @@ fn the_clock_leaving_ends_the_monitor_with_0() {
     assert!(started.elapsed() < Duration::from_secs(5));
     assert!(strictly_increasing(&ticks(&run, &out, 2)), "{out}");
     // The monitor held the last reference: nothing of the run is left.
-    assert!(!live_runs().unwrap().contains(&run));
+    assert!(!live_runs().unwrap().iter().any(|r| r.id == run));
 }
 
 #[test]
 fn list_shows_a_live_run_and_forgets_it_once_it_is_gone() {
     let run = run_id();
     let clock = FakeClock::start(&run);
-    assert!(live_runs().unwrap().contains(&run));
+    assert!(live_runs().unwrap().iter().any(|r| r.id == run));
     let args = MonitorArgs {
         list: true,
         ..MonitorArgs::default()
@@ -214,7 +214,7 @@ fn list_shows_a_live_run_and_forgets_it_once_it_is_gone() {
     let out = String::from_utf8(out).unwrap();
     assert!(out.lines().any(|l| l == run), "{out}");
     drop(clock);
-    assert!(!live_runs().unwrap().contains(&run));
+    assert!(!live_runs().unwrap().iter().any(|r| r.id == run));
 }
 
 #[test]
@@ -290,7 +290,7 @@ fn a_killed_clock_ends_the_monitor_with_1() {
         .spawn()
         .unwrap();
     let deadline = Instant::now() + Duration::from_secs(15);
-    while !live_runs().unwrap().contains(&run) {
+    while !live_runs().unwrap().iter().any(|r| r.id == run) {
         assert!(Instant::now() < deadline, "the child clock never started");
         thread::sleep(Duration::from_millis(10));
     }
@@ -304,7 +304,7 @@ fn a_killed_clock_ends_the_monitor_with_1() {
     assert!(started.elapsed() < Duration::from_secs(5));
     assert!(strictly_increasing(&ticks(&run, &out, 2)), "{out}");
     clean_up_dead_children();
-    assert!(!live_runs().unwrap().contains(&run));
+    assert!(!live_runs().unwrap().iter().any(|r| r.id == run));
     let leftovers: Vec<_> = std::fs::read_dir("/dev/shm")
         .unwrap()
         .flatten()

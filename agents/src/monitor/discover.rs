@@ -8,7 +8,15 @@
 //! services' static and dynamic configs; it opens nothing and so cannot disturb a run.
 //! A telemetry service whose every node is dead (a run killed without clean-up) is not
 //! live: attaching to it would only wait for ticks that never come.
+//!
+//! Several runs may be live at once (two terminals, two users). Each run's clock agent
+//! is a node of its telemetry service, and iceoryx2 records the node's process id; the
+//! process's entry in `/proc` gives its owner and start time. A monitor without `--run`
+//! takes the newest run of its own user; `--run` takes a run id or a run's name (the id
+//! without its last `-xxxxxxxx`, as `platoon run --name NAME` makes it), the newest of
+//! that name when there are several.
 
+use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 use platoon_wire::{iox, names};
 
@@ -37,20 +45,109 @@ fn has_live_node(details: &ServiceDetails<ipc::Service>) -> bool {
     })
 }
 
-/// The ids of the live runs, sorted: every run with a telemetry service that a live
-/// process is attached to.
-pub fn live_runs() -> Result<Vec<String>, MonitorError> {
-    let mut found: Vec<(String, bool)> = Vec::new();
+/// A live run and what `/proc` says of its clock agent's process.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LiveRun {
+    /// The run id.
+    pub id: String,
+    /// The clock agent's user id, when its process could be read.
+    pub uid: Option<u32>,
+    /// The clock agent's start, in clock ticks since boot (`/proc/PID/stat`), when known.
+    pub started: Option<u64>,
+}
+
+impl LiveRun {
+    /// The run's name: its id without the last `-` and the 8 hex digits after it.
+    pub fn name(&self) -> &str {
+        name_of(&self.id)
+    }
+}
+
+/// `id` without its last `-xxxxxxxx` (the id itself when it has none).
+pub(crate) fn name_of(id: &str) -> &str {
+    match id.rsplit_once('-') {
+        Some((name, nonce)) if nonce.len() == 8 && !name.is_empty() => name,
+        _ => id,
+    }
+}
+
+/// The run a monitor takes among `runs`: `wanted` as an id, else the newest of that
+/// name; without `wanted`, the newest of user `uid` (of anyone when no owner is known).
+pub(crate) fn choose<'a>(
+    runs: &'a [LiveRun],
+    wanted: Option<&str>,
+    uid: u32,
+) -> Option<&'a LiveRun> {
+    let newest = |it: &mut dyn Iterator<Item = &'a LiveRun>| it.max_by_key(|r| (r.started, &r.id));
+    match wanted {
+        Some(w) => runs
+            .iter()
+            .find(|r| r.id == w)
+            .or_else(|| newest(&mut runs.iter().filter(|r| r.name() == w))),
+        None => newest(&mut runs.iter().filter(|r| r.uid == Some(uid)))
+            .or_else(|| newest(&mut runs.iter().filter(|r| r.uid.is_none()))),
+    }
+}
+
+/// The owner and start time of process `pid` from `/proc`.
+fn process_facts(pid: i32) -> (Option<u32>, Option<u64>) {
+    use std::os::unix::fs::MetadataExt;
+    let uid = std::fs::metadata(format!("/proc/{pid}"))
+        .ok()
+        .map(|m| m.uid());
+    // Field 22 of stat; the command name (field 2) may hold spaces, so count after ')'.
+    let started = std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .ok()
+        .and_then(|stat| {
+            let rest = stat.rsplit_once(')')?.1;
+            rest.split_whitespace().nth(19)?.parse().ok()
+        });
+    (uid, started)
+}
+
+/// The clock agent's process id among the live nodes of run `run`'s telemetry service.
+fn clock_pid(details: &ServiceDetails<ipc::Service>, run: &str) -> Option<i32> {
+    let clock = names::clock_node(run);
+    details
+        .dynamic_details
+        .as_ref()?
+        .nodes
+        .iter()
+        .find_map(|node| match node {
+            NodeState::Alive(view) => view
+                .details()
+                .as_ref()
+                .filter(|d| d.name().as_str() == clock)
+                .map(|d| d.process_id().value()),
+            _ => None,
+        })
+}
+
+/// The live runs, sorted by id: every run with a telemetry service that a live process
+/// is attached to, with its clock agent's owner and start when `/proc` tells them.
+pub fn live_runs() -> Result<Vec<LiveRun>, MonitorError> {
+    let mut found: Vec<(String, bool, Option<i32>)> = Vec::new();
     ipc::Service::list(&iox::config(), |details| {
         let name = details.static_details.name().as_str().to_string();
-        if names::run_of_telemetry(&name).is_some() {
-            let alive = has_live_node(&details);
-            found.push((name, alive));
+        if let Some(run) = names::run_of_telemetry(&name) {
+            let pid = clock_pid(&details, run);
+            found.push((name.clone(), has_live_node(&details), pid));
         }
         CallbackProgression::Continue
     })
     .map_err(|e| MonitorError::Iox(format!("listing the services: {e:?}")))?;
-    Ok(runs_of(found.iter().map(|(n, a)| (n.as_str(), *a))))
+    let ids = runs_of(found.iter().map(|(n, a, _)| (n.as_str(), *a)));
+    Ok(ids
+        .into_iter()
+        .map(|id| {
+            let pid = found
+                .iter()
+                .find(|(n, _, _)| names::run_of_telemetry(n) == Some(id.as_str()))
+                .and_then(|f| f.2);
+            let (uid, started) = pid.map_or((None, None), process_facts);
+            LiveRun { id, uid, started }
+        })
+        .collect())
 }
 
 #[cfg(test)]
@@ -79,5 +176,54 @@ mod tests {
     fn no_services_no_runs() {
         assert!(runs_of([]).is_empty());
         assert!(runs_of([("platoon/r/command", true)]).is_empty());
+    }
+
+    fn run(id: &str, uid: Option<u32>, started: Option<u64>) -> LiveRun {
+        LiveRun {
+            id: id.into(),
+            uid,
+            started,
+        }
+    }
+
+    #[test]
+    fn a_monitor_takes_the_newest_run_of_its_user_or_the_one_named() {
+        let runs = [
+            run("trial-a-00000001", Some(1000), Some(50)),
+            run("trial-a-00000002", Some(1000), Some(70)),
+            run("case3-0000000f", Some(1000), Some(60)),
+            run("other-user-00000003", Some(0), Some(90)),
+        ];
+        let id = |r: Option<&LiveRun>| r.map(|r| r.id.clone());
+        assert_eq!(
+            id(choose(&runs, None, 1000)),
+            Some("trial-a-00000002".into())
+        );
+        assert_eq!(
+            id(choose(&runs, None, 0)),
+            Some("other-user-00000003".into())
+        );
+        assert_eq!(id(choose(&runs, None, 7)), None, "nobody's runs are ours");
+        assert_eq!(
+            id(choose(&runs, Some("trial-a"), 0)),
+            Some("trial-a-00000002".into())
+        );
+        let exact = choose(&runs, Some("trial-a-00000001"), 0);
+        assert_eq!(id(exact), Some("trial-a-00000001".into()));
+        assert_eq!(
+            id(choose(&runs, Some("case3"), 1000)),
+            Some("case3-0000000f".into())
+        );
+        assert_eq!(id(choose(&runs, Some("nope"), 1000)), None);
+        assert_eq!(name_of("a-b-0123abcd"), "a-b");
+        assert_eq!(name_of("plain"), "plain");
+    }
+
+    #[test]
+    fn this_process_reads_as_its_own_user_and_started() {
+        let (uid, started) = process_facts(std::process::id() as i32);
+        // SAFETY: geteuid has no preconditions and touches no memory.
+        assert_eq!(uid, Some(unsafe { libc::geteuid() }));
+        assert!(started.is_some());
     }
 }

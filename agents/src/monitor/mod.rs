@@ -9,11 +9,13 @@
 //! lines (`json`), plain text lines (`text`) or a live terminal table (`table`).
 //!
 //! The behaviour is the contract of interfaces.md, section "Monitor":
-//! `platoon monitor [--run ID] [--json] [--count N] [--list]`. Exit codes: 0 after
-//! `--list`, after `--count` ticks, when the run ends or on `q`; 1 when no run shows up
-//! within 10 s, when the clock agent dies, or on an iceoryx2 or output failure; 2 for a
-//! bad `--run` or several live runs and no `--run`; 130 after Ctrl-C or SIGTERM. Errors
-//! are one line on stderr; nothing panics (a bug that would is caught and reported).
+//! `platoon monitor [--run NAME|ID] [--json] [--count N] [--list]`. Without `--run` it
+//! watches the newest live run of its user; `--run` takes a run id or a run's name
+//! (`platoon run --name NAME`), the newest of that name. Exit codes: 0 after `--list`,
+//! after `--count` ticks, when the run ends or on `q`; 1 when no run shows up within
+//! 10 s, when the clock agent dies, or on an iceoryx2 or output failure; 2 for a bad
+//! `--run`; 130 after Ctrl-C or SIGTERM. Errors are one line on stderr; nothing panics
+//! (a bug that would is caught and reported).
 
 mod attach;
 mod discover;
@@ -32,7 +34,7 @@ use iceoryx2::prelude::*;
 use platoon_wire::{iox, names};
 
 use attach::{Attachment, Liveness};
-pub use discover::live_runs;
+pub use discover::{live_runs, LiveRun};
 use snapshot::{Snapshot, TickFilter};
 
 /// How long a monitor waits for a run to show up.
@@ -47,8 +49,9 @@ const QUIET: Duration = Duration::from_millis(250);
 /// the subcommand's arguments as it is).
 #[derive(clap::Args, Debug, Clone, Default, PartialEq, Eq)]
 pub struct MonitorArgs {
-    /// The run to attach to (required when several runs are live).
-    #[arg(long, value_name = "ID")]
+    /// The run to attach to: its id, or its name (the newest run of that name); default
+    /// the newest run of this user.
+    #[arg(long, value_name = "NAME|ID")]
     pub run: Option<String>,
     /// Print one JSON object per line per tick instead of a table or text.
     #[arg(long)]
@@ -78,11 +81,8 @@ pub enum MonitorError {
         /// How long the monitor waited.
         waited: Duration,
     },
-    /// Several runs are live and `--run` does not say which (they are listed on stdout).
-    #[error("{} live runs ({}): choose one with --run ID", .0.len(), .0.join(", "))]
-    SeveralRuns(Vec<String>),
-    /// `--run` is not a run id.
-    #[error("--run: {0:?} is not a run id (1 to 64 characters of a-z, 0-9 and -)")]
+    /// `--run` is not a run id or name.
+    #[error("--run: {0:?} is not a run id or name (1 to 64 characters of a-z, 0-9 and -)")]
     InvalidRunId(String),
     /// The clock agent writes another telemetry layout than this monitor reads.
     #[error("run {run}: telemetry format version {got}, this monitor reads version {want}")]
@@ -119,11 +119,10 @@ pub enum MonitorError {
 }
 
 impl MonitorError {
-    /// The exit code of interfaces.md: 2 for bad input (`--run`, an ambiguous choice of
-    /// run), 1 for everything else.
+    /// The exit code of interfaces.md: 2 for bad input (`--run`), 1 for everything else.
     pub fn exit_code(&self) -> i32 {
         match self {
-            MonitorError::InvalidRunId(_) | MonitorError::SeveralRuns(_) => 2,
+            MonitorError::InvalidRunId(_) => 2,
             _ => 1,
         }
     }
@@ -137,6 +136,11 @@ pub(crate) trait View {
     /// Called after every wait: handles input and redraws; `Some(code)` ends the monitor.
     fn idle(&mut self) -> Result<Option<i32>, MonitorError> {
         Ok(None)
+    }
+
+    /// Called once when the run ended: shows what is still held back.
+    fn finish(&mut self) -> Result<(), MonitorError> {
+        Ok(())
     }
 }
 
@@ -217,14 +221,13 @@ fn watch(
     }
     if args.list {
         for run in live_runs()? {
-            writeln!(out, "{run}")?;
+            writeln!(out, "{}", run.id)?;
         }
         out.flush()?;
         return Ok(0);
     }
     let node = iox::node("platoon-monitor").map_err(|e| MonitorError::Iox(e.to_string()))?;
-    let Some((run_id, mut attachment)) = find_and_attach(&node, args.run.as_deref(), out, stop)?
-    else {
+    let Some((run_id, mut attachment)) = find_and_attach(&node, args.run.as_deref(), stop)? else {
         return Ok(Finish::Interrupted.exit_code());
     };
     if args.count == Some(0) {
@@ -247,36 +250,32 @@ fn watch(
         follow(&node, &mut attachment, &run_id, &mut view, args.count, stop)?
     } else {
         let mut view = text::TextView::new(&run_id, out);
-        follow(&node, &mut attachment, &run_id, &mut view, args.count, stop)?
+        let finish = follow(&node, &mut attachment, &run_id, &mut view, args.count, stop)?;
+        if matches!(finish, Finish::RunEnded | Finish::Counted) {
+            view.finish()?;
+        }
+        finish
     };
     Ok(finish.exit_code())
 }
 
-/// Waits (up to [`ATTACH_WAIT`]) for the run to watch and attaches to it: `wanted` if
-/// given, else the only live run. `None` after a termination signal.
+/// Waits (up to [`ATTACH_WAIT`]) for the run to watch and attaches to it: `wanted` (an
+/// id or a name) if given, else the newest run of this user (`discover::choose`).
+/// `None` after a termination signal.
 fn find_and_attach(
     node: &Node<ipc::Service>,
     wanted: Option<&str>,
-    out: &mut dyn Write,
     stop: &AtomicBool,
 ) -> Result<Option<(String, Attachment)>, MonitorError> {
     let deadline = Instant::now() + ATTACH_WAIT;
+    // SAFETY: geteuid has no preconditions and touches no memory.
+    let uid = unsafe { libc::geteuid() };
     loop {
         if stop.load(Ordering::Relaxed) {
             return Ok(None);
         }
         let runs = live_runs()?;
-        let candidate = match wanted {
-            Some(run) => runs.iter().find(|r| *r == run).cloned(),
-            None if runs.len() > 1 => {
-                for run in &runs {
-                    writeln!(out, "{run}")?;
-                }
-                out.flush()?;
-                return Err(MonitorError::SeveralRuns(runs));
-            }
-            None => runs.into_iter().next(),
-        };
+        let candidate = discover::choose(&runs, wanted, uid).map(|r| r.id.clone());
         if let Some(run) = candidate {
             // The run may end between listing and opening: then keep looking.
             if let Some(attachment) = Attachment::open(node, &run)? {
@@ -379,10 +378,6 @@ mod tests {
     #[test]
     fn exit_codes_follow_the_contract() {
         assert_eq!(MonitorError::InvalidRunId("X".into()).exit_code(), 2);
-        assert_eq!(
-            MonitorError::SeveralRuns(vec!["a".into(), "b".into()]).exit_code(),
-            2
-        );
         let none = MonitorError::NoRun {
             run: None,
             waited: ATTACH_WAIT,
@@ -402,15 +397,5 @@ mod tests {
         let mut out = Vec::new();
         assert_eq!(run_to(&args, &mut out), 2);
         assert!(out.is_empty());
-    }
-
-    #[test]
-    fn several_runs_message_names_them_in_one_line() {
-        let e = MonitorError::SeveralRuns(vec!["a-1".into(), "b-2".into()]);
-        assert_eq!(
-            e.to_string(),
-            "2 live runs (a-1, b-2): choose one with --run ID"
-        );
-        assert!(!e.to_string().contains('\n'));
     }
 }

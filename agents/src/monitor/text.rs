@@ -1,51 +1,76 @@
-//! Plain text: one line per tick when stdout is not a terminal and `--json` is not given.
+//! Plain text when stdout is not a terminal and `--json` is not given: a pipe or a log
+//! file cannot show a redrawn table, and a line per tick of every vehicle is unreadable.
 //!
-//! A pipe or a log file cannot show a redrawn table, so the human-readable view becomes
-//! a line per tick with the same quantities as the table's columns, in the same units,
-//! leaving out what a vehicle does not have (the leader's gap and packet age).
+//! So the text view prints a line naming the run, then at most one line per wall-clock
+//! second, each at most 80 columns: the tick, the platoon's smallest gap and its
+//! follower, how many followers are braking in emergency, were lowered by the shield or
+//! driven by the watchdog at that tick, and the collision episodes and lost packets
+//! seen since the monitor attached. The last tick received is printed when the run ends.
 
-use std::fmt::Write as _;
 use std::io::Write;
+use std::time::{Duration, Instant};
 
-use super::snapshot::{Snapshot, VehicleRow};
+use super::snapshot::Snapshot;
 use super::{MonitorError, View};
 
-fn vehicle(row: &VehicleRow) -> String {
-    let mut s = format!("#{}", row.id);
-    if let Some(gap) = row.gap {
-        let _ = write!(s, " gap {gap:.2}m");
+/// The widest line the text view prints.
+pub(crate) const MAX_COLUMNS: usize = 80;
+/// At most one line per this much wall time.
+const PERIOD: Duration = Duration::from_secs(1);
+
+/// What the lines count over the ticks seen.
+#[derive(Debug, Default)]
+pub(crate) struct Tally {
+    /// Followers below a zero gap at the last tick seen.
+    colliding: Vec<bool>,
+    /// Collision episodes begun since attaching.
+    pub collisions: u64,
+}
+
+impl Tally {
+    /// Counts the collision episodes that begin at `snap`.
+    pub fn observe(&mut self, snap: &Snapshot) {
+        self.colliding.resize(snap.vehicles.len(), false);
+        for (row, was) in snap.vehicles.iter().zip(self.colliding.iter_mut()) {
+            let now = row.gap.is_some_and(|g| g < 0.0);
+            self.collisions += u64::from(now && !*was);
+            *was = now;
+        }
     }
-    let _ = write!(
-        s,
-        " v {:.2} a {:.2} u {:.2} mode {}",
-        row.v, row.a, row.u, row.mode
+}
+
+/// The text line of one tick, at most [`MAX_COLUMNS`] wide, without a newline.
+pub(crate) fn text_line(snap: &Snapshot, tally: &Tally) -> String {
+    let smallest = snap
+        .vehicles
+        .iter()
+        .filter_map(|r| r.gap.map(|g| (g, r.id)))
+        .min_by(|a, b| a.0.total_cmp(&b.0));
+    let count = |f: &dyn Fn(&super::snapshot::VehicleRow) -> bool| {
+        snap.vehicles.iter().filter(|r| f(r)).count()
+    };
+    let gap = smallest.map_or("gap -".to_string(), |(g, id)| format!("gap {g:.2} m @{id}"));
+    let lost: u64 = snap.vehicles.iter().map(|r| r.packets_lost).sum();
+    let mut line = format!(
+        "tick {} | {gap} | emerg {} | shield {} | wd {} | coll {} | lost {lost}",
+        snap.tick,
+        count(&|r| r.mode == 1),
+        count(&|r| r.shield == Some(true)),
+        count(&|r| r.watchdog),
+        tally.collisions,
     );
-    if let Some(age) = row.packet_age {
-        let _ = write!(s, " age {age}");
-    }
-    if row.id != 0 {
-        let _ = write!(s, " lost {}", row.packets_lost);
-    }
-    let _ = write!(s, " solve {:.0}us", row.solve_time_us);
-    if row.watchdog {
-        s.push_str(" WATCHDOG");
-    }
-    if row.shield == Some(true) {
-        s.push_str(" SHIELD");
-    }
-    s
+    line.truncate(MAX_COLUMNS);
+    line
 }
 
-/// The text line of one tick of run `run_id`, without a newline.
-pub(crate) fn text_line(run_id: &str, snap: &Snapshot) -> String {
-    let vehicles: Vec<String> = snap.vehicles.iter().map(vehicle).collect();
-    format!("run {run_id} tick {}: {}", snap.tick, vehicles.join(" | "))
-}
-
-/// Writes [`text_line`]s to `out`, one flushed line per tick.
+/// Writes a header line and then [`text_line`]s to `out`, one per [`PERIOD`] at most.
 pub(crate) struct TextView<'a> {
     run_id: String,
     out: &'a mut dyn Write,
+    tally: Tally,
+    printed: Option<Instant>,
+    /// The newest tick not printed yet.
+    pending: Option<Snapshot>,
 }
 
 impl<'a> TextView<'a> {
@@ -54,15 +79,51 @@ impl<'a> TextView<'a> {
         Self {
             run_id: run_id.to_string(),
             out,
+            tally: Tally::default(),
+            printed: None,
+            pending: None,
         }
+    }
+
+    fn print(&mut self, snap: &Snapshot) -> Result<(), MonitorError> {
+        if self.printed.is_none() {
+            let mut head = format!("run {}: {} vehicles", self.run_id, snap.vehicles.len());
+            head.truncate(MAX_COLUMNS);
+            writeln!(self.out, "{head}")?;
+        }
+        writeln!(self.out, "{}", text_line(snap, &self.tally))?;
+        self.out.flush()?;
+        self.printed = Some(Instant::now());
+        self.pending = None;
+        Ok(())
     }
 }
 
 impl View for TextView<'_> {
     fn tick(&mut self, snap: &Snapshot) -> Result<(), MonitorError> {
-        writeln!(self.out, "{}", text_line(&self.run_id, snap))?;
-        self.out.flush()?;
-        Ok(())
+        self.tally.observe(snap);
+        if self.printed.is_none_or(|at| at.elapsed() >= PERIOD) {
+            self.print(snap)
+        } else {
+            self.pending = Some(snap.clone());
+            Ok(())
+        }
+    }
+
+    fn idle(&mut self) -> Result<Option<i32>, MonitorError> {
+        if self.printed.is_some_and(|at| at.elapsed() >= PERIOD) {
+            if let Some(snap) = self.pending.take() {
+                self.print(&snap)?;
+            }
+        }
+        Ok(None)
+    }
+
+    fn finish(&mut self) -> Result<(), MonitorError> {
+        match self.pending.take() {
+            Some(snap) => self.print(&snap),
+            None => Ok(()),
+        }
     }
 }
 
@@ -72,13 +133,30 @@ mod tests {
     use crate::monitor::snapshot::tests::msg;
 
     #[test]
-    fn a_line_names_run_and_tick_and_leaves_out_the_leaders_gap() {
+    fn a_line_is_short_and_says_what_matters() {
         let snap = Snapshot::from_msg("r", &msg(9, 2)).unwrap();
-        let line = text_line("r", &snap);
-        assert!(line.starts_with("run r tick 9: #0 v 20.00"), "{line}");
-        let (leader, follower) = line.split_once(" | ").unwrap();
-        assert!(!leader.contains("gap") && !leader.contains("age"), "{line}");
-        assert!(follower.starts_with("#1 gap 11.00m v 21.00"), "{line}");
-        assert!(follower.contains("age 1 lost 1 solve 210us"), "{line}");
+        let mut tally = Tally::default();
+        tally.observe(&snap);
+        let line = text_line(&snap, &tally);
+        assert!(
+            line.starts_with("tick 9 | gap 11.00 m @1 | emerg "),
+            "{line}"
+        );
+        assert!(line.ends_with("| coll 0 | lost 1"), "{line}");
+        assert!(line.len() <= MAX_COLUMNS);
+    }
+
+    #[test]
+    fn a_collision_is_counted_once_per_episode_and_lines_stay_80_wide() {
+        let mut snap = Snapshot::from_msg("r", &msg(u64::MAX, 2)).unwrap();
+        let mut tally = Tally::default();
+        for gap in [1.0, -0.5, -0.2, 0.3, -0.1] {
+            snap.vehicles[1].gap = Some(gap);
+            tally.observe(&snap);
+        }
+        assert_eq!(tally.collisions, 2);
+        snap.vehicles[1].gap = Some(-1e300);
+        snap.vehicles[1].packets_lost = u64::MAX;
+        assert!(text_line(&snap, &tally).len() <= MAX_COLUMNS);
     }
 }

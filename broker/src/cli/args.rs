@@ -47,6 +47,10 @@ pub struct RunArgs {
     /// Exit 1 when the run had a collision (a collision is otherwise a result: exit 0).
     #[arg(long)]
     pub fail_on_collision: bool,
+    /// Name the run: its id becomes NAME-xxxxxxxx (default: the config's file name), and
+    /// `platoon monitor --run NAME` finds it. a-z, 0-9 and single dashes, at most 55.
+    #[arg(long, value_name = "NAME")]
+    pub name: Option<String>,
 }
 
 /// Options of `platoon run` beyond those it shares with `sim`.
@@ -123,7 +127,10 @@ impl RunArgs {
         let overrides = config::overrides::parse_all(&self.set)?;
         let loaded = platoon_files::load_config_with(&self.config, &overrides)?;
         let ticks = ticks_of_duration(&loaded, self.duration)?;
-        let run_id = new_run_id(&self.config);
+        let run_id = match &self.name {
+            Some(name) => named_run_id(name)?,
+            None => new_run_id(&self.config),
+        };
         let out = self
             .out
             .clone()
@@ -259,6 +266,35 @@ pub(super) fn check_output(flag: &str, path: &Path, inputs: &[&Path]) -> Result<
     Ok(())
 }
 
+/// The id of a run named `name` by `--name`: `name` and a fresh nonce, refused unless
+/// the id keeps the name exactly (so that `monitor --run NAME` finds it).
+fn named_run_id(name: &str) -> Result<String, CliError> {
+    let id = platoon_wire::names::run_id_for(name, nonce());
+    match id.get(..id.len().saturating_sub(9)) {
+        Some(kept) if kept == name => Ok(id),
+        _ => Err(InputError::flag(
+            "--name",
+            format!(
+                "{name:?}: a name is 1 to {} characters of a-z, 0-9 and single dashes, not at either end",
+                platoon_wire::names::MAX_RUN_ID - 9
+            ),
+        )
+        .into()),
+    }
+}
+
+/// 32 bits from the clock and the process id.
+fn nonce() -> u32 {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos())
+        .unwrap_or(0);
+    let mut x = (nanos as u64) ^ (u64::from(std::process::id()) << 32);
+    x = (x ^ (x >> 33)).wrapping_mul(0xff51_afd7_ed55_8ccd);
+    x ^= x >> 33;
+    x as u32
+}
+
 /// A run id unique on this machine: the config's name (by the one rule of
 /// [`platoon_wire::names::run_id_for`]) and 32 bits from the clock and the process id.
 /// (Ids never enter the trajectory or its digest.)
@@ -267,12 +303,5 @@ pub fn new_run_id(config: &Path) -> String {
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_nanos())
-        .unwrap_or(0);
-    let mut x = (nanos as u64) ^ (u64::from(std::process::id()) << 32);
-    x = (x ^ (x >> 33)).wrapping_mul(0xff51_afd7_ed55_8ccd);
-    x ^= x >> 33;
-    platoon_wire::names::run_id_for(&stem, x as u32)
+    platoon_wire::names::run_id_for(&stem, nonce())
 }
