@@ -50,6 +50,9 @@ fn telemetry(tick: u64, vehicles: u32, finished: bool) -> TelemetryMsg {
         format_version: FORMAT_VERSION,
         finished: u32::from(finished),
         tick,
+        ts: 0.1,
+        packets_scheduled: 9 * tick,
+        packets_delivered: 8 * tick,
         entries: StaticVec::try_from(&entries[..]).unwrap(),
     }
 }

@@ -237,7 +237,12 @@ fn watch(
         let mut view = table::TableView::start(&run_id)?;
         let finish = follow(&node, &mut attachment, &run_id, &mut view, args.count, stop)?;
         let last = view.last_tick();
+        let frame = view.final_frame();
+        // The alternate screen goes with the view; the last frame stays on the main one.
         drop(view);
+        if last.is_some() {
+            write!(out, "{frame}")?;
+        }
         if finish == Finish::RunEnded {
             match last {
                 Some(tick) => writeln!(out, "run {run_id} ended (last tick {tick})")?,

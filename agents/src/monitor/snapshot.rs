@@ -73,6 +73,10 @@ pub(crate) struct Snapshot {
     pub tick: u64,
     /// Whether the clock agent marked the run as over.
     pub finished: bool,
+    /// Simulated time of the state (s), (tick + 1) ts.
+    pub time_s: f64,
+    /// Delivery decisions so far and packets delivered, over all vehicles.
+    pub packets: [u64; 2],
     /// Every vehicle, leader first.
     pub vehicles: Vec<VehicleRow>,
 }
@@ -98,6 +102,8 @@ impl Snapshot {
         Ok(Self {
             tick: msg.tick,
             finished: msg.finished != 0,
+            time_s: (msg.tick as f64 + 1.0) * msg.ts,
+            packets: [msg.packets_scheduled, msg.packets_delivered],
             vehicles: msg.entries.iter().map(VehicleRow::from_entry).collect(),
         })
     }
@@ -159,6 +165,9 @@ pub(crate) mod tests {
             format_version: FORMAT_VERSION,
             finished: 0,
             tick,
+            ts: 0.1,
+            packets_scheduled: 4 * tick,
+            packets_delivered: 3 * tick,
             entries: StaticVec::try_from(&entries[..]).expect("at most MAX_VEHICLES vehicles"),
         }
     }

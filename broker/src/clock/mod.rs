@@ -77,6 +77,8 @@ pub fn run(options: &ClockOptions, terminate: &AtomicBool) -> Result<ClockReport
     let mut interrupted = false;
     let mut barrier_us: Vec<f64> = Vec::new();
     let progress = watch::RunProgress::new(plan.ticks, c.ts);
+    // Delivery decisions so far and the packets delivered, for the monitors.
+    let mut packets = [0u64; 2];
     for tick in 0..plan.ticks {
         if terminate.load(Ordering::Relaxed) {
             interrupted = true;
@@ -115,7 +117,9 @@ pub fn run(options: &ClockOptions, terminate: &AtomicBool) -> Result<ClockReport
             }
         };
         log.write_tick(&record).map_err(log_err)?;
-        ports.publish_telemetry(&record, false)?;
+        packets[0] += record.deliveries.len() as u64;
+        packets[1] += record.deliveries.iter().filter(|d| d.delivered).count() as u64;
+        ports.publish_telemetry(&record, c.ts, packets)?;
         progress.tick(&record, barrier);
         executed += 1;
     }

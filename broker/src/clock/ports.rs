@@ -129,7 +129,12 @@ impl ClockPorts {
     }
 
     /// Publishes the telemetry of one recorded tick.
-    pub fn publish_telemetry(&self, record: &TickRecord, finished: bool) -> Result<(), ClockError> {
+    pub fn publish_telemetry(
+        &self,
+        record: &TickRecord,
+        ts: f64,
+        packets: [u64; 2],
+    ) -> Result<(), ClockError> {
         let mut entries = StaticVec::new();
         for (i, v) in record.vehicles.iter().enumerate() {
             let entry = TelemetryEntry {
@@ -153,8 +158,11 @@ impl ClockPorts {
         }
         let msg = TelemetryMsg {
             format_version: FORMAT_VERSION,
-            finished: u32::from(finished),
+            finished: 0,
             tick: record.tick,
+            ts,
+            packets_scheduled: packets[0],
+            packets_delivered: packets[1],
             entries,
         };
         self.send_telemetry(msg)
@@ -181,6 +189,9 @@ impl ClockPorts {
             format_version: FORMAT_VERSION,
             finished: 1,
             tick: u64::MAX,
+            ts: 0.0,
+            packets_scheduled: 0,
+            packets_delivered: 0,
             entries: StaticVec::new(),
         };
         self.send_telemetry(msg)

@@ -28,7 +28,7 @@ pub mod telemetry;
 pub use packet::{WireError, WirePacket};
 
 /// Version of the message layouts; every message carries it and receivers check it.
-pub const FORMAT_VERSION: u32 = 4;
+pub const FORMAT_VERSION: u32 = 5;
 /// Most vehicles a run can have on the wire: the config's bound, so every config that
 /// checks can run.
 pub const MAX_VEHICLES: usize = platoon_shared::config::MAX_VEHICLES;

@@ -50,6 +50,12 @@ pub struct TelemetryMsg {
     pub finished: u32,
     /// The tick.
     pub tick: u64,
+    /// Sampling time (s): the state of tick k is at (k + 1) ts.
+    pub ts: f64,
+    /// Packets whose delivery was decided so far (delivered or lost), all vehicles.
+    pub packets_scheduled: u64,
+    /// Of those, the packets that arrived.
+    pub packets_delivered: u64,
     /// Every vehicle, leader first.
     pub entries: StaticVec<TelemetryEntry, MAX_VEHICLES>,
 }
