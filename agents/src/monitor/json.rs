@@ -1,53 +1,109 @@
 //! `--json`: one JSON object per line per tick, the contract of interfaces.md ("Monitor").
 //!
-//! The line is written by hand, in the field order of the contract and with its `": "`
-//! and `", "` spacing, so what a script greps for looks like the documented example;
-//! serde_json still formats every number and string (escapes, shortest round-tripping
-//! floats, `null` for a non-finite value). Each line is flushed at once: the reader is
-//! usually a pipe, and a block-buffered monitor would look stalled.
+//! The line is serialised by serde_json from [`TickLine`], whose fields are in the order
+//! of the contract; a small formatter adds its `": "` and `", "` spacing, so what a
+//! script greps for looks like the documented example. serde_json formats every number
+//! and string (escapes, shortest round-tripping floats, `null` for a non-finite value).
+//! Each line is flushed at once: the reader is usually a pipe, and a block-buffered
+//! monitor would look stalled.
 
-use std::io::Write;
+use std::io::{self, Write};
 
-use serde_json::Value;
+use serde::Serialize;
+use serde_json::ser::Formatter;
 
 use super::snapshot::{Snapshot, VehicleRow};
 use super::{MonitorError, View};
 
-fn num(x: f64) -> String {
-    Value::from(x).to_string()
+/// One line of `--json`.
+#[derive(Serialize)]
+struct TickLine<'a> {
+    run_id: &'a str,
+    tick: u64,
+    time_s: f64,
+    vehicles: Vec<VehicleLine>,
 }
 
-fn opt<T: Into<Value>>(x: Option<T>) -> String {
-    x.map_or(Value::Null, Into::into).to_string()
+/// One vehicle of a line.
+#[derive(Serialize)]
+struct VehicleLine {
+    id: u32,
+    gap: Option<f64>,
+    v: f64,
+    a: f64,
+    u: f64,
+    mode: u8,
+    packet_age: Option<u64>,
+    packets_lost: u64,
+    solve_time_us: f64,
+    watchdog: bool,
+    shield: Option<bool>,
 }
 
-fn vehicle(row: &VehicleRow) -> String {
-    format!(
-        "{{\"id\": {}, \"gap\": {}, \"v\": {}, \"a\": {}, \"u\": {}, \"mode\": {}, \
-         \"packet_age\": {}, \"packets_lost\": {}, \"solve_time_us\": {}, \"watchdog\": {}, \"shield\": {}}}",
-        row.id,
-        opt(row.gap),
-        num(row.v),
-        num(row.a),
-        num(row.u),
-        row.mode,
-        opt(row.packet_age),
-        row.packets_lost,
-        num(row.solve_time_us),
-        row.watchdog,
-        opt(row.shield),
-    )
+impl From<&VehicleRow> for VehicleLine {
+    fn from(row: &VehicleRow) -> Self {
+        VehicleLine {
+            id: row.id,
+            gap: row.gap,
+            v: row.v,
+            a: row.a,
+            u: row.u,
+            mode: row.mode,
+            packet_age: row.packet_age,
+            packets_lost: row.packets_lost,
+            solve_time_us: row.solve_time_us,
+            watchdog: row.watchdog,
+            shield: row.shield,
+        }
+    }
+}
+
+/// Compact JSON on one line, with a space after every `:` and `,`.
+struct Spaced;
+
+impl Formatter for Spaced {
+    fn begin_array_value<W: ?Sized + io::Write>(
+        &mut self,
+        w: &mut W,
+        first: bool,
+    ) -> io::Result<()> {
+        if first {
+            Ok(())
+        } else {
+            w.write_all(b", ")
+        }
+    }
+
+    fn begin_object_key<W: ?Sized + io::Write>(
+        &mut self,
+        w: &mut W,
+        first: bool,
+    ) -> io::Result<()> {
+        if first {
+            Ok(())
+        } else {
+            w.write_all(b", ")
+        }
+    }
+
+    fn begin_object_value<W: ?Sized + io::Write>(&mut self, w: &mut W) -> io::Result<()> {
+        w.write_all(b": ")
+    }
 }
 
 /// The JSON object of one tick of run `run_id`, without a newline.
 pub(crate) fn json_line(run_id: &str, snap: &Snapshot) -> String {
-    let vehicles: Vec<String> = snap.vehicles.iter().map(vehicle).collect();
-    format!(
-        "{{\"run_id\": {}, \"tick\": {}, \"vehicles\": [{}]}}",
-        Value::from(run_id),
-        snap.tick,
-        vehicles.join(", ")
-    )
+    let line = TickLine {
+        run_id,
+        tick: snap.tick,
+        time_s: snap.time_s,
+        vehicles: snap.vehicles.iter().map(VehicleLine::from).collect(),
+    };
+    let mut out = Vec::new();
+    let mut ser = serde_json::Serializer::with_formatter(&mut out, Spaced);
+    // Serialising plain numbers, strings and options into memory cannot fail.
+    let _ = line.serialize(&mut ser);
+    String::from_utf8(out).unwrap_or_default()
 }
 
 /// Writes [`json_line`]s to `out`, one flushed line per tick.
@@ -127,7 +183,7 @@ mod tests {
         let line = json_line("r", &snap);
         assert!(
             line.starts_with(
-                r#"{"run_id": "r", "tick": 7, "vehicles": [{"id": 0, "gap": null, "v": 20.0"#
+                r#"{"run_id": "r", "tick": 7, "time_s": 0.8, "vehicles": [{"id": 0, "gap": null, "v": 20.0"#
             ),
             "{line}"
         );
