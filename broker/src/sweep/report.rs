@@ -435,35 +435,30 @@ fn cells(g: &Group, shield: bool) -> Vec<String> {
 impl SweepReport {
     /// The human-readable table: a line of totals, then the groups in aligned columns.
     pub fn table(&self) -> String {
+        use comfy_table::{presets, CellAlignment, ContentArrangement, Table};
         let shield = self.has_shield();
-        let rows: Vec<Vec<String>> = self.groups.iter().map(|g| cells(g, shield)).collect();
-        let columns = columns(shield);
-        let mut widths: Vec<usize> = columns.iter().map(|c| c.len()).collect();
-        for row in &rows {
-            for (w, cell) in widths.iter_mut().zip(row) {
-                *w = (*w).max(cell.len());
-            }
+        let mut table = Table::new();
+        table
+            .load_style(presets::NOTHING)
+            .set_content_arrangement(ContentArrangement::Disabled)
+            .set_header(columns(shield));
+        for g in &self.groups {
+            table.add_row(cells(g, shield));
         }
-        let line = |row: &[String]| -> String {
-            let padded: Vec<String> = row
-                .iter()
-                .zip(widths.iter().copied())
-                .enumerate()
-                .map(|(i, (cell, w))| {
-                    if i == 0 {
-                        format!("{cell:<w$}")
-                    } else {
-                        format!("{cell:>w$}")
-                    }
-                })
-                .collect();
-            padded.join("  ").trim_end().to_string() + "\n"
-        };
+        // Numbers right-aligned, the group's name left.
+        for column in table.column_iter_mut().skip(1) {
+            column.set_cell_alignment(CellAlignment::Right);
+        }
         let mut out = format!("{} runs, {} groups\n", self.runs, self.groups.len());
-        let head: Vec<String> = columns.iter().map(ToString::to_string).collect();
-        out.push_str(&line(&head));
-        for row in &rows {
-            out.push_str(&line(row));
+        // No borders: the padding's first space is dropped, so lines start at column 0.
+        for line in table.lines() {
+            let line = line
+                .strip_prefix(' ')
+                .unwrap_or(&line)
+                .trim_end()
+                .to_string();
+            out.push_str(&line);
+            out.push('\n');
         }
         out
     }
