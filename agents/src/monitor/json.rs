@@ -20,8 +20,8 @@ use super::{MonitorError, View};
 struct TickLine<'a> {
     run_id: &'a str,
     tick: u64,
-    time_s: f64,
     vehicles: Vec<VehicleLine>,
+    time_s: f64,
 }
 
 /// One vehicle of a line.
@@ -183,11 +183,11 @@ mod tests {
         let line = json_line("r", &snap);
         assert!(
             line.starts_with(
-                r#"{"run_id": "r", "tick": 7, "time_s": 0.8, "vehicles": [{"id": 0, "gap": null, "v": 20.0"#
+                r#"{"run_id": "r", "tick": 7, "vehicles": [{"id": 0, "gap": null, "v": 20.0"#
             ),
             "{line}"
         );
-        assert!(line.ends_with("}]}"), "{line}");
+        assert!(line.ends_with("}], \"time_s\": 0.8}"), "{line}");
     }
 
     #[test]
