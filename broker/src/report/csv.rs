@@ -1,5 +1,5 @@
 //! Every vehicle at every tick as one CSV table, for spreadsheets and plotting scripts,
-//! written by the `csv` crate from one row type ([`Row`]), so the header and the fields
+//! written by the `csv` crate from one row type (`Row`), so the header and the fields
 //! cannot drift apart. The schema, with units, is in docs/interfaces.md ("CSV").
 //!
 //! The first rows (one per vehicle, `tick` empty, `time_s` = 0) are the initial state
