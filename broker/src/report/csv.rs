@@ -18,7 +18,7 @@ use platoon_shared::config::ScenarioConfig;
 use platoon_shared::metrics::follower::{spacing_error, time_to_collision};
 use platoon_shared::metrics::sampling_time;
 use platoon_shared::runlog::{LinkEvent, RunLog, SolveStatus, VehicleTick};
-use platoon_shared::world::{World, WorldSetup};
+use platoon_shared::world::{Body, World, WorldSetup};
 
 use super::ReportError;
 
@@ -126,38 +126,43 @@ impl Spacing {
     }
 }
 
+impl Row {
+    /// The time-0 row of vehicle `i` in state `b`: no input, mode, link or solver yet.
+    fn at_start(i: usize, b: Body, gap: Option<f64>, spacing: [Option<f64>; 2]) -> Self {
+        Row {
+            tick: None,
+            time_s: 0.0,
+            vehicle: i,
+            position: b.position,
+            speed: b.speed,
+            accel: b.accel,
+            input: None,
+            mode: None,
+            gap,
+            spacing_error: spacing[0],
+            ttc: spacing[1],
+            link: None,
+            packet_age: None,
+            packets_lost: None,
+            status: None,
+            nodes: None,
+            solve_time_us: None,
+            shield: None,
+            shield_lowered_by: None,
+            shield_margin: None,
+        }
+    }
+}
+
 /// The rows of time 0: the config's initial state.
 fn initial_rows(cfg: &ScenarioConfig, spacing: &Spacing) -> Vec<Row> {
     let world = World::new(WorldSetup::from_config(cfg));
     let bodies = world.bodies();
     (0..bodies.len())
         .map(|i| {
-            let b = bodies[i];
-            let gap = world.gap(i);
+            let (b, gap) = (bodies[i], world.gap(i));
             let pred = i.checked_sub(1).map(|p| bodies[p].speed);
-            let [spacing_error, ttc] = spacing.at(i, gap, b.speed, pred);
-            Row {
-                tick: None,
-                time_s: 0.0,
-                vehicle: i,
-                position: b.position,
-                speed: b.speed,
-                accel: b.accel,
-                input: None,
-                mode: None,
-                gap,
-                spacing_error,
-                ttc,
-                link: None,
-                packet_age: None,
-                packets_lost: None,
-                status: None,
-                nodes: None,
-                solve_time_us: None,
-                shield: None,
-                shield_lowered_by: None,
-                shield_margin: None,
-            }
+            Row::at_start(i, b, gap, spacing.at(i, gap, b.speed, pred))
         })
         .collect()
 }
@@ -251,28 +256,12 @@ mod tests {
             d_standstill: vec![2.0],
         };
         let mut w = csv::Writer::from_writer(Vec::new());
-        let row = Row {
-            tick: None,
-            time_s: 0.0,
-            vehicle: 0,
+        let body = Body {
             position: 0.0,
             speed: 0.0,
             accel: 0.0,
-            input: None,
-            mode: None,
-            gap: None,
-            spacing_error: spacing.at(0, None, 0.0, None)[0],
-            ttc: None,
-            link: None,
-            packet_age: None,
-            packets_lost: None,
-            status: None,
-            nodes: None,
-            solve_time_us: None,
-            shield: None,
-            shield_lowered_by: None,
-            shield_margin: None,
         };
+        let row = Row::at_start(0, body, None, spacing.at(0, None, 0.0, None));
         w.serialize(row).unwrap();
         let text = String::from_utf8(w.into_inner().unwrap()).unwrap();
         assert_eq!(text.lines().next().unwrap(), CSV_COLUMNS.join(","));
