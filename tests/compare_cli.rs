@@ -21,7 +21,12 @@ fn sim(dir: &Path, config: &str, name: &str, extra: &[&str]) -> String {
 fn two_runs_in_one_svg_and_one_png() {
     let dir = tempfile::tempdir().unwrap();
     let a = sim(dir.path(), "case3-dhmpc", "dhmpc.log", &[]);
-    let b = sim(dir.path(), "case3-dh-dhsmpc", "dh-dhsmpc.log", &[]);
+    let b = sim(
+        dir.path(),
+        "case3-dh-dhsmpc",
+        "b.log",
+        &["--name", "stochastic"],
+    );
     let svg = dir.path().join("cmp.svg");
     let (code, stdout, stderr) =
         common::platoon_output(&["report", &a, &b, "--svg", svg.to_str().unwrap()]);
@@ -34,9 +39,10 @@ fn two_runs_in_one_svg_and_one_png() {
     let text = std::fs::read_to_string(&svg).unwrap();
     let doc = roxmltree::Document::parse(&text).expect("the SVG is XML");
     let texts: Vec<&str> = doc.descendants().filter_map(|n| n.text()).collect();
+    // A run named with --name goes by its name, another by its file.
     for label in [
         "dhmpc.log (dhmpc)",
-        "dh-dhsmpc.log (dh-dhsmpc)",
+        "stochastic (dh-dhsmpc)",
         "||e_i||_2 [m s^0.5]",
     ] {
         assert!(

@@ -57,17 +57,9 @@ pub struct LiveRun {
 }
 
 impl LiveRun {
-    /// The run's name: its id without the last `-` and the 8 hex digits after it.
+    /// The run's name ([`names::run_name`]).
     pub fn name(&self) -> &str {
-        name_of(&self.id)
-    }
-}
-
-/// `id` without its last `-xxxxxxxx` (the id itself when it has none).
-pub(crate) fn name_of(id: &str) -> &str {
-    match id.rsplit_once('-') {
-        Some((name, nonce)) if nonce.len() == 8 && !name.is_empty() => name,
-        _ => id,
+        names::run_name(&self.id)
     }
 }
 
@@ -215,8 +207,8 @@ mod tests {
             Some("case3-0000000f".into())
         );
         assert_eq!(id(choose(&runs, Some("nope"), 1000)), None);
-        assert_eq!(name_of("a-b-0123abcd"), "a-b");
-        assert_eq!(name_of("plain"), "plain");
+        assert_eq!(names::run_name("a-b-0123abcd"), "a-b");
+        assert_eq!(names::run_name("plain"), "plain");
     }
 
     #[test]

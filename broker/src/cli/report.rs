@@ -88,11 +88,31 @@ fn write_figure(args: &ReportArgs, reports: &[Report], path: &Path) -> Result<()
         .logs
         .iter()
         .zip(reports)
-        .map(|(log, rep)| Run::of(legend_name(log, &args.logs), rep))
+        .map(|(log, rep)| {
+            Run::of(
+                run_name(rep).unwrap_or_else(|| legend_name(log, &args.logs)),
+                rep,
+            )
+        })
         .collect();
     compare::check_runs(&runs).map_err(|why| InputError::flag("--svg", why))?;
     compare::write(&runs, &PanelKind::resolve(&args.plot), path)
         .map_err(|e| output_error(path, "figure", e))
+}
+
+/// The name a run was given with `--name`, when it was (its id's name is not the one its
+/// config's file name gives).
+fn run_name(rep: &Report) -> Option<String> {
+    let h = &rep.log.header;
+    let stem = Path::new(&h.config_path)
+        .file_stem()?
+        .to_string_lossy()
+        .into_owned();
+    let default = platoon_wire::names::run_id_for(&stem, 0);
+    let name = platoon_wire::names::run_name(&h.run_id);
+    // Sweep runs have content-hash ids without a name.
+    let has_name = name != h.run_id;
+    (has_name && name != platoon_wire::names::run_name(&default)).then(|| name.to_string())
 }
 
 /// A log's name in a legend: its file name, or its path when two logs share the name.

@@ -119,6 +119,15 @@ pub fn run_id_for(stem: &str, nonce: u32) -> String {
     format!("{stem}-{nonce:08x}")
 }
 
+/// A run's name: its id without the last `-` and the 8 characters after it (the id
+/// itself when it has none): the config's cleaned stem, or `platoon run --name NAME`.
+pub fn run_name(id: &str) -> &str {
+    match id.rsplit_once('-') {
+        Some((name, nonce)) if nonce.len() == 8 && !name.is_empty() => name,
+        _ => id,
+    }
+}
+
 /// iceoryx2 node name of a run's clock agent (vehicles watch it to notice its death).
 pub fn clock_node(run_id: &str) -> String {
     format!("platoon-clock-{run_id}")
