@@ -164,7 +164,9 @@ fn a_hang_in_lockstep_is_reported_as_not_deterministic() {
     let launched = launch(
         &cfg,
         &dir.path().join("l.log"),
-        &["--duration", "30", "--fault", "2:hang-after:10"],
+        // 60 s: after the hang the lockstep run races on with the watchdog, and the
+        // restarted agent must attach before it ends (with 30 s it sometimes did not).
+        &["--duration", "60", "--fault", "2:hang-after:10"],
     );
     let run_id = launched.run_id.clone();
     let (code, summary) = launched.finish();
