@@ -14,6 +14,7 @@ use serde::Serialize;
 use serde_json::Value;
 
 use platoon_shared::metrics::nearest_rank;
+use platoon_shared::metrics::text_table::text_table;
 
 use super::interval::{clopper_pearson, mean_interval};
 use super::results::{self, ResultLine, RESULTS, RESULTS_GZ, SPEC_COPY};
@@ -435,31 +436,10 @@ fn cells(g: &Group, shield: bool) -> Vec<String> {
 impl SweepReport {
     /// The human-readable table: a line of totals, then the groups in aligned columns.
     pub fn table(&self) -> String {
-        use comfy_table::{presets, CellAlignment, ContentArrangement, Table};
         let shield = self.has_shield();
-        let mut table = Table::new();
-        table
-            .load_style(presets::NOTHING)
-            .set_content_arrangement(ContentArrangement::Disabled)
-            .set_header(columns(shield));
-        for g in &self.groups {
-            table.add_row(cells(g, shield));
-        }
-        // Numbers right-aligned, the group's name left.
-        for column in table.column_iter_mut().skip(1) {
-            column.set_cell_alignment(CellAlignment::Right);
-        }
+        let rows = self.groups.iter().map(|g| cells(g, shield));
         let mut out = format!("{} runs, {} groups\n", self.runs, self.groups.len());
-        // No borders: the padding's first space is dropped, so lines start at column 0.
-        for line in table.lines() {
-            let line = line
-                .strip_prefix(' ')
-                .unwrap_or(&line)
-                .trim_end()
-                .to_string();
-            out.push_str(&line);
-            out.push('\n');
-        }
+        out.push_str(&text_table(columns(shield), rows));
         out
     }
 

@@ -10,6 +10,7 @@ pub mod follower;
 pub mod percentiles;
 pub mod report;
 pub mod summary;
+pub mod text_table;
 
 pub use episodes::{collisions_of, Collision, EpisodeTracker};
 pub use follower::{FollowerStats, FollowerTracker};

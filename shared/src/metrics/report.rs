@@ -494,43 +494,28 @@ impl Metrics {
         );
     }
 
-    /// The per-vehicle table: two header lines, then a row per vehicle.
+    /// The per-vehicle table: a header of names and units, then a row per vehicle.
     fn push_vehicle_table(&self, out: &mut String) {
-        push(
-            out,
-            format!(
-                "{:>7}  {:>11}  {:>9}  {:>10}  {:>9}  {:>10}  {:>10}  {:>8}  {:>10}  {:>10}  {:>8}  {:>10}",
-                "vehicle",
-                "min gap [m]",
-                "collision",
-                "emergency",
-                "rms a",
-                "rms jerk",
-                "|e|_2",
-                "|e|_inf",
-                "gain L2",
-                "gain Linf",
-                "min TTC",
-                "hard brake"
-            )
-            .trim_end(),
-        );
-        push(
-            out,
-            format!(
-                "{:>7}  {:>11}  {:>9}  {:>10}  {:>9}  {:>10}  {:>10}  {:>8}  {:>10}  {:>10}  {:>8}  {:>10}",
-                "", "", "episodes", "fraction", "[m/s^2]", "[m/s^3]", "[m s^0.5]", "[m]", "", "", "[s]",
-                "ticks"
-            )
-            .trim_end(),
-        );
-        for v in &self.per_vehicle {
-            push(out, &self.vehicle_row(v));
-        }
+        let header = [
+            "vehicle",
+            "min gap\n[m]",
+            "collision\nepisodes",
+            "emergency\nfraction",
+            "rms a\n[m/s^2]",
+            "rms jerk\n[m/s^3]",
+            "|e|_2\n[m s^0.5]",
+            "|e|_inf\n[m]",
+            "gain L2",
+            "gain Linf",
+            "min TTC\n[s]",
+            "hard brake\nticks",
+        ];
+        let rows = self.per_vehicle.iter().map(|v| self.vehicle_row(v));
+        out.push_str(&super::text_table::text_table(header, rows));
     }
 
     /// The table row of vehicle `v` (`-` in the follower columns of the leader).
-    fn vehicle_row(&self, v: &VehicleMetrics) -> String {
+    fn vehicle_row(&self, v: &VehicleMetrics) -> [String; 12] {
         let f = (v.vehicle as usize)
             .checked_sub(1)
             .and_then(|k| self.followers.get(k));
@@ -539,8 +524,7 @@ impl Metrics {
         } else {
             v.vehicle.to_string()
         };
-        format!(
-            "{:>7}  {:>11}  {:>9}  {:>10}  {:>9}  {:>10}  {:>10}  {:>8}  {:>10}  {:>10}  {:>8}  {:>10}",
+        [
             name,
             f.map_or("-".into(), |f| opt(f.min_gap, 3)),
             f.map_or("-".into(), |f| f.collisions.to_string()),
@@ -553,7 +537,7 @@ impl Metrics {
             f.map_or("-".into(), |f| opt(f.string_gain_linf, 3)),
             f.map_or("-".into(), |f| opt(f.min_ttc, 2)),
             f.map_or("-".into(), |f| f.hard_brake_ticks.to_string()),
-        )
+        ]
     }
 
     /// The safety shield's line, when it was on: how often it acted, per follower, and

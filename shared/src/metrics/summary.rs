@@ -376,20 +376,33 @@ impl Summary {
         ));
         // The shield's column only when it was on (the paper's tables stay as they are).
         let shield = self.params.shield;
-        out.push_str("follower  min gap [m]  emergency ticks  collisions");
-        out.push_str(if shield { "  shield ticks\n" } else { "\n" });
-        for (i, (g, e)) in self.min_gap.iter().zip(&self.emergency_ticks).enumerate() {
-            let c = self
-                .collisions
-                .iter()
-                .filter(|c| c.follower as usize == i + 1)
-                .count();
-            out.push_str(&format!("{:>8}  {:>11.3}  {:>15}  {:>10}", i + 1, g, e, c));
-            match self.shield_ticks.get(i) {
-                Some(t) if shield => out.push_str(&format!("  {t:>12}\n")),
-                _ => out.push('\n'),
-            }
+        let mut header = vec!["follower", "min gap [m]", "emergency ticks", "collisions"];
+        if shield {
+            header.push("shield ticks");
         }
+        let rows = self
+            .min_gap
+            .iter()
+            .zip(&self.emergency_ticks)
+            .enumerate()
+            .map(|(i, (g, e))| {
+                let c = self
+                    .collisions
+                    .iter()
+                    .filter(|c| c.follower as usize == i + 1)
+                    .count();
+                let mut row = vec![
+                    (i + 1).to_string(),
+                    format!("{g:.3}"),
+                    e.to_string(),
+                    c.to_string(),
+                ];
+                if shield {
+                    row.push(self.shield_ticks.get(i).map_or("-".into(), u64::to_string));
+                }
+                row
+            });
+        out.push_str(&super::text_table::text_table(header, rows));
         if let (true, Some(m)) = (shield, self.shield_min_margin) {
             out.push_str(&format!("shield: smallest worst-case margin {m:.3} m\n"));
         }
