@@ -107,6 +107,14 @@ impl Snapshot {
             vehicles: msg.entries.iter().map(VehicleRow::from_entry).collect(),
         })
     }
+
+    /// The smallest follower gap of the tick and its follower, `None` without followers.
+    pub fn smallest_gap(&self) -> Option<(f64, u32)> {
+        self.vehicles
+            .iter()
+            .filter_map(|r| r.gap.map(|g| (g, r.id)))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+    }
 }
 
 /// Passes each tick at most once and only in increasing order: a monitor that falls

@@ -83,12 +83,7 @@ pub(crate) struct Watched {
 impl Watched {
     fn observe(&mut self, snap: &Snapshot) {
         self.tally.observe(snap);
-        let now = snap
-            .vehicles
-            .iter()
-            .filter_map(|r| r.gap.map(|g| (g, r.id)))
-            .min_by(|a, b| a.0.total_cmp(&b.0));
-        if let Some((gap, id)) = now {
+        if let Some((gap, id)) = snap.smallest_gap() {
             if self.smallest.is_none_or(|(g, _, _)| gap < g) {
                 self.smallest = Some((gap, id, snap.tick));
             }

@@ -41,11 +41,7 @@ impl Tally {
 
 /// The text line of one tick, at most [`MAX_COLUMNS`] wide, without a newline.
 pub(crate) fn text_line(snap: &Snapshot, tally: &Tally) -> String {
-    let smallest = snap
-        .vehicles
-        .iter()
-        .filter_map(|r| r.gap.map(|g| (g, r.id)))
-        .min_by(|a, b| a.0.total_cmp(&b.0));
+    let smallest = snap.smallest_gap();
     let count = |f: &dyn Fn(&super::snapshot::VehicleRow) -> bool| {
         snap.vehicles.iter().filter(|r| f(r)).count()
     };

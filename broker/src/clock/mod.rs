@@ -118,7 +118,7 @@ pub fn run(options: &ClockOptions, terminate: &AtomicBool) -> Result<ClockReport
         };
         log.write_tick(&record).map_err(log_err)?;
         packets[0] += record.deliveries.len() as u64;
-        packets[1] += record.deliveries.iter().filter(|d| d.delivered).count() as u64;
+        packets[1] += record.packets_delivered();
         ports.publish_telemetry(&record, c.ts, packets)?;
         progress.tick(&record, barrier);
         executed += 1;

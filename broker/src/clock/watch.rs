@@ -34,12 +34,7 @@ impl RunProgress {
         if let Some(bar) = &self.bar {
             crate::sim::tick_message(bar, record.tick, self.ts, self.started);
         }
-        let smallest = record
-            .vehicles
-            .iter()
-            .skip(1)
-            .filter_map(|v| v.gap)
-            .fold(f64::INFINITY, f64::min);
+        let smallest = record.smallest_gap().map_or(f64::INFINITY, |(_, g)| g);
         tracing::debug!(
             "tick {}: t {simulated:.1} s, barrier {barrier_us:.0} us, smallest gap {smallest:.2} m, {} events",
             record.tick,

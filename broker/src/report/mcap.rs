@@ -197,13 +197,8 @@ fn platoon_message(
         .map(|c| c.follower as usize)
         .collect();
     *collisions += new.len() as u64;
-    let smallest = record
-        .vehicles
-        .iter()
-        .enumerate()
-        .filter_map(|(i, v)| v.gap.filter(|_| i > 0).map(|g| (i, g)))
-        .min_by(|a, b| a.1.total_cmp(&b.1));
-    let delivered = record.deliveries.iter().filter(|d| d.delivered).count() as u64;
+    let smallest = record.smallest_gap();
+    let delivered = record.packets_delivered();
     PlatoonMessage {
         tick: record.tick,
         time_s,

@@ -321,7 +321,7 @@ impl Counts {
         let mut c = Counts::default();
         for r in &log.ticks {
             c.scheduled += r.deliveries.len() as u64;
-            c.delivered += r.deliveries.iter().filter(|d| d.delivered).count() as u64;
+            c.delivered += r.packets_delivered();
             for v in &r.vehicles {
                 match v.status {
                     SolveStatus::Watchdog => c.watchdog_ticks += 1,

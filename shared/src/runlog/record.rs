@@ -238,6 +238,23 @@ pub struct TickRecord {
     pub events: Vec<Event>,
 }
 
+impl TickRecord {
+    /// The smallest follower gap of the tick and its follower, `None` without followers.
+    pub fn smallest_gap(&self) -> Option<(usize, f64)> {
+        self.vehicles
+            .iter()
+            .enumerate()
+            .skip(1)
+            .filter_map(|(i, v)| v.gap.map(|g| (i, g)))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+    }
+
+    /// The tick's deliveries that arrived (the others were lost).
+    pub fn packets_delivered(&self) -> u64 {
+        self.deliveries.iter().filter(|d| d.delivered).count() as u64
+    }
+}
+
 /// Closes a complete log.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RunFooter {
