@@ -138,10 +138,7 @@ impl RunArgs {
         let inputs = [self.config.as_path()];
         check_output("--out", &out, &inputs)?;
         if let Some(svg) = &self.svg {
-            if crate::report::figure::FigureFormat::of(svg).is_none() {
-                let why = format!("{}: a figure is .svg or .png", svg.display());
-                return Err(InputError::flag("--svg", why).into());
-            }
+            check_figure(svg)?;
             check_output("--svg", svg, &inputs)?;
         }
         if let Some(csv) = &self.csv {
@@ -203,6 +200,13 @@ pub(super) fn ticks_of_duration(
         Err(TicksError::TooMany) => format!("{d} s is more than {MAX_TICKS} ticks"),
     };
     Err(InputError::flag("--duration", why).into())
+}
+
+/// `--svg PATH` names a figure file this build writes (`.svg` or `.png`).
+pub(super) fn check_figure(path: &Path) -> Result<(), CliError> {
+    crate::report::figure::FigureFormat::of_file(path)
+        .map(drop)
+        .map_err(|why| InputError::flag("--svg", why).into())
 }
 
 /// `path` ends in `.ext` (case-insensitive); the only format written for `flag`.

@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use super::CliError;
 use crate::input::InputError;
 use crate::report::compare::{self, PanelKind, Run};
-use crate::report::figure::{self, FigureFormat};
+use crate::report::figure;
 use crate::report::{self, csv, Report, ReportError};
 
 /// What `platoon report` was asked.
@@ -62,10 +62,7 @@ fn check_flags(args: &ReportArgs) -> Result<(), CliError> {
         }
     }
     if let Some(svg) = &args.svg {
-        if FigureFormat::of(svg).is_none() {
-            let why = format!("{}: a figure is .svg or .png", svg.display());
-            return Err(InputError::flag("--svg", why).into());
-        }
+        super::args::check_figure(svg)?;
     }
     if args.csv.is_some() && args.logs.len() > 1 {
         let why = "a table is written for one log at a time".to_string();

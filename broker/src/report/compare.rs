@@ -21,7 +21,7 @@ use platoon_shared::metrics::follower::{spacing_error, time_to_collision};
 use platoon_shared::metrics::sampling_time;
 use platoon_shared::runlog::{RunLog, TickRecord};
 
-use super::figure::{vehicle_rgb, FigureFormat};
+use super::figure::{self, vehicle_rgb, DrawResult, Figure};
 use super::{Report, ReportError};
 
 /// Width of a comparison figure (px).
@@ -219,8 +219,6 @@ fn colour(runs: usize, run: usize, vehicle: usize) -> RGBColor {
     RGBColor(r, g, b)
 }
 
-type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
-
 fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     kind: PanelKind,
@@ -357,6 +355,24 @@ pub fn check_runs(runs: &[Run<'_>]) -> Result<(), String> {
     }
 }
 
+/// The figure of `kinds` for `runs`.
+pub struct Comparison<'a> {
+    /// The runs, drawn in this order.
+    pub runs: &'a [Run<'a>],
+    /// The panels, top first.
+    pub kinds: &'a [PanelKind],
+}
+
+impl Figure for Comparison<'_> {
+    fn size(&self) -> (u32, u32) {
+        (WIDTH, height(self.kinds.len()))
+    }
+
+    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        draw(root, self.runs, self.kinds)
+    }
+}
+
 /// Writes the figure of `kinds` for `runs` to `path`, SVG or PNG by its extension.
 pub fn write(
     runs: &[Run<'_>],
@@ -364,27 +380,5 @@ pub fn write(
     path: &std::path::Path,
 ) -> Result<(), ReportError> {
     check_runs(runs).map_err(ReportError::Inconsistent)?;
-    let size = (WIDTH, height(kinds.len()));
-    let plot = |e: &dyn std::fmt::Display| ReportError::Plot(e.to_string());
-    match FigureFormat::of(path) {
-        Some(FigureFormat::Svg) => {
-            let mut buf = String::new();
-            {
-                let root = SVGBackend::with_string(&mut buf, size).into_drawing_area();
-                draw(&root, runs, kinds).map_err(|e| plot(&e))?;
-                root.present().map_err(|e| plot(&e))?;
-            }
-            std::fs::write(path, buf).map_err(|source| ReportError::Write {
-                path: path.to_path_buf(),
-                source,
-            })
-        }
-        Some(FigureFormat::Png) => super::figure::write_png_with(path, size, |root| {
-            draw(root, runs, kinds).map_err(|e| e.to_string())
-        }),
-        None => Err(ReportError::Plot(format!(
-            "{}: a figure is .svg or .png",
-            path.display()
-        ))),
-    }
+    figure::write_file(&Comparison { runs, kinds }, path)
 }

@@ -212,7 +212,8 @@ fn build_panels(log: &RunLog, ts: f64) -> [Panel; 4] {
     ]
 }
 
-type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+/// What drawing on backend `DB` gives.
+pub type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
 
 /// What is drawn over (collisions) and under (the shield) the lines.
 struct Overlays {
@@ -450,16 +451,32 @@ fn draw<DB: DrawingBackend>(
     Ok(())
 }
 
-/// The figure of `log` (whose header's config is `cfg`) as SVG text.
-pub fn render_svg(log: &RunLog, cfg: &ScenarioConfig) -> Result<String, ReportError> {
-    let mut buf = String::new();
-    {
-        let root = SVGBackend::with_string(&mut buf, (WIDTH, HEIGHT)).into_drawing_area();
-        draw(&root, log, cfg).map_err(|e| ReportError::Plot(e.to_string()))?;
-        root.present()
-            .map_err(|e| ReportError::Plot(e.to_string()))?;
+/// A figure plotters can draw on any backend: the paper's figure of a run
+/// ([`PaperFigure`]) and the comparison figure (`compare`). SVG text, SVG and PNG files
+/// are made from it in one place ([`svg_text`], [`write_file`]).
+pub trait Figure {
+    /// Width and height (px).
+    fn size(&self) -> (u32, u32);
+    /// Draws the figure on `root`.
+    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB>;
+}
+
+/// The seed paper's four-panel figure of one run.
+pub struct PaperFigure<'a> {
+    /// The run's log.
+    pub log: &'a RunLog,
+    /// Its scenario.
+    pub config: &'a ScenarioConfig,
+}
+
+impl Figure for PaperFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        (WIDTH, HEIGHT)
     }
-    Ok(buf)
+
+    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        draw(root, self.log, self.config)
+    }
 }
 
 /// The kind of figure file a path asks for, by its extension.
@@ -467,7 +484,7 @@ pub fn render_svg(log: &RunLog, cfg: &ScenarioConfig) -> Result<String, ReportEr
 pub enum FigureFormat {
     /// `.svg`: text rendered by the viewer.
     Svg,
-    /// `.png`: a bitmap of [`WIDTH`] x [`HEIGHT`], text in the shipped DejaVu Sans.
+    /// `.png`: a bitmap, text in the shipped DejaVu Sans.
     Png,
 }
 
@@ -480,6 +497,11 @@ impl FigureFormat {
             "png" => Some(FigureFormat::Png),
             _ => None,
         }
+    }
+
+    /// The format of `path`, or the one-line reason it has none.
+    pub fn of_file(path: &Path) -> Result<Self, String> {
+        Self::of(path).ok_or_else(|| format!("{}: a figure is .svg or .png", path.display()))
     }
 }
 
@@ -498,33 +520,48 @@ fn register_fonts() -> Result<(), ReportError> {
         .ok_or_else(|| ReportError::Plot("the shipped font does not load".into()))
 }
 
-/// Draws `figure` on a bitmap and writes it as the PNG file `path`.
-pub fn write_png_with<F>(path: &Path, size: (u32, u32), figure: F) -> Result<(), ReportError>
-where
-    F: FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), String>,
-{
-    register_fonts()?;
-    let root = BitMapBackend::new(path, size).into_drawing_area();
-    figure(&root).map_err(ReportError::Plot)?;
-    root.present().map_err(|e| ReportError::Write {
-        path: path.to_path_buf(),
-        source: std::io::Error::other(e.to_string()),
-    })
+/// `figure` as SVG text.
+pub fn svg_text(figure: &impl Figure) -> Result<String, ReportError> {
+    let plot = |e: &dyn std::fmt::Display| ReportError::Plot(e.to_string());
+    let mut buf = String::new();
+    {
+        let root = SVGBackend::with_string(&mut buf, figure.size()).into_drawing_area();
+        figure.draw_on(&root).map_err(|e| plot(&e))?;
+        root.present().map_err(|e| plot(&e))?;
+    }
+    Ok(buf)
 }
 
-/// Writes the figure of `log` (whose header's config is `cfg`) to `path`, as SVG or PNG
-/// by its extension (see [`FigureFormat`]; anything else is an error before drawing).
-pub fn write_figure(log: &RunLog, cfg: &ScenarioConfig, path: &Path) -> Result<(), ReportError> {
-    match FigureFormat::of(path) {
-        Some(FigureFormat::Svg) => write_svg(log, cfg, path),
-        Some(FigureFormat::Png) => write_png_with(path, (WIDTH, HEIGHT), |root| {
-            draw(root, log, cfg).map_err(|e| e.to_string())
-        }),
-        None => Err(ReportError::Plot(format!(
-            "{}: a figure is .svg or .png",
-            path.display()
-        ))),
+/// Writes `figure` to `path`, as SVG or PNG by its extension (see [`FigureFormat`];
+/// anything else is an error before drawing).
+pub fn write_file(figure: &impl Figure, path: &Path) -> Result<(), ReportError> {
+    let written = |source| ReportError::Write {
+        path: path.to_path_buf(),
+        source,
+    };
+    match FigureFormat::of_file(path).map_err(ReportError::Plot)? {
+        FigureFormat::Svg => std::fs::write(path, svg_text(figure)?).map_err(written),
+        FigureFormat::Png => {
+            register_fonts()?;
+            let root = BitMapBackend::new(path, figure.size()).into_drawing_area();
+            figure
+                .draw_on(&root)
+                .map_err(|e| ReportError::Plot(e.to_string()))?;
+            root.present()
+                .map_err(|e| written(std::io::Error::other(e.to_string())))
+        }
     }
+}
+
+/// The figure of `log` (whose header's config is `cfg`) as SVG text.
+pub fn render_svg(log: &RunLog, cfg: &ScenarioConfig) -> Result<String, ReportError> {
+    svg_text(&PaperFigure { log, config: cfg })
+}
+
+/// Writes the figure of `log` (whose header's config is `cfg`) to `path`, SVG or PNG by
+/// its extension.
+pub fn write_figure(log: &RunLog, cfg: &ScenarioConfig, path: &Path) -> Result<(), ReportError> {
+    write_file(&PaperFigure { log, config: cfg }, path)
 }
 
 /// Writes the figure of `log` (whose header's config is `cfg`) to the SVG file `path`.
