@@ -13,14 +13,16 @@
 //! follower's spacing-error norm sqrt(ts sum e^2), so an error that grows down the string
 //! shows as a rising line.
 
+use std::convert::Infallible;
+
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use platoon_shared::config::ScenarioConfig;
-use platoon_shared::metrics::follower::{spacing_error, time_to_collision};
-use platoon_shared::metrics::sampling_time;
-use platoon_shared::runlog::{RunLog, TickRecord};
+use platoon_shared::metrics::{sampling_time, FollowerMetrics};
+use platoon_shared::runlog::RunLog;
 
+use super::csv::{visit_rows, Row};
 use super::figure::{self, vehicle_rgb, DrawResult, Figure};
 use super::{Report, ReportError};
 
@@ -100,6 +102,8 @@ pub struct Run<'a> {
     pub log: &'a RunLog,
     /// Its scenario.
     pub config: &'a ScenarioConfig,
+    /// Its followers' metrics (the string-stability panel draws their spacing-error norm).
+    pub followers: &'a [FollowerMetrics],
 }
 
 impl<'a> Run<'a> {
@@ -109,6 +113,7 @@ impl<'a> Run<'a> {
             name,
             log: &report.log,
             config: &report.config,
+            followers: &report.metrics.followers,
         }
     }
 }
@@ -116,75 +121,76 @@ impl<'a> Run<'a> {
 /// A line: (run, vehicle, points).
 pub type Line = (usize, usize, Vec<(f64, f64)>);
 
-/// The lines of a time-series panel.
+/// The value a time-series panel of `kind` draws for a row of the run's table (the CSV
+/// rows: one definition of gap, spacing error and TTC for both).
+fn value(kind: PanelKind, row: &Row) -> Option<f64> {
+    match kind {
+        PanelKind::Gaps => row.gap,
+        PanelKind::Speeds => Some(row.speed),
+        PanelKind::Accels => Some(row.accel),
+        PanelKind::Inputs => row.input,
+        PanelKind::Ttc => row.ttc.map(|t| t.min(TTC_CAP)),
+        PanelKind::SpacingError => row.spacing_error,
+        PanelKind::StringStability | PanelKind::All => None,
+    }
+}
+
+/// The lines of a time-series panel, each vehicle's in turn.
 fn series(runs: &[Run<'_>], kind: PanelKind) -> Vec<Line> {
+    let first = usize::from(matches!(
+        kind,
+        PanelKind::Gaps | PanelKind::Ttc | PanelKind::SpacingError
+    ));
     let mut lines = Vec::new();
     for (r, run) in runs.iter().enumerate() {
-        let ts = sampling_time(run.log, run.config);
         let n = run.log.header.vehicles as usize;
-        let first = usize::from(matches!(
-            kind,
-            PanelKind::Gaps | PanelKind::Ttc | PanelKind::SpacingError
-        ));
-        for i in first..n {
-            let d_s = run.config.vehicle_model(i).d_standstill;
-            let value = |rec: &TickRecord| -> Option<f64> {
-                let v = rec.vehicles.get(i)?;
-                let pred = i.checked_sub(1).and_then(|p| rec.vehicles.get(p));
-                match kind {
-                    PanelKind::Gaps => v.gap,
-                    PanelKind::Speeds => Some(v.speed),
-                    PanelKind::Accels => Some(v.accel),
-                    PanelKind::Inputs => Some(v.input),
-                    PanelKind::Ttc => {
-                        time_to_collision(v.gap?, v.speed, pred?.speed).map(|t| t.min(TTC_CAP))
-                    }
-                    PanelKind::SpacingError => {
-                        Some(spacing_error(v.gap?, v.speed, run.config.tau, d_s))
-                    }
-                    PanelKind::StringStability | PanelKind::All => None,
+        // A quantity undefined at some ticks (TTC while not closing in) is drawn as
+        // separate segments, never bridged across the gap.
+        let mut segments: Vec<Vec<Vec<(f64, f64)>>> = vec![vec![Vec::new()]; n];
+        let Ok(()) = visit_rows(
+            run.log,
+            run.config,
+            false,
+            |row| -> Result<(), Infallible> {
+                let Some(vehicle) = segments
+                    .get_mut(row.vehicle)
+                    .filter(|_| row.vehicle >= first)
+                else {
+                    return Ok(());
+                };
+                let point = value(kind, &row).filter(|y| y.is_finite() && row.time_s.is_finite());
+                match (point, vehicle.last_mut()) {
+                    (Some(y), Some(open)) => open.push((row.time_s, y)),
+                    (None, Some(open)) if !open.is_empty() => vehicle.push(Vec::new()),
+                    _ => {}
                 }
-            };
-            // A quantity undefined at some ticks (TTC while not closing in) is drawn as
-            // separate segments, never bridged across the gap.
-            let mut segment: Vec<(f64, f64)> = Vec::new();
-            for rec in &run.log.ticks {
-                let t = (rec.tick as f64 + 1.0) * ts;
-                match value(rec).filter(|y| y.is_finite() && t.is_finite()) {
-                    Some(y) => segment.push((t, y)),
-                    None if !segment.is_empty() => lines.push((r, i, std::mem::take(&mut segment))),
-                    None => {}
-                }
-            }
-            if !segment.is_empty() {
-                lines.push((r, i, segment));
-            }
+                Ok(())
+            },
+        );
+        for (i, vehicle) in segments.into_iter().enumerate() {
+            lines.extend(
+                vehicle
+                    .into_iter()
+                    .filter(|s| !s.is_empty())
+                    .map(|s| (r, i, s)),
+            );
         }
     }
     lines
 }
 
-/// Each run's spacing-error norm per follower: (run, 0, [(follower, norm)]).
+/// Each run's spacing-error norm per follower, as its metrics give it:
+/// (run, 0, [(follower, norm)]).
 pub fn string_norms(runs: &[Run<'_>]) -> Vec<Line> {
     runs.iter()
         .enumerate()
         .map(|(r, run)| {
-            let ts = sampling_time(run.log, run.config);
-            let n = run.log.header.vehicles as usize;
-            let pts = (1..n)
-                .filter_map(|i| {
-                    let d_s = run.config.vehicle_model(i).d_standstill;
-                    let sum: f64 = run
-                        .log
-                        .ticks
-                        .iter()
-                        .filter_map(|rec| {
-                            let v = rec.vehicles.get(i)?;
-                            Some(spacing_error(v.gap?, v.speed, run.config.tau, d_s).powi(2))
-                        })
-                        .sum();
-                    let norm = (ts * sum).sqrt();
-                    norm.is_finite().then_some((i as f64, norm))
+            let pts = run
+                .followers
+                .iter()
+                .filter_map(|f| {
+                    let norm = f.spacing_error_l2.filter(|n| n.is_finite())?;
+                    Some((f64::from(f.follower), norm))
                 })
                 .collect();
             (r, 0, pts)
