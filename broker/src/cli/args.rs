@@ -274,17 +274,14 @@ pub(super) fn check_output(flag: &str, path: &Path, inputs: &[&Path]) -> Result<
 /// the id keeps the name exactly (so that `monitor --run NAME` finds it).
 fn named_run_id(name: &str) -> Result<String, CliError> {
     let id = platoon_wire::names::run_id_for(name, nonce());
-    match id.get(..id.len().saturating_sub(9)) {
-        Some(kept) if kept == name => Ok(id),
-        _ => Err(InputError::flag(
-            "--name",
-            format!(
-                "{name:?}: a name is 1 to {} characters of a-z, 0-9 and single dashes, not at either end",
-                platoon_wire::names::MAX_RUN_ID - 9
-            ),
-        )
-        .into()),
+    if platoon_wire::names::run_name(&id) == name {
+        return Ok(id);
     }
+    let why = format!(
+        "{name:?}: a name is 1 to {} characters of a-z, 0-9 and single dashes, not at either end",
+        platoon_wire::names::MAX_RUN_ID - 9
+    );
+    Err(InputError::flag("--name", why).into())
 }
 
 /// 32 bits from the clock and the process id.
