@@ -64,6 +64,52 @@ fn rate_must_be_in_range_and_needs_realtime() {
 }
 
 #[test]
+fn run_names_are_checked_and_ids_end_in_a_ulid() {
+    let case1 = config("case1-dhmpc");
+    let too_long = "n".repeat(38);
+    for name in ["Trial", "a--b", "-a", "a-", "", "a b", too_long.as_str()] {
+        for sub in ["sim", "run"] {
+            let flag = format!("--name={name}");
+            let out = output(&[sub, &case1, "--duration", "1", &flag]);
+            assert_bad_input(&out, &["--name", "37"]);
+        }
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let mut ids = Vec::new();
+    for _ in 0..2 {
+        let log = dir.path().join("n.log");
+        let out = output(&[
+            "sim",
+            &case1,
+            "--duration",
+            "1",
+            "--name",
+            &"n".repeat(37),
+            "--json",
+            "--out",
+            path_str(&log),
+        ]);
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let summary: Value = serde_json::from_slice(&out.stdout).unwrap();
+        let id = summary["run_id"].as_str().unwrap().to_string();
+        let (name, unique) = id.rsplit_once('-').unwrap();
+        assert_eq!(name, "n".repeat(37));
+        assert_eq!(unique.len(), 26, "{id}");
+        let crockford =
+            |c: char| c.is_ascii_digit() || (c.is_ascii_lowercase() && !"ilou".contains(c));
+        assert!(unique.chars().all(crockford), "{id}");
+        assert_eq!(id.len(), 64);
+        ids.push(id);
+    }
+    assert_ne!(ids[0], ids[1]);
+}
+
+#[test]
 fn output_paths_are_checked_before_the_run_starts() {
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("x.log");

@@ -180,35 +180,27 @@ mod tests {
 
     #[test]
     fn a_monitor_takes_the_newest_run_of_its_user_or_the_one_named() {
+        let [a1, a2, c3, other] =
+            ["trial-a", "trial-a", "case3", "other-user"].map(names::new_run_id);
         let runs = [
-            run("trial-a-00000001", Some(1000), Some(50)),
-            run("trial-a-00000002", Some(1000), Some(70)),
-            run("case3-0000000f", Some(1000), Some(60)),
-            run("other-user-00000003", Some(0), Some(90)),
+            run(&a1, Some(1000), Some(50)),
+            run(&a2, Some(1000), Some(70)),
+            run(&c3, Some(1000), Some(60)),
+            run(&other, Some(0), Some(90)),
         ];
         let id = |r: Option<&LiveRun>| r.map(|r| r.id.clone());
-        assert_eq!(
-            id(choose(&runs, None, 1000)),
-            Some("trial-a-00000002".into())
-        );
-        assert_eq!(
-            id(choose(&runs, None, 0)),
-            Some("other-user-00000003".into())
-        );
+        assert_eq!(id(choose(&runs, None, 1000)), Some(a2.clone()));
+        assert_eq!(id(choose(&runs, None, 0)), Some(other));
         assert_eq!(id(choose(&runs, None, 7)), None, "nobody's runs are ours");
-        assert_eq!(
-            id(choose(&runs, Some("trial-a"), 0)),
-            Some("trial-a-00000002".into())
-        );
-        let exact = choose(&runs, Some("trial-a-00000001"), 0);
-        assert_eq!(id(exact), Some("trial-a-00000001".into()));
-        assert_eq!(
-            id(choose(&runs, Some("case3"), 1000)),
-            Some("case3-0000000f".into())
-        );
+        assert_eq!(id(choose(&runs, Some("trial-a"), 0)), Some(a2));
+        assert_eq!(id(choose(&runs, Some(&a1), 0)), Some(a1));
+        assert_eq!(id(choose(&runs, Some("case3"), 1000)), Some(c3));
         assert_eq!(id(choose(&runs, Some("nope"), 1000)), None);
-        assert_eq!(names::run_name("a-b-0123abcd"), "a-b");
-        assert_eq!(names::run_name("plain"), "plain");
+        let legacy = [run("case3-0123abcd", Some(1000), Some(1))];
+        assert_eq!(
+            id(choose(&legacy, Some("case3"), 1000)),
+            Some("case3-0123abcd".into())
+        );
     }
 
     #[test]

@@ -244,10 +244,9 @@ fn watch(
             write!(out, "{frame}")?;
         }
         if finish == Finish::RunEnded {
-            match last {
-                Some(tick) => writeln!(out, "run {run_id} ended (last tick {tick})")?,
-                None => writeln!(out, "run {run_id} ended")?,
-            }
+            // The frame above shows the last tick; this line stays within 80 columns
+            // for the longest id.
+            writeln!(out, "run {run_id} ended")?;
         }
         finish
     } else if args.json {

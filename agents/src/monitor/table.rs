@@ -103,15 +103,27 @@ impl Watched {
     }
 }
 
-/// The two header lines.
-fn header(run_id: &str, snap: &Snapshot, watched: &Watched) -> [String; 2] {
+/// How a header of `width` columns names run `run_id` when the rest of its line takes
+/// `rest` columns: by its id, or by its name (the id without its ULID) when the id does
+/// not fit.
+fn run_label(run_id: &str, rest: usize, width: usize) -> &str {
+    if "run ".len() + run_id.len() + rest <= width {
+        run_id
+    } else {
+        platoon_wire::names::run_name(run_id)
+    }
+}
+
+/// The two header lines, for a terminal `width` columns wide.
+fn header(run_id: &str, snap: &Snapshot, watched: &Watched, width: usize) -> [String; 2] {
     let rtf = watched
         .real_time_factor(snap)
         .map_or("-".to_string(), |f| format!("{f:.1}x"));
-    let first = format!(
-        "run {run_id}  t {:.1} s  tick {}  {rtf}  q quits",
+    let rest = format!(
+        "  t {:.1} s  tick {}  {rtf}  q quits",
         snap.time_s, snap.tick
     );
+    let first = format!("run {}{rest}", run_label(run_id, rest.len(), width));
     let smallest = watched.smallest.map_or("-".to_string(), |(g, id, tick)| {
         format!("{g:.2} m (f{id}, tick {tick})")
     });
@@ -146,11 +158,13 @@ pub(crate) fn draw(
     .areas(frame.area());
     let bold = Style::new().add_modifier(Modifier::BOLD);
     let Some(snap) = latest else {
-        let note = format!("run {run_id}: waiting for the next tick  q quits");
+        let rest = ": waiting for the next tick  q quits";
+        let label = run_label(run_id, rest.len(), usize::from(head.width));
+        let note = format!("run {label}{rest}");
         frame.render_widget(Line::from(note).style(bold), head);
         return;
     };
-    let [first, second] = header(run_id, snap, watched);
+    let [first, second] = header(run_id, snap, watched, usize::from(head.width));
     let [l1, l2] = Layout::vertical([Constraint::Length(1); 2]).areas(head);
     frame.render_widget(Line::from(first).style(bold), l1);
     frame.render_widget(Line::from(second), l2);
@@ -355,6 +369,20 @@ mod tests {
         let mut w = Watched::default();
         snaps.iter().for_each(|s| w.observe(s));
         w
+    }
+
+    #[test]
+    fn a_long_run_id_gives_way_to_its_name_so_the_header_keeps_its_time() {
+        let long = format!("{}-01maesz1k2gqjcq3v0jvfxvmf5", "n".repeat(37));
+        let snap = Snapshot::from_msg(&long, &msg(42, 3)).unwrap();
+        let w = watched(&[&snap]);
+        for (width, shown) in [(80, "n".repeat(37)), (120, long.clone())] {
+            let text = render(width, 24, &long, Some(&snap), &w, 0);
+            let first = text.lines().next().unwrap();
+            let want = format!("run {shown}  t 4.3 s  tick 42");
+            assert!(first.starts_with(&want), "{width}: {first}");
+            assert!(first.trim_end().ends_with("q quits"), "{width}: {first}");
+        }
     }
 
     #[test]

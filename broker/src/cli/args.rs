@@ -47,8 +47,8 @@ pub struct RunArgs {
     /// Exit 1 when the run had a collision (a collision is otherwise a result: exit 0).
     #[arg(long)]
     pub fail_on_collision: bool,
-    /// Name the run: its id becomes NAME-xxxxxxxx (default: the config's file name), and
-    /// `platoon monitor --run NAME` finds it. a-z, 0-9 and single dashes, at most 55.
+    /// Name the run: its id becomes NAME-<ULID> (default: the config's file name), and
+    /// `platoon monitor --run NAME` finds it. a-z, 0-9 and single dashes, at most 37.
     #[arg(long, value_name = "NAME")]
     pub name: Option<String>,
 }
@@ -270,39 +270,27 @@ pub(super) fn check_output(flag: &str, path: &Path, inputs: &[&Path]) -> Result<
     Ok(())
 }
 
-/// The id of a run named `name` by `--name`: `name` and a fresh nonce, refused unless
+/// The id of a run named `name` by `--name`: `name` and a fresh ULID, refused unless
 /// the id keeps the name exactly (so that `monitor --run NAME` finds it).
 fn named_run_id(name: &str) -> Result<String, CliError> {
-    let id = platoon_wire::names::run_id_for(name, nonce());
+    let id = platoon_wire::names::new_run_id(name);
     if platoon_wire::names::run_name(&id) == name {
         return Ok(id);
     }
     let why = format!(
         "{name:?}: a name is 1 to {} characters of a-z, 0-9 and single dashes, not at either end",
-        platoon_wire::names::MAX_RUN_ID - 9
+        platoon_wire::names::MAX_NAME
     );
     Err(InputError::flag("--name", why).into())
 }
 
-/// 32 bits from the clock and the process id.
-fn nonce() -> u32 {
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_nanos())
-        .unwrap_or(0);
-    let mut x = (nanos as u64) ^ (u64::from(std::process::id()) << 32);
-    x = (x ^ (x >> 33)).wrapping_mul(0xff51_afd7_ed55_8ccd);
-    x ^= x >> 33;
-    x as u32
-}
-
-/// A run id unique on this machine: the config's name (by the one rule of
-/// [`platoon_wire::names::run_id_for`]) and 32 bits from the clock and the process id.
-/// (Ids never enter the trajectory or its digest.)
+/// A run id unique across hosts: the config's name (by the one rule of
+/// [`platoon_wire::names::run_id_for`]) and a fresh ULID. (Ids never enter the
+/// trajectory or its digest.)
 pub fn new_run_id(config: &Path) -> String {
     let stem = config
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
-    platoon_wire::names::run_id_for(&stem, nonce())
+    platoon_wire::names::new_run_id(&stem)
 }

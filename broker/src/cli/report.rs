@@ -105,11 +105,10 @@ fn run_name(rep: &Report) -> Option<String> {
         .file_stem()?
         .to_string_lossy()
         .into_owned();
-    let default = platoon_wire::names::run_id_for(&stem, 0);
     let name = platoon_wire::names::run_name(&h.run_id);
     // Sweep runs have content-hash ids without a name.
     let has_name = name != h.run_id;
-    (has_name && name != platoon_wire::names::run_name(&default)).then(|| name.to_string())
+    (has_name && name != platoon_wire::names::name_for(&stem)).then(|| name.to_string())
 }
 
 /// A log's name in a legend: its file name, or its path when two logs share the name.

@@ -96,12 +96,19 @@ pub fn valid_run_id(id: &str) -> bool {
 /// Most characters of a run id.
 pub const MAX_RUN_ID: usize = 64;
 
-/// The run id of a run of the config named `stem` (its file name without extension),
-/// made unique by `nonce`: the stem in lower case with every other character than
-/// [a-z0-9-] replaced by `-` (runs of them folded into one), cut so that the id keeps
-/// its 8-digit hex suffix within [`MAX_RUN_ID`]; `run` when nothing of the stem is left.
-/// Always a [`valid_run_id`].
-pub fn run_id_for(stem: &str, nonce: u32) -> String {
+/// Characters of the unique part of an ad-hoc run id: a ULID (48 bits of milliseconds
+/// since 1970, 80 random bits) in lower-case Crockford base32.
+pub const UNIQUE_LEN: usize = 26;
+
+/// Most characters of a run's name, so that its id keeps the `-` and the
+/// [`UNIQUE_LEN`] characters of its unique part within [`MAX_RUN_ID`].
+pub const MAX_NAME: usize = MAX_RUN_ID - 1 - UNIQUE_LEN;
+
+/// The name of runs of a config named `stem` (its file name without extension, or
+/// `--name`): the stem in lower case with every other character than [a-z0-9-] replaced
+/// by `-` (runs of them folded into one), cut to [`MAX_NAME`]; `run` when nothing of the
+/// stem is left.
+pub fn name_for(stem: &str) -> String {
     let mut clean = String::new();
     for c in stem.chars().flat_map(char::to_lowercase) {
         let c = if c.is_ascii_lowercase() || c.is_ascii_digit() {
@@ -113,19 +120,41 @@ pub fn run_id_for(stem: &str, nonce: u32) -> String {
             clean.push(c);
         }
     }
-    clean.truncate(MAX_RUN_ID - 9);
-    let stem = clean.trim_end_matches('-');
-    let stem = if stem.is_empty() { "run" } else { stem };
-    format!("{stem}-{nonce:08x}")
+    clean.truncate(MAX_NAME);
+    let name = clean.trim_end_matches('-');
+    if name.is_empty() { "run" } else { name }.to_string()
 }
 
-/// A run's name: its id without the last `-` and the 8 characters after it (the id
-/// itself when it has none): the config's cleaned stem, or `platoon run --name NAME`.
+/// The run id of an ad-hoc run named `stem`, made unique by `unique`: [`name_for`]
+/// `stem`, `-` and `unique` in lower case. Always a [`valid_run_id`]. A ULID makes ids
+/// unique across hosts (a run spanning hosts, or logs merged from several) and sorts
+/// them by start time.
+pub fn run_id_for(stem: &str, unique: ulid::Ulid) -> String {
+    let unique = unique.to_string().to_ascii_lowercase();
+    format!("{}-{unique}", name_for(stem))
+}
+
+/// A fresh ad-hoc run id for `stem` ([`run_id_for`] with a new ULID).
+pub fn new_run_id(stem: &str) -> String {
+    run_id_for(stem, ulid::Ulid::generate())
+}
+
+/// A run's name: its id without the last `-` and the unique part after it (the id itself
+/// when it has none): the config's cleaned stem, or `platoon run --name NAME`. The
+/// unique part is a ULID ([`UNIQUE_LEN`] characters), or 8 hex digits in the ids of
+/// logs written before ULIDs.
 pub fn run_name(id: &str) -> &str {
     match id.rsplit_once('-') {
-        Some((name, nonce)) if nonce.len() == 8 && !name.is_empty() => name,
+        Some((name, unique)) if !name.is_empty() && is_unique_part(unique) => name,
         _ => id,
     }
+}
+
+/// Whether `s` is the unique part of an ad-hoc run id.
+fn is_unique_part(s: &str) -> bool {
+    let ulid = s.len() == UNIQUE_LEN && ulid::Ulid::from_string(s).is_ok();
+    let legacy = s.len() == 8 && s.bytes().all(|b| b.is_ascii_hexdigit());
+    ulid || legacy
 }
 
 /// iceoryx2 node name of a run's clock agent (vehicles watch it to notice its death).
@@ -157,16 +186,44 @@ mod tests {
             &long,
             "UPPER-CASE-60-CHARACTERS-UPPER-CASE-60-CHARACTERS-UPPER-CASE",
         ];
+        let unique = ulid::Ulid::from_parts(1_766_400_000_000, 0xdead_beef);
+        let suffix = format!("-{}", unique.to_string().to_ascii_lowercase());
         for stem in odd {
-            let id = run_id_for(stem, 0xdead_beef);
+            let id = run_id_for(stem, unique);
             assert!(valid_run_id(&id), "{stem:?} -> {id:?}");
-            assert!(id.ends_with("-deadbeef"), "{id}");
+            assert!(id.ends_with(&suffix), "{id}");
             assert!(!id.contains("--"), "{id}");
+            assert_eq!(run_name(&id).len() + suffix.len(), id.len(), "{id}");
         }
-        assert_eq!(run_id_for("Case3", 1), "case3-00000001");
-        assert_eq!(run_id_for("my run (copy)", 2), "my-run-copy-00000002");
-        assert_eq!(run_id_for("日本語", 3), "run-00000003");
-        assert_eq!(run_id_for(&long, 4).len(), MAX_RUN_ID);
+        assert_eq!(
+            run_id_for("Case3", unique),
+            "case3-01kd2ta0000000000003favfqf",
+            "the ULID of (ms, random) by Crockford base32"
+        );
+        assert_eq!(
+            run_id_for("my run (copy)", unique),
+            format!("my-run-copy{suffix}")
+        );
+        assert_eq!(run_id_for("日本語", unique), format!("run{suffix}"));
+        assert_eq!(run_id_for(&long, unique).len(), MAX_RUN_ID);
+    }
+
+    #[test]
+    fn a_name_is_the_id_without_its_unique_part() {
+        let id = new_run_id("trial-a");
+        assert_eq!(run_name(&id), "trial-a");
+        assert_eq!(run_name("case3-0123abcd"), "case3", "ids of older logs");
+        assert_eq!(
+            run_name("0123456789abcdef"),
+            "0123456789abcdef",
+            "sweep ids"
+        );
+        assert_eq!(run_name("plain"), "plain");
+        assert_eq!(
+            run_name("a-notaulidnotaulidnotaulidx"),
+            "a-notaulidnotaulidnotaulidx"
+        );
+        assert_ne!(new_run_id("x"), new_run_id("x"));
     }
 
     #[test]
