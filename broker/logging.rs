@@ -46,6 +46,9 @@ impl Verbosity {
 pub fn init(prefix: String, flags: Verbosity) {
     let inherited = std::env::var(LOG_LEVEL_VAR).ok();
     let level = inherited.unwrap_or_else(|| flags.level().to_string());
+    // Zenoh (a link between hosts) logs its session's life at info; its errors are
+    // what a user needs. `RUST_LOG` shows the rest.
+    let level = format!("{level},zenoh=error");
     let filter = EnvFilter::try_from_default_env()
         .or_else(|_| EnvFilter::try_new(&level))
         .unwrap_or_else(|_| EnvFilter::new("info"));

@@ -26,7 +26,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Top {
     #[command(flatten)]
-    Broker(platoon_broker::cli::Command),
+    Broker(Box<platoon_broker::cli::Command>),
     /// (internal) One vehicle agent of a run; started by `platoon run`.
     #[command(hide = true)]
     Vehicle(platoon_agents::vehicle::VehicleArgs),
@@ -49,7 +49,7 @@ fn main() {
     };
     logging::init(log_prefix(&cli.command), cli.verbosity);
     let code = match cli.command {
-        Top::Broker(command) => platoon_broker::cli::run(command),
+        Top::Broker(command) => platoon_broker::cli::run(*command),
         Top::Vehicle(args) => platoon_agents::vehicle::run(&args),
         Top::Monitor(args) => platoon_agents::monitor::run(&args),
         Top::Completions(args) => shell::completions::<Cli>(&args),
@@ -61,8 +61,10 @@ fn main() {
 /// What the log lines of this process start with.
 fn log_prefix(command: &Top) -> String {
     match command {
-        Top::Broker(platoon_broker::cli::Command::Clock(_)) => "clock: ".to_string(),
-        Top::Broker(command) => format!("platoon {}: ", command.name()),
+        Top::Broker(command) => match **command {
+            platoon_broker::cli::Command::Clock(_) => "clock: ".to_string(),
+            ref command => format!("platoon {}: ", command.name()),
+        },
         Top::Vehicle(args) => format!("vehicle {}: ", args.vehicle_id),
         Top::Monitor(_) => "monitor: ".to_string(),
         Top::Completions(_) => "platoon completions: ".to_string(),

@@ -7,15 +7,15 @@
 //! on SIGINT or SIGTERM it stops the run (the clock agent first, so the log is closed
 //! properly; then graceful, SIGTERM, SIGKILL for what is left) and exits 130.
 
-use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Stdio};
+use std::process::ExitStatus;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use platoon_shared::runlog;
 
 use crate::plan::RunPlan;
+use crate::supervisor::{stop, Agent, Restarts, STOP_GRACE};
 use platoon_shared::metrics::{RunIdentity, RunParams, Summary, SummaryBuilder};
 
 /// How to launch a run.
@@ -91,82 +91,6 @@ pub fn run_id_of_banner(line: &str) -> Option<String> {
 /// vehicles its own log level (`RUST_LOG`, when set, still decides in every process).
 pub const LOG_LEVEL_VAR: &str = "PLATOON_LOG";
 
-/// A child process of the run.
-struct Agent {
-    name: String,
-    child: Child,
-    status: Option<ExitStatus>,
-}
-
-impl Agent {
-    fn spawn(name: String, exe: &Path, args: &[String]) -> Result<Self, LaunchError> {
-        let level = tracing::level_filters::LevelFilter::current().to_string();
-        let spawned = Command::new(exe)
-            .args(args)
-            .env(LOG_LEVEL_VAR, level)
-            .stdin(Stdio::null())
-            .process_group(0)
-            .spawn();
-        let child = spawned.map_err(|source| LaunchError::Spawn {
-            name: name.clone(),
-            exe: exe.to_path_buf(),
-            source,
-        })?;
-        Ok(Self {
-            name,
-            child,
-            status: None,
-        })
-    }
-
-    fn poll(&mut self) -> Option<ExitStatus> {
-        if self.status.is_none() {
-            self.status = self.child.try_wait().ok().flatten();
-        }
-        self.status
-    }
-
-    fn signal(&self, signal: i32) {
-        if self.status.is_none() {
-            // SAFETY: kill(2) on our own child's pid; no memory is touched.
-            unsafe {
-                libc::kill(self.child.id() as i32, signal);
-            }
-        }
-    }
-}
-
-/// Waits until every agent in `agents` has exited or `timeout` passes.
-fn wait_all(agents: &mut [Agent], timeout: Duration) -> bool {
-    let deadline = Instant::now() + timeout;
-    loop {
-        if agents.iter_mut().all(|a| a.poll().is_some()) {
-            return true;
-        }
-        if Instant::now() >= deadline {
-            return false;
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-}
-
-/// How long a process of the run is given to end after SIGTERM before SIGKILL.
-const STOP_GRACE: Duration = Duration::from_secs(2);
-
-/// Stops what is still running: `grace` to end by itself (vehicles end when the clock
-/// agent's shutdown tick reaches them), then SIGTERM, [`STOP_GRACE`], SIGKILL.
-fn stop(agents: &mut [Agent], grace: Duration) {
-    if wait_all(agents, grace) {
-        return;
-    }
-    agents.iter().for_each(|a| a.signal(libc::SIGTERM));
-    if wait_all(agents, STOP_GRACE) {
-        return;
-    }
-    agents.iter().for_each(|a| a.signal(libc::SIGKILL));
-    wait_all(agents, Duration::from_secs(5));
-}
-
 /// The executable of this program (vehicle and clock agents are subcommands of it).
 pub fn own_executable() -> Result<PathBuf, LaunchError> {
     std::env::current_exe().map_err(LaunchError::NoExecutable)
@@ -194,6 +118,9 @@ fn vehicle_args(
         incarnation.to_string(),
     ];
     args.extend(set_args(&options.plan.overrides));
+    if !options.plan.remote.is_empty() {
+        args.push("--linked".into());
+    }
     if options.trivial {
         args.push("--trivial".into());
     }
@@ -230,74 +157,15 @@ fn clock_args(options: &LaunchOptions, config: &str) -> Vec<String> {
     if options.trivial {
         args.push("--barrier-stats".into());
     }
+    if let (Some(first), Some(last)) = (plan.remote.first(), plan.remote.last()) {
+        args.extend(["--remote-vehicles".to_string(), format!("{first}..{last}")]);
+    }
     args
 }
 
 /// `--set KEY=VALUE` for each override, in order.
 fn set_args(overrides: &[String]) -> Vec<String> {
     overrides.iter().map(|o| format!("--set={o}")).collect()
-}
-
-/// The restart policy: at most `max_restarts` restarts of one vehicle within a sliding
-/// `window`, each after `backoff`. A crash loop ends; a vehicle that fails now and then
-/// is restarted every time.
-struct Restarts {
-    backoff: Duration,
-    window: Duration,
-    max_restarts: u32,
-    /// Restarts so far, per vehicle (the next incarnation's number).
-    count: Vec<u32>,
-    /// When each vehicle was last restarted, within the window.
-    recent: Vec<Vec<Instant>>,
-    /// Restarts waiting for their backoff: (vehicle, when).
-    pending: Vec<(usize, Instant)>,
-}
-
-impl Restarts {
-    fn new(runtime: &platoon_shared::config::RuntimeConfig, vehicles: usize) -> Self {
-        let seconds = |s: f64| Duration::try_from_secs_f64(s).unwrap_or(Duration::MAX);
-        Self {
-            backoff: seconds(runtime.restart_backoff),
-            window: seconds(runtime.restart_window),
-            max_restarts: runtime.max_restarts,
-            count: vec![0; vehicles],
-            recent: vec![Vec::new(); vehicles],
-            pending: Vec::new(),
-        }
-    }
-
-    /// Vehicle `i` failed: schedules its restart, or says why there is none.
-    fn failed(&mut self, i: usize, agent: &Agent, status: ExitStatus) -> Option<LaunchError> {
-        let now = Instant::now();
-        let window = self.window;
-        self.recent[i].retain(|at| now.duration_since(*at) < window);
-        if (self.recent[i].len() as u32) < self.max_restarts {
-            self.recent[i].push(now);
-            tracing::warn!("{} exited with {status}; restarting", agent.name);
-            self.pending
-                .push((i, now.checked_add(self.backoff).unwrap_or(now)));
-            return None;
-        }
-        Some(LaunchError::GaveUp {
-            name: agent.name.clone(),
-            status,
-            restarts: self.max_restarts,
-            window: self.window.as_secs_f64(),
-        })
-    }
-
-    /// The vehicles whose backoff is over, each with its new incarnation.
-    fn due(&mut self) -> Vec<(usize, u64)> {
-        let now = Instant::now();
-        let (due, waiting): (Vec<_>, Vec<_>) = self.pending.iter().partition(|(_, at)| *at <= now);
-        self.pending = waiting;
-        due.into_iter()
-            .map(|(i, _)| {
-                self.count[i] += 1;
-                (i, u64::from(self.count[i]))
-            })
-            .collect()
-    }
 }
 
 /// What a run needs of the machine before any process starts: this user's iceoryx2
@@ -335,7 +203,10 @@ pub fn launch(options: &LaunchOptions, terminate: &AtomicBool) -> LaunchOutcome 
         }
     };
     let mut vehicles = Vec::new();
-    for i in 0..options.plan.loaded.config.vehicles {
+    let local = (0..options.plan.loaded.config.vehicles)
+        .filter(|i| !options.plan.remote.contains(&(*i as u32)));
+    let ids: Vec<usize> = local.collect();
+    for &i in &ids {
         match Agent::spawn(
             format!("vehicle {i}"),
             &exe,
@@ -354,7 +225,7 @@ pub fn launch(options: &LaunchOptions, terminate: &AtomicBool) -> LaunchOutcome 
         terminate,
         (&exe, &config),
         &mut clock,
-        &mut vehicles,
+        (&ids, &mut vehicles),
         &mut outcome,
     );
     let clock_status = clock.status;
@@ -383,10 +254,11 @@ fn supervise(
     terminate: &AtomicBool,
     (exe, config): (&Path, &str),
     clock: &mut Agent,
-    vehicles: &mut [Agent],
+    (ids, vehicles): (&[usize], &mut [Agent]),
     outcome: &mut LaunchOutcome,
 ) -> u64 {
-    let mut restarts = Restarts::new(&options.plan.loaded.config.runtime, vehicles.len());
+    let platoon = options.plan.loaded.config.vehicles;
+    let mut restarts = Restarts::new(&options.plan.loaded.config.runtime, platoon);
     let mut stopping_since: Option<Instant> = None;
     while clock.poll().is_none() {
         if terminate.load(Ordering::Relaxed) && !outcome.interrupted {
@@ -399,7 +271,7 @@ fn supervise(
         if stopping_since.is_some_and(|at| at.elapsed() >= STOP_GRACE) {
             clock.signal(libc::SIGKILL);
         }
-        for (i, v) in vehicles.iter_mut().enumerate() {
+        for (&i, v) in ids.iter().zip(vehicles.iter_mut()) {
             if v.status.is_some() {
                 continue;
             }
@@ -415,8 +287,11 @@ fn supervise(
         }
         for (i, incarnation) in restarts.due() {
             let args = vehicle_args(options, (config, clock.child.id()), i, incarnation);
+            let Some(k) = ids.iter().position(|&id| id == i) else {
+                continue;
+            };
             match Agent::spawn(format!("vehicle {i}"), exe, &args) {
-                Ok(a) => vehicles[i] = a,
+                Ok(a) => vehicles[k] = a,
                 Err(e) => {
                     outcome.failure.get_or_insert(e);
                 }
@@ -430,7 +305,7 @@ fn supervise(
 /// Creating a node makes iceoryx2 remove the resources of dead nodes (a killed agent's);
 /// what it cannot see (a node killed while it was being created) goes by
 /// [`platoon_wire::private::remove_orphaned_node_details`].
-fn cleanup_stale_resources(run_id: &str) {
+pub fn cleanup_stale_resources(run_id: &str) {
     cleanup_dead_nodes(run_id);
     platoon_wire::private::remove_orphaned_node_details(Duration::from_secs(1));
 }

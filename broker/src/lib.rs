@@ -24,10 +24,13 @@ pub mod clock;
 pub mod input;
 pub mod launcher;
 pub mod leftovers;
+#[cfg(feature = "zenoh")]
+pub mod link;
 pub mod plan;
 pub mod report;
 pub mod sim;
 pub mod soak;
+mod supervisor;
 pub mod sweep;
 pub mod verify;
 

@@ -36,8 +36,14 @@ pub struct VehicleArgs {
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// The clock agent's process id: the vehicle leaves when that process is gone.
+    /// Absent on a host that joined the run through a link: there the clock agent is
+    /// another host's process, and `platoon join` (this process's parent) stops the
+    /// vehicle when the clock agent's heartbeat stops.
     #[arg(long)]
-    pub clock_pid: u32,
+    pub clock_pid: Option<u32>,
+    /// The run spans hosts: its services have the linked QoS.
+    #[arg(long)]
+    pub linked: bool,
     /// 0 for the first process of this vehicle, n for its n-th restart (it then waits
     /// for the clock agent's hand-over before it takes a tick).
     #[arg(long, default_value_t = 0)]
@@ -113,7 +119,7 @@ struct Vehicle<'a> {
     controller: VehicleController,
     terminate: Arc<AtomicBool>,
     parent: u32,
-    clock: ProcessWatch,
+    clock: Option<ProcessWatch>,
     last_tick: Option<u64>,
 }
 
@@ -129,9 +135,18 @@ fn run_inner(args: &VehicleArgs) -> Result<(), AgentError> {
             vehicles: loaded.config.vehicles,
         });
     }
-    let clock = liveness::watch_clock(args.clock_pid, parent).ok_or(AgentError::ClockGone)?;
+    let clock = match args.clock_pid {
+        Some(pid) => Some(liveness::watch_clock(pid, parent).ok_or(AgentError::ClockGone)?),
+        None => None,
+    };
     let setup = VehicleSetup::from_config(&loaded.config, id);
-    let ports = VehiclePorts::open(&args.run_id, id, loaded.config.vehicles)?;
+    let vehicles = loaded.config.vehicles;
+    let limits = if args.linked {
+        iox::RunLimits::linked(vehicles)
+    } else {
+        iox::RunLimits::new(vehicles)
+    };
+    let ports = VehiclePorts::open(&args.run_id, id, limits)?;
     let mut vehicle = Vehicle {
         args,
         controller: VehicleController::new(setup),
@@ -242,7 +257,7 @@ impl Vehicle<'_> {
         if self.last_tick.is_none() {
             ports.send(self.message(kind::READY, u64::MAX)?)?;
         }
-        if !self.clock.exited() {
+        if !self.clock.as_ref().is_some_and(ProcessWatch::exited) {
             return Ok(Flow::Continue);
         }
         // Its last words may be the shutdown tick, sent just before it left.

@@ -29,10 +29,10 @@ pub struct VehiclePorts {
 impl VehiclePorts {
     /// Creates vehicle `id`'s node and opens its ports on run `run_id`'s services (its
     /// own, and the shared ones of a run of `vehicles` vehicles).
-    pub fn open(run_id: &str, id: u32, vehicles: usize) -> Result<Self, AgentError> {
+    pub fn open(run_id: &str, id: u32, limits: RunLimits) -> Result<Self, AgentError> {
         let node = iox::node_with(&names::vehicle_node(run_id, id), DeadNodeCleanup::Never)?;
-        let s = RunServices::open(&node, run_id, RunLimits::new(vehicles))?;
-        let own = VehicleServices::open(&node, run_id, id)?;
+        let s = RunServices::open(&node, run_id, limits)?;
+        let own = VehicleServices::open(&node, run_id, id, limits)?;
         Ok(Self {
             ticks: iox::subscriber(&own.tick, "tick subscriber")?,
             tick_listener: iox::listener(&s.tick_event, "tick listener")?,

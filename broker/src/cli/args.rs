@@ -72,6 +72,38 @@ pub struct RealtimeArgs {
     pub trivial_controllers: bool,
 }
 
+/// A run across hosts: where this host's side of the link listens or connects, and its
+/// TLS files.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct TlsArgs {
+    /// CA certificate (PEM) both hosts' certificates are signed by: a `tls/` link
+    /// with mutual TLS.
+    #[arg(long, value_name = "FILE", requires_all = ["tls_cert", "tls_key"])]
+    pub tls_ca: Option<PathBuf>,
+    /// This host's certificate (PEM).
+    #[arg(long, value_name = "FILE", requires_all = ["tls_ca", "tls_key"])]
+    pub tls_cert: Option<PathBuf>,
+    /// This host's private key (PEM).
+    #[arg(long, value_name = "FILE", requires_all = ["tls_ca", "tls_cert"])]
+    pub tls_key: Option<PathBuf>,
+}
+
+/// Options of `platoon run` for a run across hosts.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ListenArgs {
+    /// Listen for hosts joining the run (`platoon join`) on this endpoint only:
+    /// tcp/ADDR:PORT, or tls/ADDR:PORT with the --tls files.
+    #[arg(long, value_name = "ENDPOINT", requires = "remote_vehicles")]
+    pub listen: Option<String>,
+    /// The vehicles that run on the joining host (A..B: A to B, both included); the
+    /// run waits for them to join.
+    #[arg(long, value_name = "A..B", requires = "listen")]
+    pub remote_vehicles: Option<crate::plan::VehicleRange>,
+    /// TLS files of this host.
+    #[command(flatten)]
+    pub tls: TlsArgs,
+}
+
 /// Arguments of the internal `platoon clock` subcommand.
 #[derive(clap::Args, Debug, Clone)]
 pub struct ClockArgs {
@@ -102,6 +134,9 @@ pub struct ClockArgs {
     /// Print barrier-time percentiles (publish to last command) on stderr at the end.
     #[arg(long, hide = true)]
     pub barrier_stats: bool,
+    /// The vehicles that run on another host, joined through a link.
+    #[arg(long, value_name = "A..B")]
+    pub remote_vehicles: Option<crate::plan::VehicleRange>,
 }
 
 /// A run, resolved from the command line and checked.

@@ -56,6 +56,9 @@ pub enum CliError {
         /// The cause.
         source: std::io::Error,
     },
+    /// A run across hosts failed on its link (exit 1).
+    #[error("{0}")]
+    Link(String),
     /// A report output could not be produced (exit 1).
     #[error("{}: {source}", path.display())]
     Report {
@@ -85,6 +88,7 @@ impl CliError {
             | CliError::Launch(_)
             | CliError::Soak(_)
             | CliError::Output { .. }
+            | CliError::Link(_)
             | CliError::Report { .. } => 1,
         }
     }

@@ -11,6 +11,7 @@ mod conclude;
 mod error;
 mod export;
 mod gp;
+mod join;
 mod report;
 mod run;
 mod sim;
@@ -98,7 +99,13 @@ pub enum Command {
         /// Pacing, and the test and benchmark hooks.
         #[command(flatten)]
         realtime: args::RealtimeArgs,
+        /// Vehicles on another host.
+        #[command(flatten)]
+        link: args::ListenArgs,
     },
+    /// Run some vehicles of a run whose clock agent is on another host (`run --listen`),
+    /// through a link (builds with the `zenoh` feature).
+    Join(join::JoinArgs),
     /// A real-time run with random vehicle kills: restarts, collisions, memory, files.
     Soak(soak::SoakArgs),
     /// (internal) The clock agent of a run; started by `platoon run`.
@@ -142,6 +149,7 @@ impl Command {
             Command::Report { .. } => "report",
             Command::Sim { .. } => "sim",
             Command::Run { .. } => "run",
+            Command::Join(_) => "join",
             Command::Soak(_) => "soak",
             Command::Clock(_) => "clock",
             Command::Sweep { command } => command.name(),
@@ -184,7 +192,9 @@ pub fn run(command: Command) -> i32 {
         Command::Run {
             run: args,
             realtime,
-        } => run::run(&args, &realtime),
+            link,
+        } => run::run(&args, &realtime, &link),
+        Command::Join(args) => join::run(&args),
         Command::Soak(args) => soak::run(&args),
         Command::Clock(args) => run::clock(&args),
         Command::Sweep { command } => sweep::run(command),

@@ -1,6 +1,6 @@
 //! `platoon run CONFIG` (the launcher) and `platoon clock` (the clock agent it starts).
 
-use super::args::{ClockArgs, RealtimeArgs, RunArgs};
+use super::args::{ClockArgs, ListenArgs, RealtimeArgs, RunArgs};
 use super::conclude::conclude;
 use super::CliError;
 use crate::clock::{self, ClockOptions};
@@ -8,11 +8,25 @@ use crate::input::InputError;
 use crate::launcher::{self, LaunchOptions};
 use crate::plan::RunPlan;
 
+/// What `--listen` and `join` say in a build without the link.
+#[cfg(not(feature = "zenoh"))]
+pub(super) const NO_LINK: &str =
+    "this build has no link between hosts: build it with `--features zenoh`";
+
 /// Runs `platoon run`; returns the exit code.
-pub fn run(args: &RunArgs, realtime: &RealtimeArgs) -> Result<i32, CliError> {
+pub fn run(args: &RunArgs, realtime: &RealtimeArgs, link: &ListenArgs) -> Result<i32, CliError> {
     let rate = realtime.rate()?;
     let fault = realtime.fault.as_deref().map(parse_fault).transpose()?;
     let resolved = args.resolve()?;
+    let remote = match link.remote_vehicles {
+        Some(range) => {
+            range
+                .check(resolved.loaded.config.vehicles)
+                .map_err(|why| InputError::flag("--remote-vehicles", why))?;
+            range.ids()
+        }
+        None => Vec::new(),
+    };
     let terminate = platoon_wire::process::termination_flag();
     let options = LaunchOptions {
         plan: RunPlan {
@@ -24,14 +38,19 @@ pub fn run(args: &RunArgs, realtime: &RealtimeArgs) -> Result<i32, CliError> {
             out: resolved.out.clone(),
             realtime: realtime.realtime,
             rate,
+            remote,
         },
         trivial: realtime.trivial_controllers,
         fault,
     };
     launcher::preflight(&options)?;
-    // The launcher's first line, which scripts and the soak read the run id from.
-    tracing::info!("run {}, log {}", resolved.run_id, resolved.out.display());
-    let outcome = launcher::launch(&options, &terminate);
+    let outcome = {
+        // The link ends after the clock agent: the run's last tick has crossed it.
+        let _link = listen(&options.plan, link)?;
+        // The launcher's first line, which scripts and the soak read the run id from.
+        tracing::info!("run {}, log {}", resolved.run_id, resolved.out.display());
+        launcher::launch(&options, &terminate)
+    };
     if let Some(failure) = &outcome.failure {
         eprintln!("platoon run: {failure}");
     }
@@ -44,6 +63,43 @@ pub fn run(args: &RunArgs, realtime: &RealtimeArgs) -> Result<i32, CliError> {
     } else {
         code
     })
+}
+
+/// The link to the hosts that join the run, for `--listen`.
+#[cfg(feature = "zenoh")]
+fn listen(plan: &RunPlan, link: &ListenArgs) -> Result<Option<crate::link::LinkThread>, CliError> {
+    use crate::link::{Endpoints, LinkError, LinkSetup, LinkThread, Wake};
+    let Some(endpoint) = &link.listen else {
+        return Ok(None);
+    };
+    let names = platoon_wire::names::linked_services(&plan.run_id, plan.remote.iter().copied());
+    let setup = LinkSetup {
+        endpoints: Endpoints::Listen(endpoint.clone()),
+        tls: super::join::tls_files(&link.tls),
+        limits: platoon_wire::iox::RunLimits::linked(plan.loaded.config.vehicles),
+        filter: Box::new(move |name| names.iter().any(|n| n == name)),
+        wake: Wake::Ticks,
+        run_id: Some(plan.run_id.clone()),
+        node_name: format!("platoon-link-{}", plan.run_id),
+    };
+    match LinkThread::start(setup) {
+        Ok(thread) => Ok(Some(thread)),
+        Err(LinkError::Input { flag, why }) => Err(InputError::flag(flag, why).into()),
+        Err(e) => Err(CliError::Link(e.to_string())),
+    }
+}
+
+/// What a build without the link holds instead of one.
+#[cfg(not(feature = "zenoh"))]
+struct NoLink;
+
+/// Without the link, `--listen` is refused.
+#[cfg(not(feature = "zenoh"))]
+fn listen(_: &RunPlan, link: &ListenArgs) -> Result<Option<NoLink>, CliError> {
+    match link.listen {
+        Some(_) => Err(InputError::flag("--listen", NO_LINK).into()),
+        None => Ok(None),
+    }
 }
 
 /// Runs the clock agent (`platoon clock`, started by the launcher).
@@ -64,6 +120,10 @@ pub fn clock(args: &ClockArgs) -> Result<i32, CliError> {
             out: args.out.clone(),
             realtime: args.realtime,
             rate: args.rate,
+            remote: args
+                .remote_vehicles
+                .map(crate::plan::VehicleRange::ids)
+                .unwrap_or_default(),
         },
         barrier_stats: args.barrier_stats,
     };

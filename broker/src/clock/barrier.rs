@@ -19,6 +19,7 @@ use platoon_wire::state::WireState;
 use platoon_wire::FORMAT_VERSION;
 
 use super::error::ClockError;
+use super::hosts::Hosts;
 use super::ports::ClockPorts;
 use super::supervise::{self, Pending, Slot};
 
@@ -27,6 +28,7 @@ const SLICE: Duration = Duration::from_millis(20);
 /// Waits until every vehicle has said it is ready (first incarnations).
 pub fn wait_ready(
     ports: &ClockPorts,
+    hosts: &Hosts,
     slots: &mut [Slot],
     timeout: Duration,
     terminate: &AtomicBool,
@@ -55,7 +57,7 @@ pub fn wait_ready(
             {
                 slots[i].up = true;
                 slots[i].incarnation = sample.incarnation;
-                slots[i].process = supervise::watch_vehicle(sample.pid);
+                slots[i].process = watch(hosts, i, sample.pid);
             }
         }
     }
@@ -67,6 +69,7 @@ pub fn wait_ready(
 /// deaths, packets rejected) go to `events`.
 pub fn collect(
     ports: &ClockPorts,
+    hosts: &Hosts,
     slots: &mut [Slot],
     tick: u64,
     deadline: Instant,
@@ -132,6 +135,7 @@ pub fn collect(
                 // Frees the dead process's port slots for its successor.
                 let _ = ports.node.try_cleanup_dead_nodes();
             }
+            lose_remote(hosts, slots, events);
         }
         let _ = ports
             .command_listener
@@ -143,6 +147,7 @@ pub fn collect(
 /// from the next tick on.
 pub fn admit(
     ports: &ClockPorts,
+    hosts: &Hosts,
     vehicle: usize,
     slot: &mut Slot,
     controller: &VehicleController,
@@ -157,7 +162,7 @@ pub fn admit(
         state: WireState::from_state(controller.state())?,
     })?;
     slot.incarnation = incarnation;
-    slot.process = supervise::watch_vehicle(pid);
+    slot.process = watch(hosts, vehicle, pid);
     slot.up = true;
     slot.silent_since = None;
     Ok(())
@@ -165,6 +170,31 @@ pub fn admit(
 
 /// The tick's reply from a command message, copied out of shared memory; the packets
 /// its sender rejected on receipt are logged.
+/// The watch on vehicle `i`'s process `pid`: none for a vehicle on another host, whose
+/// pid means nothing here (it is never watched, so never signalled).
+fn watch(hosts: &Hosts, i: usize, pid: u32) -> Option<platoon_wire::process::ProcessWatch> {
+    if hosts.is_remote(i) {
+        None
+    } else {
+        supervise::watch_vehicle(pid)
+    }
+}
+
+/// Takes the vehicles of hosts gone silent off the barrier: the watchdog drives them.
+fn lose_remote(hosts: &Hosts, slots: &mut [Slot], events: &mut Vec<Event>) {
+    for v in hosts.lost() {
+        let Some(slot) = slots.get_mut(v as usize) else {
+            continue;
+        };
+        if slot.up {
+            slot.up = false;
+            events.push(Event::Note {
+                text: format!("vehicle {v} lost with its host"),
+            });
+        }
+    }
+}
+
 fn reply(msg: &CommandMsg, vehicles: usize, events: &mut Vec<Event>) -> Reply {
     let vehicle = msg.vehicle;
     for _ in 0..msg.packets_rejected {

@@ -33,6 +33,9 @@ pub enum ClockError {
         /// The start timeout (s).
         seconds: f64,
     },
+    /// A thread of the clock agent could not be started.
+    #[error("cannot start a thread: {0}")]
+    Thread(String),
     /// A shutdown signal arrived before every vehicle attached.
     #[error("interrupted while waiting for the vehicle agents")]
     Interrupted,

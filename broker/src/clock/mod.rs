@@ -14,6 +14,7 @@
 
 mod barrier;
 mod error;
+mod hosts;
 mod ports;
 mod supervise;
 mod watch;
@@ -27,6 +28,8 @@ use platoon_shared::tick::Platoon;
 
 use crate::plan::RunPlan;
 pub use error::ClockError;
+use hosts::Hosts;
+pub use hosts::RemotePlan;
 use ports::ClockPorts;
 use supervise::Slot;
 
@@ -53,7 +56,12 @@ pub fn run(options: &ClockOptions, terminate: &AtomicBool) -> Result<ClockReport
     let started = Instant::now();
     let plan = &options.plan;
     let c = &plan.loaded.config;
-    let ports = ClockPorts::open(&plan.run_id, c.vehicles)?;
+    let remote = plan.remote_plan();
+    let ports = ClockPorts::open(&plan.run_id, c.vehicles, remote.is_some())?;
+    let hosts = match remote {
+        Some(remote) => Hosts::start(remote)?,
+        None => Hosts::none(),
+    };
     let source = if plan.realtime {
         "run --realtime"
     } else {
@@ -67,7 +75,7 @@ pub fn run(options: &ClockOptions, terminate: &AtomicBool) -> Result<ClockReport
     let mut log = platoon_files::create_log(&plan.out, &header).map_err(log_err)?;
     let mut slots: Vec<Slot> = (0..c.vehicles).map(|_| Slot::default()).collect();
     let start_timeout = Duration::from_secs_f64(c.runtime.start_timeout);
-    barrier::wait_ready(&ports, &mut slots, start_timeout, terminate)?;
+    barrier::wait_ready(&ports, &hosts, &mut slots, start_timeout, terminate)?;
     let attached = started.elapsed();
 
     let mut platoon = Platoon::new(c, plan.seed);
@@ -96,14 +104,23 @@ pub fn run(options: &ClockOptions, terminate: &AtomicBool) -> Result<ClockReport
                 break;
             }
         };
+        hosts.drain(tick, &mut events);
         let start = platoon.begin();
         for (i, slot) in slots.iter_mut().enumerate() {
-            barrier::admit(&ports, i, slot, platoon.controller(i))?;
+            barrier::admit(&ports, &hosts, i, slot, platoon.controller(i))?;
         }
         let published = Instant::now();
         ports.publish_tick(tick, &start.readings, &start.inbox)?;
         let deadline = pacing.deadline(tick_start, hang_timeout);
-        let replies = barrier::collect(&ports, &mut slots, tick, deadline, terminate, &mut events)?;
+        let replies = barrier::collect(
+            &ports,
+            &hosts,
+            &mut slots,
+            tick,
+            deadline,
+            terminate,
+            &mut events,
+        )?;
         let barrier = published.elapsed().as_secs_f64() * 1e6;
         barrier_us.push(barrier);
         supervise::watch_silence(&mut slots, &replies, tick_start, hang_timeout, &mut events);

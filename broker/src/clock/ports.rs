@@ -41,13 +41,18 @@ pub struct ClockPorts {
 impl ClockPorts {
     /// Creates the clock's node and opens its ports on the services of run `run_id` of
     /// `vehicles` vehicles.
-    pub fn open(run_id: &str, vehicles: usize) -> Result<Self, ClockError> {
+    pub fn open(run_id: &str, vehicles: usize, linked: bool) -> Result<Self, ClockError> {
         let node = iox::node(&names::clock_node(run_id))?;
-        let s = RunServices::open(&node, run_id, RunLimits::new(vehicles))?;
+        let limits = if linked {
+            RunLimits::linked(vehicles)
+        } else {
+            RunLimits::new(vehicles)
+        };
+        let s = RunServices::open(&node, run_id, limits)?;
         let mut ticks = Vec::with_capacity(vehicles);
         let mut handovers = Vec::with_capacity(vehicles);
         for id in 0..vehicles {
-            let own = VehicleServices::open(&node, run_id, id as u32)?;
+            let own = VehicleServices::open(&node, run_id, id as u32, limits)?;
             ticks.push(iox::publisher(&own.tick, "tick publisher")?);
             handovers.push(iox::publisher(&own.handover, "hand-over publisher")?);
         }

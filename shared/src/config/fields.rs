@@ -244,6 +244,8 @@ pub const FIELDS: &[(&str, Expect)] = &[
     ("sensor", Expect::Table("[sensor]")),
     ("sensor.gap_std", METRES),
     ("sensor.speed_std", SPEED),
+    ("link", Expect::Table("[link]")),
+    ("link.timeout", SECONDS),
     ("shield", Expect::Table("[shield]")),
     ("shield.enabled", Expect::Bool),
     ("shield.margin", METRES),
@@ -525,6 +527,7 @@ mod tests {
         full.leader.profile_csv = Some("x.csv".into());
         // Sections left out at their defaults are written once they differ.
         full.shield.enabled = true;
+        full.link.timeout = 2.0;
         full.mpc.prediction = crate::predictor::PredictionMode::Consistent;
         full.leader.profile_csv_text = Some("time_s,speed_mps".into());
         let default = toml::Value::try_from(full).unwrap();

@@ -10,8 +10,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::{
-    ChannelConfig, GpConfig, LeaderConfig, MpcConfig, PlantOverride, RuntimeConfig, SensorConfig,
-    ShieldConfig, VehicleConfig, VehicleOverride, WatchdogConfig,
+    ChannelConfig, GpConfig, LeaderConfig, LinkConfig, MpcConfig, PlantOverride, RuntimeConfig,
+    SensorConfig, ShieldConfig, VehicleConfig, VehicleOverride, WatchdogConfig,
 };
 use crate::gp::{GpBounds, GpFitOptions};
 use crate::params::StepParams;
@@ -65,6 +65,9 @@ pub struct ScenarioConfig {
     /// The safety shield (left out of a serialised config at its defaults).
     #[serde(skip_serializing_if = "ShieldConfig::is_default")]
     pub shield: ShieldConfig,
+    /// A run across hosts (left out of a serialised config at its defaults).
+    #[serde(skip_serializing_if = "LinkConfig::is_default")]
+    pub link: LinkConfig,
     /// Vehicles that differ from `[vehicle]` (plant and own model), in file order.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub vehicle_override: Vec<VehicleOverride>,
@@ -97,6 +100,7 @@ impl Default for ScenarioConfig {
             watchdog: WatchdogConfig::default(),
             runtime: RuntimeConfig::default(),
             shield: ShieldConfig::default(),
+            link: LinkConfig::default(),
             vehicle_override: Vec::new(),
             plant_override: Vec::new(),
         }

@@ -575,7 +575,8 @@ impl ScenarioConfig {
         seconds("runtime.start_timeout", r.start_timeout, 0.0, false)?;
         MAX_RESTARTS.check("runtime.max_restarts", u64::from(r.max_restarts))?;
         seconds("runtime.restart_window", r.restart_window, 0.0, false)?;
-        seconds("runtime.restart_backoff", r.restart_backoff, 0.0, false)
+        seconds("runtime.restart_backoff", r.restart_backoff, 0.0, false)?;
+        seconds("link.timeout", self.link.timeout, 0.0, false)
     }
 }
 

@@ -26,6 +26,7 @@ use iceoryx2::service::port_factory::{event as event_factory, publish_subscribe 
 
 use crate::agent_to_broker::CommandMsg;
 use crate::broker_to_agent::{HandoverMsg, TickMsg};
+use crate::link::{ClockMsg, HostMsg};
 use crate::names::{self, Channel, VehicleChannel};
 use crate::private;
 use crate::telemetry::TelemetryMsg;
@@ -41,19 +42,62 @@ const OTHER_NODES: usize = 8;
 /// restarted process, and slack.
 const NODES_PER_VEHICLE_SERVICE: usize = 4;
 
+/// Port slots on every service for links to other hosts: the link's own, and a spare.
+const LINK_PORTS: usize = 2;
+
 /// The limits of a run's shared services, from its number of vehicles. Every process
 /// of a run computes the same limits from the same config.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct RunLimits {
     vehicles: usize,
+    linked: bool,
 }
 
 impl RunLimits {
-    /// The limits of a run of `vehicles` vehicles (at least 1).
+    /// The limits of a run of `vehicles` vehicles (at least 1) on one host.
     pub fn new(vehicles: usize) -> Self {
         Self {
             vehicles: vehicles.max(1),
+            linked: false,
         }
+    }
+
+    /// The limits of a run of `vehicles` vehicles spread over hosts by a link.
+    ///
+    /// A link mirrors a remote service with its host's default QoS (the defaults of the
+    /// iceoryx2 config, [`link_defaults`]), and whichever of the link or a vehicle
+    /// opens a service first creates it; the other's QoS must then be compatible. So in
+    /// a linked run every service the link carries has the same QoS, those defaults:
+    /// the largest each of them needs, and room for the link's own ports.
+    pub fn linked(vehicles: usize) -> Self {
+        Self {
+            linked: true,
+            ..Self::new(vehicles)
+        }
+    }
+
+    /// Whether the run spans hosts.
+    pub fn is_linked(self) -> bool {
+        self.linked
+    }
+
+    /// The one pub-sub QoS of every linked service.
+    fn linked_pub_sub(self) -> PubSubQos {
+        PubSubQos {
+            publishers: self.agent_ports() + LINK_PORTS,
+            subscribers: SLOTS_PER_VEHICLE + LINK_PORTS,
+            buffer: 8,
+            history: 0,
+            nodes: self.nodes() + LINK_PORTS,
+        }
+    }
+
+    /// The one event QoS of every linked service: (notifiers, listeners).
+    fn linked_event(self) -> (usize, usize) {
+        (
+            self.agent_ports() + LINK_PORTS,
+            self.agent_ports() + 2 * LINK_PORTS,
+        )
     }
 
     /// Ports on a shared service that vehicles may hold at once.
@@ -63,9 +107,38 @@ impl RunLimits {
 
     /// Nodes that may open a shared service.
     fn nodes(self) -> usize {
-        self.agent_ports() + MAX_MONITORS + OTHER_NODES
+        let link = if self.linked { LINK_PORTS } else { 0 };
+        self.agent_ports() + MAX_MONITORS + OTHER_NODES + link
     }
 }
+
+/// Sets `config`'s service defaults to the QoS of the services of a linked run of
+/// `limits`: a link creates its mirrors with these, so they equal the services the
+/// vehicles open ([`RunLimits::linked`]).
+pub fn link_defaults(config: &mut Config, limits: RunLimits) {
+    let ps = limits.linked_pub_sub();
+    let d = &mut config.defaults.publish_subscribe;
+    d.max_publishers = ps.publishers;
+    d.max_subscribers = ps.subscribers;
+    d.max_nodes = ps.nodes;
+    d.subscriber_max_buffer_size = ps.buffer;
+    d.subscriber_max_borrowed_samples = BORROWED;
+    d.publisher_history_size = ps.history;
+    d.enable_safe_overflow = true;
+    let (notifiers, listeners) = limits.linked_event();
+    let e = &mut config.defaults.event;
+    e.max_notifiers = notifiers;
+    e.max_listeners = listeners;
+    e.max_nodes = limits.nodes();
+    e.event_id_max_value = limits.vehicles;
+    e.deadline = None;
+    e.notifier_created_event = None;
+    e.notifier_dropped_event = None;
+    e.notifier_dead_event = None;
+}
+
+/// Samples a subscriber may hold at once, on every service.
+const BORROWED: usize = 2;
 
 /// A failure to set up iceoryx2, with what was being set up.
 #[derive(Debug, thiserror::Error)]
@@ -153,12 +226,74 @@ pub fn node_with(name: &str, cleanup: DeadNodeCleanup) -> Result<Node<ipc::Servi
     Ok(node)
 }
 
+/// The node of a link between hosts for a run of `limits`, and the config it was made
+/// with: this domain's config with [`link_defaults`] (the link creates its mirrors
+/// with the config's defaults). Signal handling off, dead nodes cleaned up as by
+/// [`node`].
+pub fn link_node(name: &str, limits: RunLimits) -> Result<(Node<ipc::Service>, Config), IoxError> {
+    set_log_level_from_env_or(LogLevel::Error);
+    private::prepare()?;
+    let node_name = NodeName::new(name).map_err(|e| IoxError {
+        what: format!("node name {name}"),
+        detail: format!("{e:?}"),
+    })?;
+    let mut config = config();
+    link_defaults(&mut config, limits);
+    let node = NodeBuilder::new()
+        .name(&node_name)
+        .config(&config)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| IoxError {
+            what: format!("node {name}"),
+            detail: format!("{e:?}"),
+        })?;
+    private::restrict_management_segment();
+    Ok((node, config))
+}
+
+/// A listener on run `run_id`'s event service `channel`, opened (or created) with the
+/// QoS of `limits`: how a link wakes when this host's side of the run has news.
+pub fn event_listener(
+    node: &Node<ipc::Service>,
+    run_id: &str,
+    channel: Channel,
+    limits: RunLimits,
+) -> Result<Listener<ipc::Service>, IoxError> {
+    let (notifiers, listeners) = limits.linked_event();
+    let service = event(node, run_id, channel, (notifiers, listeners), limits)?;
+    listener(&service, "link wake listener")
+}
+
+/// A notifier on run `run_id`'s event service `channel`, opened (or created) with the
+/// QoS of `limits`.
+pub fn event_notifier(
+    node: &Node<ipc::Service>,
+    run_id: &str,
+    channel: Channel,
+    limits: RunLimits,
+) -> Result<Notifier<ipc::Service>, IoxError> {
+    let (notifiers, listeners) = limits.linked_event();
+    let service = event(node, run_id, channel, (notifiers, listeners), limits)?;
+    notifier(&service, "link echo notifier")
+}
+
 fn service_name(run_id: &str, channel: Channel) -> Result<ServiceName, IoxError> {
     let name = names::service(run_id, channel);
     ServiceName::new(&name).map_err(|e| IoxError {
         what: format!("service name {name}"),
         detail: format!("{e:?}"),
     })
+}
+
+/// The QoS of a service the link carries in a run of `limits`: `own` on one host, the
+/// one linked QoS across hosts.
+fn linked_or(limits: RunLimits, own: PubSubQos) -> PubSubQos {
+    if limits.linked {
+        limits.linked_pub_sub()
+    } else {
+        own
+    }
 }
 
 /// Pub-sub port factory of payload `T`.
@@ -191,7 +326,7 @@ fn pub_sub<T: std::fmt::Debug + ZeroCopySend>(
         .max_subscribers(qos.subscribers)
         .max_nodes(qos.nodes)
         .subscriber_max_buffer_size(qos.buffer)
-        .subscriber_max_borrowed_samples(2)
+        .subscriber_max_borrowed_samples(BORROWED)
         .history_size(qos.history)
         .enable_safe_overflow(true)
         .open_or_create()
@@ -207,6 +342,11 @@ fn event(
     limits: RunLimits,
 ) -> Result<Event, IoxError> {
     let name = service_name(run_id, channel)?;
+    let (notifiers, listeners) = if limits.linked && channel != Channel::TelemetryEvent {
+        limits.linked_event()
+    } else {
+        (notifiers, listeners)
+    };
     node.service_builder(&name)
         .event()
         .max_notifiers(notifiers)
@@ -297,6 +437,8 @@ impl RunServices {
             history: 1,
             nodes: limits.nodes(),
         };
+        // Telemetry never crosses a link: monitors attach on the clock agent's host.
+        let command_qos = linked_or(limits, command_qos);
         let name = |channel| names::service(run_id, channel);
         Ok(Self {
             tick_event: event(node, run_id, Channel::TickEvent, (2, agent_ports), limits)?,
@@ -330,19 +472,54 @@ pub struct VehicleServices {
 }
 
 impl VehicleServices {
-    /// Opens vehicle `id`'s services of run `run_id` on `node`.
-    pub fn open(node: &Node<ipc::Service>, run_id: &str, id: u32) -> Result<Self, IoxError> {
-        let qos = |buffer| PubSubQos {
-            publishers: 1,
-            subscribers: SLOTS_PER_VEHICLE,
-            buffer,
-            history: 0,
-            nodes: NODES_PER_VEHICLE_SERVICE,
+    /// Opens vehicle `id`'s services of run `run_id` of `limits` on `node`.
+    pub fn open(
+        node: &Node<ipc::Service>,
+        run_id: &str,
+        id: u32,
+        limits: RunLimits,
+    ) -> Result<Self, IoxError> {
+        let qos = |buffer| {
+            linked_or(
+                limits,
+                PubSubQos {
+                    publishers: 1,
+                    subscribers: SLOTS_PER_VEHICLE,
+                    buffer,
+                    history: 0,
+                    nodes: NODES_PER_VEHICLE_SERVICE,
+                },
+            )
         };
         let name = |channel| names::vehicle_service(run_id, id, channel);
         Ok(Self {
             tick: pub_sub(node, &name(VehicleChannel::Tick), &qos(2))?,
             handover: pub_sub(node, &name(VehicleChannel::Handover), &qos(4))?,
+        })
+    }
+}
+
+/// The services through which joining hosts and the clock agent of a linked run speak
+/// ([`crate::link`]).
+pub struct LinkServices {
+    /// Hosts -> clock.
+    pub host_to_clock: PubSub<HostMsg>,
+    /// Clock -> hosts.
+    pub clock_to_host: PubSub<ClockMsg>,
+}
+
+impl LinkServices {
+    /// Opens the link services of run `run_id` of `limits` (a linked run) on `node`.
+    pub fn open(
+        node: &Node<ipc::Service>,
+        run_id: &str,
+        limits: RunLimits,
+    ) -> Result<Self, IoxError> {
+        let qos = || limits.linked_pub_sub();
+        let name = |channel| names::service(run_id, channel);
+        Ok(Self {
+            host_to_clock: pub_sub(node, &name(Channel::HostToClock), &qos())?,
+            clock_to_host: pub_sub(node, &name(Channel::ClockToHost), &qos())?,
         })
     }
 }

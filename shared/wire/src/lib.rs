@@ -10,13 +10,15 @@
 //! Files are named by direction, as the data flows:
 //! [`broker_to_agent`] (the clock's tick and restart hand-over), [`agent_to_broker`]
 //! (a vehicle's command and its outgoing packet), [`telemetry`] (the clock's per-tick
-//! picture for monitors). [`packet`] is the MBC packet both directions carry.
+//! picture for monitors), [`link`] (a joining host's handshake and heartbeats, both
+//! ways). [`packet`] is the MBC packet both directions carry.
 
 #![deny(missing_docs)]
 
 pub mod agent_to_broker;
 pub mod broker_to_agent;
 pub mod iox;
+pub mod link;
 pub mod memory;
 pub mod names;
 pub mod packet;

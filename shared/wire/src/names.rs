@@ -8,17 +8,50 @@
 
 use crate::private::euid;
 
-/// The iceoryx2 prefix of every platoon file of this user: `platoon_u<uid>_`.
+/// The environment variable naming this process's iceoryx2 domain: unset (or empty)
+/// for the user's one domain; a name of 1 to [`MAX_DOMAIN`] characters of [a-z0-9] for
+/// another, with its own prefix and root folder. A host that joins a run through a link
+/// (`platoon join --domain`) uses one, so that two "hosts" on one machine are two
+/// domains whose services meet only through the link.
+pub const DOMAIN_VAR: &str = "PLATOON_DOMAIN";
+
+/// Most characters of a domain name.
+pub const MAX_DOMAIN: usize = 16;
+
+/// Whether `name` can name a domain.
+pub fn valid_domain(name: &str) -> bool {
+    !name.is_empty()
+        && name.len() <= MAX_DOMAIN
+        && name
+            .bytes()
+            .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit())
+}
+
+/// This process's domain ([`DOMAIN_VAR`]), `None` for the user's default one. A value
+/// that is not a [`valid_domain`] counts as unset here; the command line refuses it
+/// before any process starts.
+pub fn domain() -> Option<String> {
+    std::env::var(DOMAIN_VAR).ok().filter(|d| valid_domain(d))
+}
+
+/// The iceoryx2 prefix of every platoon file of this user: `platoon_u<uid>_`, or
+/// `platoon_u<uid>_<domain>_` in a [`domain`].
 pub fn iox_prefix() -> String {
-    format!("platoon_u{}_", euid())
+    match domain() {
+        Some(d) => format!("platoon_u{}_{d}_", euid()),
+        None => format!("platoon_u{}_", euid()),
+    }
 }
 
 /// iceoryx2's root folder for this user's runs (static service configs, node files,
-/// sockets): `/dev/shm/platoon-<uid>/`, mode 0700. On tmpfs, beside the segments: a
-/// run of 256 vehicles creates about 3 000 files there, which on a disk file system
-/// cost an `fsync` each.
+/// sockets): `/dev/shm/platoon-<uid>/` (`/dev/shm/platoon-<uid>-<domain>/` in a
+/// [`domain`]), mode 0700. On tmpfs, beside the segments: a run of 256 vehicles creates
+/// about 3 000 files there, which on a disk file system cost an `fsync` each.
 pub fn iox_root() -> String {
-    format!("/dev/shm/platoon-{}/", euid())
+    match domain() {
+        Some(d) => format!("/dev/shm/platoon-{}-{d}/", euid()),
+        None => format!("/dev/shm/platoon-{}/", euid()),
+    }
 }
 
 /// The services of one run that every vehicle shares.
@@ -34,6 +67,10 @@ pub enum Channel {
     Telemetry,
     /// Clock -> monitors: wake-up (event).
     TelemetryEvent,
+    /// Joining hosts -> clock: handshake, heartbeats, restarts (pub-sub).
+    HostToClock,
+    /// Clock -> joining hosts: welcome or refusal, heartbeats, end (pub-sub).
+    ClockToHost,
 }
 
 impl Channel {
@@ -44,6 +81,8 @@ impl Channel {
             Channel::CommandEvent => "command-event",
             Channel::Telemetry => "telemetry",
             Channel::TelemetryEvent => "telemetry-event",
+            Channel::HostToClock => "link/host",
+            Channel::ClockToHost => "link/clock",
         }
     }
 }
@@ -75,6 +114,54 @@ impl VehicleChannel {
 /// The service name of vehicle `id`'s `channel` in run `run_id`.
 pub fn vehicle_service(run_id: &str, id: u32, channel: VehicleChannel) -> String {
     format!("platoon/{run_id}/vehicle-{id}/{}", channel.suffix())
+}
+
+/// The shared services a link carries: all but telemetry.
+const LINKED: [Channel; 5] = [
+    Channel::TickEvent,
+    Channel::Command,
+    Channel::CommandEvent,
+    Channel::HostToClock,
+    Channel::ClockToHost,
+];
+
+/// The services a link between hosts carries for run `run_id` whose `remote` vehicles
+/// run on the other side: the shared ones but telemetry (monitors attach on the clock
+/// agent's host), and the remote vehicles' own. Nothing else of the machine crosses.
+pub fn linked_services(run_id: &str, remote: impl IntoIterator<Item = u32>) -> Vec<String> {
+    let mut names: Vec<String> = LINKED.iter().map(|&c| service(run_id, c)).collect();
+    for id in remote {
+        for channel in [VehicleChannel::Tick, VehicleChannel::Handover] {
+            names.push(vehicle_service(run_id, id, channel));
+        }
+    }
+    names
+}
+
+/// The run id of `service_name` when it is one of the services a link carries for a run
+/// whose vehicles `remote` admits ([`linked_services`]).
+pub fn linked_service_run(service_name: &str, remote: impl Fn(u32) -> bool) -> Option<&str> {
+    let rest = service_name.strip_prefix("platoon/")?;
+    let (run, what) = rest.split_once('/')?;
+    if !valid_run_id(run) {
+        return None;
+    }
+    if LINKED.iter().any(|c| c.suffix() == what) {
+        return Some(run);
+    }
+    let (vehicle, channel) = what.strip_prefix("vehicle-")?.split_once('/')?;
+    let id: u32 = vehicle.parse().ok()?;
+    let own = [VehicleChannel::Tick, VehicleChannel::Handover];
+    (id.to_string() == vehicle && remote(id) && own.iter().any(|c| c.suffix() == channel))
+        .then_some(run)
+}
+
+/// The run id of a link's clock-to-host service name (how a joining host finds the run
+/// its link reached).
+pub fn run_of_clock_to_host(service_name: &str) -> Option<&str> {
+    let rest = service_name.strip_prefix("platoon/")?;
+    let (run, what) = rest.split_once('/')?;
+    (what == Channel::ClockToHost.suffix() && valid_run_id(run)).then_some(run)
 }
 
 /// The run id of a telemetry service name (how monitors discover runs).
@@ -224,6 +311,26 @@ mod tests {
             "a-notaulidnotaulidnotaulidx"
         );
         assert_ne!(new_run_id("x"), new_run_id("x"));
+    }
+
+    #[test]
+    fn a_link_carries_exactly_the_runs_shared_services_and_its_remote_vehicles() {
+        let listed = linked_services("r-1", [5, 6]);
+        let remote = |v| (5..=6).contains(&v);
+        for name in &listed {
+            assert_eq!(linked_service_run(name, remote), Some("r-1"), "{name}");
+        }
+        assert_eq!(listed.len(), 5 + 2 * 2);
+        for other in [
+            service("r-1", Channel::Telemetry),
+            service("r-1", Channel::TelemetryEvent),
+            vehicle_service("r-1", 4, VehicleChannel::Tick),
+            "platoon/r-1/vehicle-05/tick".to_string(),
+            "platoon/BAD/command".to_string(),
+            "other/r-1/command".to_string(),
+        ] {
+            assert_eq!(linked_service_run(&other, remote), None, "{other}");
+        }
     }
 
     #[test]

@@ -1,0 +1,345 @@
+//! The clock agent's side of the hosts that joined its run through a link.
+//!
+//! A remote vehicle process is neither the launcher's child (no pidfd) nor in this
+//! host's node registry (a link mirrors services, not nodes), so its liveness is its
+//! host's heartbeat. A thread of its own answers hosts and beats, so that a long solve
+//! or a slow tick never makes the clock agent look dead to them: it welcomes a host
+//! whose HELLO carries the run's hash and offers vehicles the run expects from other
+//! hosts and no other host runs, refuses any other, and takes a host silent for the
+//! run's `[link] timeout` for gone. The barrier asks it which remote vehicles are
+//! [`lost`](Hosts::lost): they are driven by the actuator watchdog from then on.
+
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use platoon_shared::runlog::Event;
+use platoon_wire::iox::{self, LinkServices, RunLimits};
+use platoon_wire::link::{clock_kind, host_kind, refusal, ClockMsg, HostMsg, HEARTBEAT_PERIOD};
+
+use super::error::ClockError;
+
+/// How often the thread looks for host messages.
+const POLL: Duration = Duration::from_millis(10);
+
+/// What the clock agent expects from other hosts.
+#[derive(Clone, Debug)]
+pub struct RemotePlan {
+    /// The run.
+    pub run_id: String,
+    /// The vehicles that run on other hosts.
+    pub vehicles: Vec<u32>,
+    /// The platoon's size.
+    pub platoon: usize,
+    /// The hash a joining host must present (program version and resolved config).
+    pub run_hash: [u8; 32],
+    /// A host silent this long is gone.
+    pub timeout: Duration,
+}
+
+/// One host that said HELLO and was welcomed.
+#[derive(Debug)]
+struct Host {
+    id: u64,
+    vehicles: (u32, u32),
+    heard: Instant,
+    lost: bool,
+}
+
+#[derive(Debug, Default)]
+struct State {
+    hosts: Vec<Host>,
+    /// What to write into the log at the next tick.
+    events: Vec<Event>,
+}
+
+/// The hosts of a linked run (nothing for a run on one host).
+pub struct Hosts {
+    remote: Vec<u32>,
+    state: Arc<Mutex<State>>,
+    tick: Arc<AtomicU64>,
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl Hosts {
+    /// No remote hosts.
+    pub fn none() -> Self {
+        Self {
+            remote: Vec::new(),
+            state: Arc::default(),
+            tick: Arc::default(),
+            stop: Arc::default(),
+            thread: None,
+        }
+    }
+
+    /// Opens the link services of `plan`'s run and starts answering hosts.
+    pub fn start(plan: RemotePlan) -> Result<Self, ClockError> {
+        let mut hosts = Self::none();
+        hosts.remote = plan.vehicles.clone();
+        let (state, tick, stop) = (hosts.state.clone(), hosts.tick.clone(), hosts.stop.clone());
+        let (opened, started) = std::sync::mpsc::channel();
+        // iceoryx2 ports are not Send: the thread makes its own node and ports.
+        let thread = std::thread::Builder::new()
+            .name("hosts".into())
+            .spawn(move || {
+                let ports = match Ports::open(&plan) {
+                    Ok(ports) => {
+                        let _ = opened.send(Ok(()));
+                        ports
+                    }
+                    Err(e) => {
+                        let _ = opened.send(Err(e));
+                        return;
+                    }
+                };
+                answer(&plan, &ports, &state, &tick, &stop);
+                let _ = iox::send(&ports.to_hosts, ClockMsg::new(clock_kind::END, 0, 0), "end");
+            })
+            .map_err(|e| ClockError::Thread(e.to_string()))?;
+        hosts.thread = Some(thread);
+        match started.recv() {
+            Ok(Ok(())) => Ok(hosts),
+            Ok(Err(e)) => Err(e),
+            Err(_) => Err(ClockError::Thread("the hosts thread ended at start".into())),
+        }
+    }
+
+    /// Whether vehicle `i` runs on another host.
+    pub fn is_remote(&self, i: usize) -> bool {
+        self.remote.contains(&(i as u32))
+    }
+
+    /// The remote vehicles whose host is gone (or never came and timed out).
+    pub fn lost(&self) -> Vec<u32> {
+        let state = lock(&self.state);
+        let mut lost = Vec::new();
+        for host in state.hosts.iter().filter(|h| h.lost) {
+            lost.extend(host.vehicles.0..=host.vehicles.1);
+        }
+        lost
+    }
+
+    /// Moves what the thread has to say into `events`, and tells it the tick.
+    pub fn drain(&self, tick: u64, events: &mut Vec<Event>) {
+        self.tick.store(tick, Ordering::Relaxed);
+        events.append(&mut lock(&self.state).events);
+    }
+}
+
+impl Drop for Hosts {
+    /// Says END to every host and stops the thread.
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(thread) = self.thread.take() {
+            let _ = thread.join();
+        }
+    }
+}
+
+fn lock(state: &Mutex<State>) -> MutexGuard<'_, State> {
+    state
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+struct Ports {
+    from_hosts: Subscriber<ipc::Service, HostMsg, ()>,
+    to_hosts: Publisher<ipc::Service, ClockMsg, ()>,
+    _node: Node<ipc::Service>,
+}
+
+impl Ports {
+    fn open(plan: &RemotePlan) -> Result<Self, ClockError> {
+        let node = iox::node(&format!("platoon-clock-hosts-{}", plan.run_id))?;
+        let services = LinkServices::open(&node, &plan.run_id, RunLimits::linked(plan.platoon))?;
+        Ok(Self {
+            from_hosts: iox::subscriber(&services.host_to_clock, "host subscriber")?,
+            to_hosts: iox::publisher(&services.clock_to_host, "host publisher")?,
+            _node: node,
+        })
+    }
+}
+
+/// The thread: answers hosts, beats, times them out, until `stop`.
+fn answer(
+    plan: &RemotePlan,
+    ports: &Ports,
+    state: &Mutex<State>,
+    tick: &AtomicU64,
+    stop: &AtomicBool,
+) {
+    let mut beat = Instant::now() - HEARTBEAT_PERIOD;
+    while !stop.load(Ordering::Relaxed) {
+        while let Ok(Some(sample)) = ports.from_hosts.receive() {
+            let msg = *sample.payload();
+            if let Some(reply) = on_message(plan, &mut lock(state), &msg) {
+                let _ = iox::send(&ports.to_hosts, reply, "host reply");
+            }
+        }
+        time_out(plan, &mut lock(state));
+        if beat.elapsed() >= HEARTBEAT_PERIOD {
+            beat = Instant::now();
+            let msg = ClockMsg::new(clock_kind::HEARTBEAT, 0, tick.load(Ordering::Relaxed));
+            let _ = iox::send(&ports.to_hosts, msg, "heartbeat");
+        }
+        std::thread::sleep(POLL);
+    }
+}
+
+/// What one host message changes, and the reply it gets (HELLO only).
+fn on_message(plan: &RemotePlan, state: &mut State, msg: &HostMsg) -> Option<ClockMsg> {
+    if let Err(why) = msg.check(plan.platoon) {
+        tracing::warn!("rejected a message from a host: {why}");
+        state.events.push(Event::Note {
+            text: format!("rejected a host message: {why}"),
+        });
+        return None;
+    }
+    let known = state.hosts.iter_mut().find(|h| h.id == msg.host);
+    match (msg.kind, known) {
+        (host_kind::HELLO, Some(host)) => {
+            host.heard = Instant::now();
+            Some(ClockMsg::new(clock_kind::WELCOME, msg.host, 0))
+        }
+        (host_kind::HELLO, None) => Some(hello(plan, state, msg)),
+        (host_kind::HEARTBEAT, Some(host)) if !host.lost => {
+            host.heard = Instant::now();
+            None
+        }
+        (host_kind::RESTART, Some(host)) if !host.lost => {
+            host.heard = Instant::now();
+            state.events.push(Event::Note {
+                text: format!("vehicle {} restarted by its host", msg.vehicle),
+            });
+            None
+        }
+        _ => None,
+    }
+}
+
+/// The answer to a new host's HELLO (and the host recorded when welcome).
+fn hello(plan: &RemotePlan, state: &mut State, msg: &HostMsg) -> ClockMsg {
+    let (first, last) = (msg.first_vehicle, msg.last_vehicle);
+    let refuse = |reason| {
+        let mut m = ClockMsg::new(clock_kind::REFUSED, msg.host, 0);
+        m.reason = reason;
+        tracing::warn!(
+            "refused a host offering vehicles {first}..={last}: {}",
+            refusal::describe(reason as u8)
+        );
+        m
+    };
+    if msg.run_hash != plan.run_hash {
+        return refuse(u32::from(refusal::MISMATCH));
+    }
+    if !(first..=last).all(|v| plan.vehicles.contains(&v)) {
+        return refuse(u32::from(refusal::VEHICLES));
+    }
+    let overlaps = |h: &Host| !h.lost && h.vehicles.0 <= last && first <= h.vehicles.1;
+    if state.hosts.iter().any(overlaps) {
+        return refuse(u32::from(refusal::TAKEN));
+    }
+    tracing::info!("a host joined with vehicles {first}..={last}");
+    state.events.push(Event::Note {
+        text: format!("host joined: vehicles {first}..={last}"),
+    });
+    state.hosts.push(Host {
+        id: msg.host,
+        vehicles: (first, last),
+        heard: Instant::now(),
+        lost: false,
+    });
+    ClockMsg::new(clock_kind::WELCOME, msg.host, 0)
+}
+
+/// Marks hosts silent for the timeout as lost.
+fn time_out(plan: &RemotePlan, state: &mut State) {
+    let mut notes = Vec::new();
+    for host in state.hosts.iter_mut().filter(|h| !h.lost) {
+        if host.heard.elapsed() >= plan.timeout {
+            host.lost = true;
+            let (first, last) = host.vehicles;
+            let text = format!(
+                "host of vehicles {first}..={last} silent for {:.1} s: its vehicles are on the watchdog",
+                plan.timeout.as_secs_f64()
+            );
+            tracing::warn!("{text}");
+            notes.push(Event::Note { text });
+        }
+    }
+    state.events.extend(notes);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plan() -> RemotePlan {
+        RemotePlan {
+            run_id: "r".into(),
+            vehicles: vec![5, 6, 7, 8, 9],
+            platoon: 10,
+            run_hash: [7; 32],
+            timeout: Duration::from_millis(50),
+        }
+    }
+
+    fn hello_from(host: u64, vehicles: (u32, u32), hash: [u8; 32]) -> HostMsg {
+        HostMsg::new(host_kind::HELLO, host, vehicles, hash)
+    }
+
+    #[test]
+    fn a_host_is_welcomed_only_with_the_runs_hash_and_free_remote_vehicles() {
+        let plan = plan();
+        let mut state = State::default();
+        let answer =
+            |state: &mut State, msg| on_message(&plan, state, &msg).map(|m| (m.kind, m.reason));
+        let refused = |reason: u8| Some((clock_kind::REFUSED, u32::from(reason)));
+        assert_eq!(
+            answer(&mut state, hello_from(1, (5, 9), [8; 32])),
+            refused(refusal::MISMATCH)
+        );
+        assert_eq!(
+            answer(&mut state, hello_from(1, (4, 9), [7; 32])),
+            refused(refusal::VEHICLES)
+        );
+        assert_eq!(
+            answer(&mut state, hello_from(1, (5, 7), [7; 32])),
+            Some((clock_kind::WELCOME, 0))
+        );
+        assert_eq!(
+            answer(&mut state, hello_from(2, (7, 9), [7; 32])),
+            refused(refusal::TAKEN)
+        );
+        assert_eq!(
+            answer(&mut state, hello_from(2, (8, 9), [7; 32])),
+            Some((clock_kind::WELCOME, 0))
+        );
+        let mut forged = hello_from(3, (8, 9), [7; 32]);
+        forged.format_version += 1;
+        assert_eq!(answer(&mut state, forged), None);
+        assert_eq!(state.hosts.len(), 2);
+    }
+
+    #[test]
+    fn a_silent_host_is_lost_and_its_vehicles_with_it() {
+        let plan = plan();
+        let mut state = State::default();
+        on_message(&plan, &mut state, &hello_from(1, (5, 9), [7; 32]));
+        time_out(&plan, &mut state);
+        assert!(!state.hosts[0].lost);
+        std::thread::sleep(Duration::from_millis(60));
+        time_out(&plan, &mut state);
+        assert!(state.hosts[0].lost);
+        let mut hosts = Hosts::none();
+        hosts.remote = plan.vehicles.clone();
+        hosts.state = Arc::new(Mutex::new(state));
+        assert_eq!(hosts.lost(), vec![5, 6, 7, 8, 9]);
+    }
+}
