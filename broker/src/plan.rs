@@ -47,6 +47,7 @@ impl RunPlan {
             run_hash: run_hash(c),
             timeout: std::time::Duration::try_from_secs_f64(c.link.timeout)
                 .unwrap_or(std::time::Duration::MAX),
+            ticks: self.ticks,
         })
     }
 }

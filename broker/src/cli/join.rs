@@ -32,6 +32,13 @@ pub struct JoinArgs {
     /// TLS files of this host.
     #[command(flatten)]
     pub tls: TlsArgs,
+    /// (tests only) VEHICLE:FAULT — start that vehicle's first process misbehaving, as
+    /// `run --fault`.
+    #[arg(long, hide = true)]
+    pub fault: Option<String>,
+    /// (benchmarks only) Vehicles answer at once without solving.
+    #[arg(long, hide = true)]
+    pub trivial_controllers: bool,
 }
 
 /// Runs `platoon join`; returns the exit code.
@@ -79,6 +86,12 @@ mod linked {
             vehicles: args.vehicles,
             connect: args.connect.clone(),
             tls: tls_files(&args.tls),
+            fault: args
+                .fault
+                .as_deref()
+                .map(super::super::run::parse_fault)
+                .transpose()?,
+            trivial: args.trivial_controllers,
         };
         let terminate = platoon_wire::process::termination_flag();
         match join::join(&options, &terminate) {

@@ -80,7 +80,7 @@ fn listen(plan: &RunPlan, link: &ListenArgs) -> Result<Option<crate::link::LinkT
         filter: Box::new(move |name| names.iter().any(|n| n == name)),
         wake: Wake::Ticks,
         run_id: Some(plan.run_id.clone()),
-        node_name: format!("platoon-link-{}", plan.run_id),
+        node_name: platoon_wire::names::link_node(&plan.run_id),
     };
     match LinkThread::start(setup) {
         Ok(thread) => Ok(Some(thread)),
@@ -132,7 +132,7 @@ pub fn clock(args: &ClockArgs) -> Result<i32, CliError> {
 }
 
 /// `VEHICLE:FAULT` of `--fault`.
-fn parse_fault(spec: &str) -> Result<(usize, String), CliError> {
+pub(super) fn parse_fault(spec: &str) -> Result<(usize, String), CliError> {
     let bad = || InputError::flag("--fault", format!("{spec}: expected VEHICLE:FAULT"));
     let (vehicle, fault) = spec.split_once(':').ok_or_else(bad)?;
     Ok((vehicle.parse().map_err(|_| bad())?, fault.to_string()))

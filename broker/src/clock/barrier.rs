@@ -18,6 +18,8 @@ use platoon_wire::broker_to_agent::HandoverMsg;
 use platoon_wire::state::WireState;
 use platoon_wire::FORMAT_VERSION;
 
+use iceoryx2::prelude::PayloadHeader;
+
 use super::error::ClockError;
 use super::hosts::Hosts;
 use super::ports::ClockPorts;
@@ -54,6 +56,7 @@ pub fn wait_ready(
             if sample.format_version == FORMAT_VERSION
                 && sample.kind == kind::READY
                 && i < slots.len()
+                && hosts.misplaced(i, sample.header().node_id()).is_none()
             {
                 slots[i].up = true;
                 slots[i].incarnation = sample.incarnation;
@@ -89,6 +92,13 @@ pub fn collect(
             if sample.format_version != FORMAT_VERSION || i >= n {
                 continue;
             }
+            if let Some(reason) = hosts.misplaced(i, sample.header().node_id()) {
+                events.push(Event::CommandRejected {
+                    vehicle: i as u32,
+                    reason,
+                });
+                continue;
+            }
             let slot = &mut slots[i];
             if sample.kind == kind::READY
                 && sample.incarnation > slot.incarnation
@@ -100,6 +110,9 @@ pub fn collect(
                     incarnation: sample.incarnation,
                     pid: sample.pid,
                 });
+                // Its predecessor is gone (on another host, no process watch says so):
+                // this tick does not wait for it.
+                slot.up = false;
                 events.push(Event::AgentRestart { vehicle: i as u32 });
             } else if sample.kind == kind::COMMAND
                 && sample.tick == tick

@@ -14,17 +14,22 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use iceoryx2::identifiers::UniqueNodeId;
+use iceoryx2::node::{NodeState, NodeView};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use platoon_shared::runlog::Event;
 use platoon_wire::iox::{self, LinkServices, RunLimits};
 use platoon_wire::link::{clock_kind, host_kind, refusal, ClockMsg, HostMsg, HEARTBEAT_PERIOD};
+use platoon_wire::names;
 
 use super::error::ClockError;
 
 /// How often the thread looks for host messages.
 const POLL: Duration = Duration::from_millis(10);
+/// How long the ports stay after END (a few of the link's intervals).
+const LAST_WORDS: Duration = Duration::from_millis(50);
 
 /// What the clock agent expects from other hosts.
 #[derive(Clone, Debug)]
@@ -39,6 +44,8 @@ pub struct RemotePlan {
     pub run_hash: [u8; 32],
     /// A host silent this long is gone.
     pub timeout: Duration,
+    /// The run's ticks.
+    pub ticks: u64,
 }
 
 /// One host that said HELLO and was welcomed.
@@ -60,6 +67,8 @@ struct State {
 /// The hosts of a linked run (nothing for a run on one host).
 pub struct Hosts {
     remote: Vec<u32>,
+    /// The node of the link on this host: every sample from another host is its.
+    link_node: Option<UniqueNodeId>,
     state: Arc<Mutex<State>>,
     tick: Arc<AtomicU64>,
     stop: Arc<AtomicBool>,
@@ -71,6 +80,7 @@ impl Hosts {
     pub fn none() -> Self {
         Self {
             remote: Vec::new(),
+            link_node: None,
             state: Arc::default(),
             tick: Arc::default(),
             stop: Arc::default(),
@@ -82,6 +92,7 @@ impl Hosts {
     pub fn start(plan: RemotePlan) -> Result<Self, ClockError> {
         let mut hosts = Self::none();
         hosts.remote = plan.vehicles.clone();
+        hosts.link_node = Some(find_link_node(&plan.run_id)?);
         let (state, tick, stop) = (hosts.state.clone(), hosts.tick.clone(), hosts.stop.clone());
         let (opened, started) = std::sync::mpsc::channel();
         // iceoryx2 ports are not Send: the thread makes its own node and ports.
@@ -99,7 +110,15 @@ impl Hosts {
                     }
                 };
                 answer(&plan, &ports, &state, &tick, &stop);
-                let _ = iox::send(&ports.to_hosts, ClockMsg::new(clock_kind::END, 0, 0), "end");
+                let end = ClockMsg::new(
+                    clock_kind::END,
+                    0,
+                    (tick.load(Ordering::Relaxed), plan.ticks),
+                );
+                let _ = iox::send(&ports.to_hosts, end, "end");
+                // The sample lives in this process's memory: the link needs a moment to
+                // carry it before the process ends.
+                std::thread::sleep(LAST_WORDS);
             })
             .map_err(|e| ClockError::Thread(e.to_string()))?;
         hosts.thread = Some(thread);
@@ -113,6 +132,23 @@ impl Hosts {
     /// Whether vehicle `i` runs on another host.
     pub fn is_remote(&self, i: usize) -> bool {
         self.remote.contains(&(i as u32))
+    }
+
+    /// Why a command (or READY) for vehicle `i` published by node `from` is refused:
+    /// only the link publishes for the remote vehicles, and it publishes for nobody else
+    /// (a host cannot speak for a vehicle it does not run, nor this host's processes for
+    /// another host's). With several joined hosts, the link does not tell them apart.
+    pub fn misplaced(&self, i: usize, from: UniqueNodeId) -> Option<String> {
+        let link = self.link_node?;
+        match (from == link, self.is_remote(i)) {
+            (true, false) => Some(format!(
+                "a command for vehicle {i} came from another host, which does not run it"
+            )),
+            (false, true) => Some(format!(
+                "a command for vehicle {i} came from this host, which does not run it"
+            )),
+            _ => None,
+        }
     }
 
     /// The remote vehicles whose host is gone (or never came and timed out).
@@ -140,6 +176,27 @@ impl Drop for Hosts {
             let _ = thread.join();
         }
     }
+}
+
+/// The id of the link's node on this host (started before the clock agent).
+fn find_link_node(run_id: &str) -> Result<UniqueNodeId, ClockError> {
+    let name = names::link_node(run_id);
+    let mut found = None;
+    let listed = Node::<ipc::Service>::list(&iox::config(), |state| {
+        if let NodeState::Alive(view) = &state {
+            if view
+                .details()
+                .as_ref()
+                .is_some_and(|d| d.name().as_str() == name)
+            {
+                found = Some(*view.id());
+                return CallbackProgression::Stop;
+            }
+        }
+        CallbackProgression::Continue
+    });
+    listed.map_err(|e| ClockError::Thread(format!("listing the nodes: {e:?}")))?;
+    found.ok_or_else(|| ClockError::Thread(format!("no link node {name} on this host")))
 }
 
 fn lock(state: &Mutex<State>) -> MutexGuard<'_, State> {
@@ -185,7 +242,8 @@ fn answer(
         time_out(plan, &mut lock(state));
         if beat.elapsed() >= HEARTBEAT_PERIOD {
             beat = Instant::now();
-            let msg = ClockMsg::new(clock_kind::HEARTBEAT, 0, tick.load(Ordering::Relaxed));
+            let now = (tick.load(Ordering::Relaxed), plan.ticks);
+            let msg = ClockMsg::new(clock_kind::HEARTBEAT, 0, now);
             let _ = iox::send(&ports.to_hosts, msg, "heartbeat");
         }
         std::thread::sleep(POLL);
@@ -205,7 +263,11 @@ fn on_message(plan: &RemotePlan, state: &mut State, msg: &HostMsg) -> Option<Clo
     match (msg.kind, known) {
         (host_kind::HELLO, Some(host)) => {
             host.heard = Instant::now();
-            Some(ClockMsg::new(clock_kind::WELCOME, msg.host, 0))
+            Some(ClockMsg::new(
+                clock_kind::WELCOME,
+                msg.host,
+                (0, plan.ticks),
+            ))
         }
         (host_kind::HELLO, None) => Some(hello(plan, state, msg)),
         (host_kind::HEARTBEAT, Some(host)) if !host.lost => {
@@ -227,7 +289,7 @@ fn on_message(plan: &RemotePlan, state: &mut State, msg: &HostMsg) -> Option<Clo
 fn hello(plan: &RemotePlan, state: &mut State, msg: &HostMsg) -> ClockMsg {
     let (first, last) = (msg.first_vehicle, msg.last_vehicle);
     let refuse = |reason| {
-        let mut m = ClockMsg::new(clock_kind::REFUSED, msg.host, 0);
+        let mut m = ClockMsg::new(clock_kind::REFUSED, msg.host, (0, plan.ticks));
         m.reason = reason;
         tracing::warn!(
             "refused a host offering vehicles {first}..={last}: {}",
@@ -255,7 +317,7 @@ fn hello(plan: &RemotePlan, state: &mut State, msg: &HostMsg) -> ClockMsg {
         heard: Instant::now(),
         lost: false,
     });
-    ClockMsg::new(clock_kind::WELCOME, msg.host, 0)
+    ClockMsg::new(clock_kind::WELCOME, msg.host, (0, plan.ticks))
 }
 
 /// Marks hosts silent for the timeout as lost.
@@ -287,6 +349,7 @@ mod tests {
             platoon: 10,
             run_hash: [7; 32],
             timeout: Duration::from_millis(50),
+            ticks: 100,
         }
     }
 

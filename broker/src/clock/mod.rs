@@ -84,7 +84,7 @@ pub fn run(options: &ClockOptions, terminate: &AtomicBool) -> Result<ClockReport
     let mut executed = 0;
     let mut interrupted = false;
     let mut barrier_us: Vec<f64> = Vec::new();
-    let progress = watch::RunProgress::new(plan.ticks, c.ts);
+    let mut progress = watch::RunProgress::new(plan.ticks, c.ts);
     // Delivery decisions so far and the packets delivered, for the monitors.
     let mut packets = [0u64; 2];
     for tick in 0..plan.ticks {

@@ -1,6 +1,8 @@
 //! What a person sees of a multi-process run while it runs: a progress bar on the
 //! terminal (the clock agent's stderr is the launcher's), a debug line per tick, and a
-//! warning for every restart, deadline miss and rejected packet or command.
+//! warning for every restart and rejected command, and for the first deadline miss of
+//! each stretch of a vehicle's misses (a vehicle whose host is gone misses every tick to
+//! the end; the rest of its stretch is at debug level, and the run log has every one).
 //!
 //! All of it goes to stderr through `tracing` and indicatif; the run log is the record,
 //! this is only a view, so nothing here can change a trajectory.
@@ -14,6 +16,8 @@ pub struct RunProgress {
     bar: Option<indicatif::ProgressBar>,
     ts: f64,
     started: Instant,
+    /// The vehicles whose last tick was a deadline miss.
+    missing: Vec<u32>,
 }
 
 impl RunProgress {
@@ -25,11 +29,12 @@ impl RunProgress {
             bar: crate::sim::progress_bar(shown, ticks),
             ts,
             started: Instant::now(),
+            missing: Vec::new(),
         }
     }
 
     /// One tick done: advances the bar, writes the tick's debug line and its warnings.
-    pub fn tick(&self, record: &TickRecord, barrier_us: f64) {
+    pub fn tick(&mut self, record: &TickRecord, barrier_us: f64) {
         let simulated = (record.tick + 1) as f64 * self.ts;
         if let Some(bar) = &self.bar {
             crate::sim::tick_message(bar, record.tick, self.ts, self.started);
@@ -40,9 +45,18 @@ impl RunProgress {
             record.tick,
             record.events.len()
         );
+        let mut missing = Vec::new();
         for event in &record.events {
-            log_event(record.tick, event);
+            match event {
+                Event::DeadlineMiss { vehicle } => {
+                    missing.push(*vehicle);
+                    let first = !self.missing.contains(vehicle);
+                    log_miss(record.tick, *vehicle, first);
+                }
+                _ => log_event(record.tick, event),
+            }
         }
+        self.missing = missing;
     }
 
     /// The run is over: the bar goes.
@@ -50,6 +64,16 @@ impl RunProgress {
         if let Some(bar) = &self.bar {
             bar.finish_and_clear();
         }
+    }
+}
+
+/// A deadline miss: at warn for the `first` of a stretch, at debug after it.
+fn log_miss(tick: u64, vehicle: u32, first: bool) {
+    let text = format!("tick {tick}: vehicle {vehicle} missed its deadline; the watchdog drove it");
+    if first {
+        tracing::warn!("{text}");
+    } else {
+        tracing::debug!("{text}");
     }
 }
 
@@ -62,11 +86,7 @@ fn log_event(tick: u64, event: &Event) {
         } => {
             tracing::info!("tick {tick}: follower {follower} collided at {rel_speed:.2} m/s");
         }
-        Event::DeadlineMiss { vehicle } => {
-            tracing::warn!(
-                "tick {tick}: vehicle {vehicle} missed its deadline; the watchdog drove it"
-            );
-        }
+        Event::DeadlineMiss { vehicle } => log_miss(tick, *vehicle, true),
         // The receiving vehicle's process warns about it itself, with what it saw.
         Event::PacketRejected { vehicle, reason } => {
             tracing::debug!("tick {tick}: vehicle {vehicle} rejected a packet: {reason}");

@@ -44,6 +44,10 @@ pub struct JoinOptions {
     pub connect: String,
     /// TLS files, for a `tls/` endpoint.
     pub tls: Option<TlsFiles>,
+    /// (tests only) A misbehaviour for one vehicle's first process: (vehicle, fault).
+    pub fault: Option<(usize, String)>,
+    /// (benchmarks only) Vehicles answer at once without solving.
+    pub trivial: bool,
 }
 
 /// Why a joined host stopped before its run ended.
@@ -271,6 +275,14 @@ fn vehicle_args(options: &JoinOptions, run_id: &str, i: u32, incarnation: u64) -
         "--linked".into(),
     ];
     args.extend(options.overrides.iter().map(|o| format!("--set={o}")));
+    if options.trivial {
+        args.push("--trivial".into());
+    }
+    if let Some((vehicle, fault)) = &options.fault {
+        if *vehicle == i as usize && incarnation == 0 {
+            args.extend(["--fault".to_string(), fault.clone()]);
+        }
+    }
     args
 }
 
@@ -304,9 +316,11 @@ fn supervise(
     let mut heard = Instant::now();
     let mut beat = Instant::now() - HEARTBEAT_PERIOD;
     let mut ended = None;
+    let mut last_tick = false;
     let outcome = loop {
         for msg in ports.receive() {
             heard = Instant::now();
+            last_tick |= msg.tick + 1 >= msg.ticks;
             if msg.kind == clock_kind::END {
                 ended.get_or_insert_with(Instant::now);
             }
@@ -324,6 +338,11 @@ fn supervise(
                 .all(|v| v.poll().is_some_and(|s| s.success()))
         {
             break Ok(());
+        }
+        // Silence after the last tick is the end of the run, its END lost with the
+        // clock agent's process.
+        if ended.is_none() && last_tick && heard.elapsed() >= timeout {
+            ended = Some(Instant::now() - STOP_GRACE);
         }
         if ended.is_none() && heard.elapsed() >= timeout {
             break Err(JoinError::ClockLost {

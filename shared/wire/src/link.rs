@@ -103,6 +103,9 @@ pub struct ClockMsg {
     pub host: u64,
     /// The clock agent's current tick.
     pub tick: u64,
+    /// The ticks the run has in all (a host whose clock agent falls silent after the
+    /// last one takes the run for over).
+    pub ticks: u64,
     /// [`clock_kind`].
     pub kind: u8,
     /// Zero.
@@ -177,13 +180,14 @@ impl HostMsg {
 }
 
 impl ClockMsg {
-    /// A message of `kind` to `host` (0: every host) at `tick`.
-    pub fn new(kind: u8, host: u64, tick: u64) -> Self {
+    /// A message of `kind` to `host` (0: every host) at `tick` of `ticks`.
+    pub fn new(kind: u8, host: u64, (tick, ticks): (u64, u64)) -> Self {
         Self {
             format_version: FORMAT_VERSION,
             reason: 0,
             host,
             tick,
+            ticks,
             kind,
             reserved: [0; 7],
         }
@@ -242,8 +246,8 @@ mod tests {
 
     #[test]
     fn clock_messages_are_checked() {
-        assert_eq!(ClockMsg::new(clock_kind::END, 0, 3).check(), Ok(()));
-        let mut m = ClockMsg::new(clock_kind::WELCOME, 1, 0);
+        assert_eq!(ClockMsg::new(clock_kind::END, 0, (3, 3)).check(), Ok(()));
+        let mut m = ClockMsg::new(clock_kind::WELCOME, 1, (0, 3));
         m.kind = 9;
         assert_eq!(m.check(), Err(LinkMsgError::Kind(9)));
         m.format_version = 1;

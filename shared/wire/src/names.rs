@@ -249,6 +249,12 @@ pub fn clock_node(run_id: &str) -> String {
     format!("platoon-clock-{run_id}")
 }
 
+/// iceoryx2 node name of the link to other hosts on the clock agent's host (the clock
+/// agent tells samples that came across the link by it).
+pub fn link_node(run_id: &str) -> String {
+    format!("platoon-link-{run_id}")
+}
+
 /// iceoryx2 node name of vehicle `id` of a run.
 pub fn vehicle_node(run_id: &str, id: u32) -> String {
     format!("platoon-vehicle-{run_id}-{id}")

@@ -1,0 +1,327 @@
+//! One platoon across two hosts, on one machine: the clock agent and vehicles 0..4 in
+//! this user's iceoryx2 domain (`platoon run --listen`), vehicles 5..9 in a second
+//! domain (`platoon join --domain`), the two joined by iceoryx2's Zenoh link on
+//! loopback. Built and run with `cargo test --release --features zenoh --test
+//! multi_host`.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Child, Command, Output, Stdio};
+use std::time::Duration;
+
+use common::{
+    config, eventually, files_with, launch, one_platoon_at_a_time, platoon, processes_with, sim,
+};
+use serde_json::Value;
+
+/// The joining host's domain.
+const DOMAIN: &str = "mhtest";
+
+/// A loopback endpoint on a port of its own per test (tests run one at a time, but a
+/// port just closed may linger).
+fn endpoint(port: u16) -> String {
+    format!("tcp/127.0.0.1:{port}")
+}
+
+/// Starts `platoon join` for vehicles 5..9 of case 3 at `endpoint`.
+fn join(endpoint: &str, extra: &[&str]) -> Child {
+    platoon()
+        .args([
+            "join",
+            &config("case3-dh-dhsmpc"),
+            "--connect",
+            endpoint,
+            "--vehicles",
+            "5..9",
+        ])
+        .args(["--domain", DOMAIN])
+        .args(extra)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn stderr_of(child: Child) -> (i32, String) {
+    let Output { status, stderr, .. } = child.wait_with_output().unwrap();
+    (
+        status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&stderr).into_owned(),
+    )
+}
+
+/// The run's files in this (the clock agent's) domain: the joining host's are its own.
+fn clock_side_files(run_id: &str) -> Vec<std::path::PathBuf> {
+    files_with(run_id)
+        .into_iter()
+        .filter(|p| !p.to_string_lossy().contains(DOMAIN))
+        .collect()
+}
+
+/// The pid of `join`'s process for vehicle `id`.
+fn remote_vehicle(join: &Child, id: u32) -> Option<u32> {
+    let needle = format!("--vehicle-id {id} ");
+    processes_with(&needle)
+        .into_iter()
+        .find(|(_, ppid, cmdline)| *ppid == join.id() && cmdline.contains("--linked"))
+        .map(|(pid, _, _)| pid)
+}
+
+fn kill(pid: u32) {
+    Command::new("kill")
+        .args(["-9", &pid.to_string()])
+        .status()
+        .unwrap();
+}
+
+fn log_ticks(log: &Path) -> usize {
+    platoon_broker::launcher::log_ticks(log)
+}
+
+#[test]
+fn case3_across_two_domains_gives_sims_digest_and_logs_every_tick() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let case3 = config("case3-dh-dhsmpc");
+    let reference = sim(&case3, &dir.path().join("sim.log"), &["--duration", "20"]);
+    let ep = endpoint(17611);
+    let log = dir.path().join("run.log");
+    let run = launch(
+        &case3,
+        &log,
+        &[
+            "--duration",
+            "20",
+            "--listen",
+            &ep,
+            "--remote-vehicles",
+            "5..9",
+        ],
+    );
+    let joined = join(&ep, &[]);
+    let run_id = run.run_id.clone();
+    let (code, summary) = run.finish();
+    let (join_code, join_err) = stderr_of(joined);
+    assert_eq!(code, 0, "{summary}");
+    assert_eq!(join_code, 0, "{join_err}");
+    assert_eq!(summary["trajectory_digest"], reference["trajectory_digest"]);
+    assert_eq!(summary["ticks"], 200);
+    assert_eq!(log_ticks(&log), 200, "every tick is logged");
+    assert_eq!(summary["agent_restarts"], 0);
+    assert!(join_err.contains("welcomed"), "{join_err}");
+    assert!(
+        eventually(Duration::from_secs(5), || clock_side_files(&run_id)
+            .is_empty()),
+        "{:?}",
+        clock_side_files(&run_id)
+    );
+}
+
+#[test]
+fn a_killed_remote_vehicle_is_restarted_by_its_host_and_counted() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let ep = endpoint(17612);
+    let log = dir.path().join("run.log");
+    let args = [
+        "--duration",
+        "30",
+        "--realtime",
+        "--rate",
+        "5",
+        "--listen",
+        &ep,
+        "--remote-vehicles",
+        "5..9",
+    ];
+    let run = launch(&config("case3-dh-dhsmpc"), &log, &args);
+    let joined = join(&ep, &[]);
+    assert!(
+        eventually(Duration::from_secs(20), || log_ticks(&log) >= 30),
+        "the run goes on"
+    );
+    let victim = remote_vehicle(&joined, 7).expect("vehicle 7 runs under join");
+    kill(victim);
+    let (code, summary) = run.finish();
+    let (join_code, join_err) = stderr_of(joined);
+    assert_eq!(code, 0, "{summary}");
+    assert_eq!(join_code, 0, "{join_err}");
+    assert!(summary["agent_restarts"].as_u64() >= Some(1), "{summary}");
+    assert_eq!(summary["collisions"], Value::Array(vec![]), "{summary}");
+    assert_eq!(summary["ticks"], 300);
+    assert!(join_err.contains("vehicle 7 exited"), "{join_err}");
+}
+
+#[test]
+fn killing_the_joined_host_hands_its_vehicles_to_the_watchdog_and_leaves_nothing() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let ep = endpoint(17613);
+    let log = dir.path().join("run.log");
+    let args = [
+        "--duration",
+        "30",
+        "--realtime",
+        "--rate",
+        "5",
+        "--listen",
+        &ep,
+        "--remote-vehicles",
+        "5..9",
+    ];
+    let run = launch(&config("case3-dh-dhsmpc"), &log, &args);
+    let mut joined = join(&ep, &[]);
+    assert!(
+        eventually(Duration::from_secs(20), || log_ticks(&log) >= 30),
+        "the run goes on"
+    );
+    let remote: Vec<u32> = (5..=9)
+        .filter_map(|id| remote_vehicle(&joined, id))
+        .collect();
+    assert_eq!(remote.len(), 5);
+    joined.kill().unwrap();
+    joined.wait().unwrap();
+    // The vehicles die with their host (parent-death signal): no orphan on its side.
+    let gone = |pid: &u32| !Path::new(&format!("/proc/{pid}")).exists();
+    assert!(
+        eventually(Duration::from_secs(5), || remote.iter().all(gone)),
+        "{remote:?}"
+    );
+    let run_id = run.run_id.clone();
+    let (code, summary) = run.finish();
+    assert!(
+        eventually(Duration::from_secs(5), || clock_side_files(&run_id)
+            .is_empty()),
+        "{:?}",
+        clock_side_files(&run_id)
+    );
+    assert_eq!(code, 0, "{summary}");
+    assert_eq!(summary["ticks"], 300, "the run completes on the watchdog");
+    let recorded = platoon_files::read_log(&log).unwrap();
+    let said = recorded.ticks.iter().flat_map(|t| t.events.iter()).any(|e| {
+        matches!(e, platoon_shared::runlog::Event::Note { text } if text.contains("silent for 1.0 s"))
+    });
+    assert!(said, "the log says the host was lost");
+    assert!(processes_with(&format!("--domain {DOMAIN}")).is_empty());
+}
+
+#[test]
+fn forged_packets_through_the_link_are_rejected_and_counted() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let ep = endpoint(17614);
+    let log = dir.path().join("run.log");
+    let run = launch(
+        &config("case3-dh-dhsmpc"),
+        &log,
+        &[
+            "--duration",
+            "10",
+            "--listen",
+            &ep,
+            "--remote-vehicles",
+            "5..9",
+        ],
+    );
+    let joined = join(&ep, &["--fault", "6:garbage-packets"]);
+    let (code, summary) = run.finish();
+    let (join_code, join_err) = stderr_of(joined);
+    assert_eq!(code, 0, "{summary}");
+    assert_eq!(join_code, 0, "{join_err}");
+    assert!(summary["packets_rejected"].as_u64() > Some(0), "{summary}");
+    assert_eq!(summary["ticks"], 100);
+}
+
+#[test]
+fn commands_for_a_remote_vehicle_from_this_host_are_refused() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let ep = endpoint(17615);
+    let log = dir.path().join("run.log");
+    let case3 = config("case3-dh-dhsmpc");
+    let args = [
+        "--duration",
+        "20",
+        "--realtime",
+        "--rate",
+        "5",
+        "--listen",
+        &ep,
+        "--remote-vehicles",
+        "5..9",
+    ];
+    let run = launch(&case3, &log, &args);
+    let joined = join(&ep, &[]);
+    assert!(
+        eventually(Duration::from_secs(20), || log_ticks(&log) >= 10),
+        "the run goes on"
+    );
+    // A process on the clock agent's host that claims to be the remote vehicle 7.
+    let mut rogue = platoon()
+        .args([
+            "vehicle",
+            "--run-id",
+            &run.run_id,
+            "--vehicle-id",
+            "7",
+            "--config",
+            &case3,
+            "--linked",
+        ])
+        .stdin(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let (code, summary) = run.finish();
+    let _ = rogue.kill();
+    let _ = rogue.wait();
+    let (join_code, join_err) = stderr_of(joined);
+    assert_eq!((code, join_code), (0, 0), "{summary} {join_err}");
+    assert!(summary["commands_rejected"].as_u64() > Some(0), "{summary}");
+    assert_eq!(summary["agent_restarts"], 0, "{summary}");
+    let recorded = platoon_files::read_log(&log).unwrap();
+    let refused = recorded.ticks.iter().flat_map(|t| t.events.iter()).any(|e| {
+        matches!(e, platoon_shared::runlog::Event::CommandRejected { vehicle: 7, reason } if reason.contains("came from this host"))
+    });
+    assert!(refused, "the log names the refused command");
+}
+
+#[test]
+fn a_host_with_another_config_is_refused_and_the_right_one_joins() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let ep = endpoint(17616);
+    let log = dir.path().join("run.log");
+    let run = launch(
+        &config("case3-dh-dhsmpc"),
+        &log,
+        &[
+            "--duration",
+            "5",
+            "--listen",
+            &ep,
+            "--remote-vehicles",
+            "5..9",
+        ],
+    );
+    let (code, err) = stderr_of(join(&ep, &["--set", "tau=0.8"]));
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("refused: its program version or config differs"),
+        "{err}"
+    );
+    assert_eq!(
+        err.trim_end().lines().last().map(|l| l.contains("refused")),
+        Some(true),
+        "{err}"
+    );
+    let (code, err) = stderr_of(join(&ep, &["--vehicles", "4..9"]));
+    assert_eq!(code, 2, "a flag given twice is a usage error: {err}");
+    let joined = join(&ep, &[]);
+    let (code, summary) = run.finish();
+    let (join_code, join_err) = stderr_of(joined);
+    assert_eq!((code, join_code), (0, 0), "{summary} {join_err}");
+    assert_eq!(summary["ticks"], 50);
+}
