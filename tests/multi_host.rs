@@ -325,3 +325,204 @@ fn a_host_with_another_config_is_refused_and_the_right_one_joins() {
     assert_eq!((code, join_code), (0, 0), "{summary} {join_err}");
     assert_eq!(summary["ticks"], 50);
 }
+
+/// A CA and one certificate for `localhost` / 127.0.0.1 signed by it, made with the
+/// openssl command line in `dir`: (ca, cert, key).
+fn certificates(dir: &Path) -> [String; 3] {
+    let run = |args: &[&str]| {
+        let out = Command::new("openssl")
+            .args(args)
+            .current_dir(dir)
+            .output()
+            .expect("openssl is installed");
+        assert!(
+            out.status.success(),
+            "openssl {args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    let ec = [
+        "-newkey",
+        "ec",
+        "-pkeyopt",
+        "ec_paramgen_curve:prime256v1",
+        "-nodes",
+    ];
+    run(&[
+        &["req", "-x509"][..],
+        &ec,
+        &[
+            "-keyout",
+            "ca.key",
+            "-out",
+            "ca.pem",
+            "-days",
+            "2",
+            "-subj",
+            "/CN=platoon test CA",
+        ],
+    ]
+    .concat());
+    run(&[
+        &["req"][..],
+        &ec,
+        &[
+            "-keyout",
+            "host.key",
+            "-out",
+            "host.csr",
+            "-subj",
+            "/CN=localhost",
+        ],
+    ]
+    .concat());
+    std::fs::write(
+        dir.join("san.ext"),
+        "subjectAltName=DNS:localhost,IP:127.0.0.1\n",
+    )
+    .unwrap();
+    run(&[
+        "x509",
+        "-req",
+        "-in",
+        "host.csr",
+        "-CA",
+        "ca.pem",
+        "-CAkey",
+        "ca.key",
+        "-CAcreateserial",
+        "-out",
+        "host.pem",
+        "-days",
+        "2",
+        "-extfile",
+        "san.ext",
+    ]);
+    ["ca.pem", "host.pem", "host.key"].map(|f| dir.join(f).display().to_string())
+}
+
+#[test]
+#[ignore = "a TLS session opens and authenticates, then Zenoh closes it within seconds \
+            and the remote vehicles fall to the watchdog (docs/multi-host.md, TLS)"]
+fn a_tls_link_with_certificates_runs_and_a_plain_tcp_peer_is_never_let_in() {
+    let _one = one_platoon_at_a_time();
+    let dir = tempfile::tempdir().unwrap();
+    let [ca, cert, key] = certificates(dir.path());
+    let tls = ["--tls-ca", &ca, "--tls-cert", &cert, "--tls-key", &key];
+    let case3 = config("case3-dh-dhsmpc");
+    let reference = sim(&case3, &dir.path().join("sim.log"), &["--duration", "5"]);
+    let ep = "tls/127.0.0.1:17617";
+    let log = dir.path().join("run.log");
+    let run = launch(
+        &case3,
+        &log,
+        &[
+            &[
+                "--duration",
+                "5",
+                "--listen",
+                ep,
+                "--remote-vehicles",
+                "5..9",
+            ][..],
+            &tls,
+        ]
+        .concat(),
+    );
+    // Plain TCP to the TLS endpoint: no session within its start timeout.
+    let (code, err) = stderr_of(join(
+        "tcp/127.0.0.1:17617",
+        &["--set", "runtime.start_timeout=2"],
+    ));
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("cannot open a Zenoh session on tcp/127.0.0.1:17617 within 2 s"),
+        "{err}"
+    );
+    let joined = join(ep, &tls);
+    let (code, summary) = run.finish();
+    let (join_code, join_err) = stderr_of(joined);
+    assert_eq!((code, join_code), (0, 0), "{summary} {join_err}");
+    assert_eq!(summary["trajectory_digest"], reference["trajectory_digest"]);
+}
+
+#[test]
+fn link_flags_are_checked_before_anything_starts() {
+    let case3 = config("case3-dh-dhsmpc");
+    for (args, words) in [
+        (
+            vec![
+                "run",
+                &case3,
+                "--listen",
+                "127.0.0.1:7447",
+                "--remote-vehicles",
+                "5..9",
+            ],
+            "--listen",
+        ),
+        (
+            vec![
+                "run",
+                &case3,
+                "--listen",
+                "tcp/127.0.0.1:7447",
+                "--remote-vehicles",
+                "5..10",
+            ],
+            "--remote-vehicles",
+        ),
+        (
+            vec![
+                "run",
+                &case3,
+                "--listen",
+                "tls/127.0.0.1:7447",
+                "--remote-vehicles",
+                "5..9",
+            ],
+            "--listen",
+        ),
+        (
+            vec![
+                "join",
+                &case3,
+                "--connect",
+                "tcp/127.0.0.1:7447",
+                "--vehicles",
+                "9..5",
+            ],
+            "--vehicles",
+        ),
+        (
+            vec![
+                "join",
+                &case3,
+                "--connect",
+                "tcp/127.0.0.1:7447",
+                "--vehicles",
+                "5..9",
+                "--domain",
+                "A_B",
+            ],
+            "--domain",
+        ),
+        (
+            vec![
+                "join",
+                &case3,
+                "--connect",
+                "udp/127.0.0.1:5",
+                "--vehicles",
+                "5..9",
+            ],
+            "--connect",
+        ),
+    ] {
+        let out = platoon().args(&args).stdin(Stdio::null()).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(words), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}

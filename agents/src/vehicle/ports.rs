@@ -89,7 +89,11 @@ impl VehiclePorts {
             .receive()
             .map_err(iox::failed("hand-over subscriber"))?
         {
-            if sample.vehicle == self.id && sample.incarnation == incarnation {
+            // Lengths first: cloning a vector with a forged length would panic.
+            if sample.vehicle == self.id
+                && sample.incarnation == incarnation
+                && sample.state.check_lengths().is_ok()
+            {
                 return Ok(Some(sample.payload().clone()));
             }
         }

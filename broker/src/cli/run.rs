@@ -81,6 +81,7 @@ fn listen(plan: &RunPlan, link: &ListenArgs) -> Result<Option<crate::link::LinkT
         wake: Wake::Ticks,
         run_id: Some(plan.run_id.clone()),
         node_name: platoon_wire::names::link_node(&plan.run_id),
+        open_within: std::time::Duration::ZERO,
     };
     match LinkThread::start(setup) {
         Ok(thread) => Ok(Some(thread)),

@@ -26,6 +26,8 @@ use super::endpoints::{Endpoints, LinkError, TlsFiles};
 
 /// How often services without events are moved across, at the least.
 const INTERVAL: Duration = Duration::from_millis(10);
+/// Pause between two tries to open a session.
+const RETRY: Duration = Duration::from_millis(200);
 /// How often the link looks for services that came or went.
 const DISCOVERY: Duration = Duration::from_millis(50);
 
@@ -75,6 +77,8 @@ pub struct LinkSetup {
     pub run_id: Option<String>,
     /// The link's node name.
     pub node_name: String,
+    /// How long to keep trying to open the session.
+    pub open_within: Duration,
 }
 
 type TheLink = Link<ipc::Service, Tunnel<ZenohCarrier>>;
@@ -140,13 +144,23 @@ impl Drop for LinkThread {
 
 fn open(setup: &mut LinkSetup) -> Result<TheLink, LinkError> {
     let (node, config) = iox::link_node(&setup.node_name, setup.limits)?;
-    let zenoh_config = setup.endpoints.zenoh_config(setup.tls.as_ref())?;
-    let carrier = ZenohCarrier::create(zenoh_config).map_err(|e| {
-        LinkError::Setup(format!(
-            "cannot open a Zenoh session on {}: {e}",
-            setup.endpoints.endpoint()
-        ))
-    })?;
+    // A joining host may start before the run listens: it tries again until its start
+    // timeout (a Zenoh client's session fails at once when nobody answers).
+    let deadline = Instant::now() + setup.open_within;
+    let carrier = loop {
+        let zenoh_config = setup.endpoints.zenoh_config(setup.tls.as_ref())?;
+        match ZenohCarrier::create(zenoh_config) {
+            Ok(carrier) => break carrier,
+            Err(_) if Instant::now() < deadline => std::thread::sleep(RETRY),
+            Err(e) => {
+                return Err(LinkError::Setup(format!(
+                    "cannot open a Zenoh session on {} within {:.0} s: {e}",
+                    setup.endpoints.endpoint(),
+                    setup.open_within.as_secs_f64()
+                )))
+            }
+        }
+    };
     let filter = std::mem::replace(&mut setup.filter, Box::new(|_| false));
     Ok(Link::new(node, Tunnel::new(carrier, &config))
         .with_filter(move |name: &ServiceName| filter(name.as_str())))

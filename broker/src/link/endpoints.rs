@@ -116,12 +116,14 @@ impl Endpoints {
         self.check(tls)?;
         let json = |v: &str| serde_json::to_string(v).unwrap_or_default();
         let endpoint = json(self.endpoint());
-        let (listen, connect) = match self {
-            Endpoints::Listen(_) => (format!("[{endpoint}]"), "[]".to_string()),
-            Endpoints::Connect(_) => ("[]".to_string(), format!("[{endpoint}]")),
+        // The joining side is a Zenoh client of the listening peer: one session, one
+        // link, nothing it listens on.
+        let (mode, listen, connect) = match self {
+            Endpoints::Listen(_) => ("peer", format!("[{endpoint}]"), "[]".to_string()),
+            Endpoints::Connect(_) => ("client", "[]".to_string(), format!("[{endpoint}]")),
         };
         let mut entries: Vec<(String, String)> = [
-            ("mode", "\"peer\"".to_string()),
+            ("mode", json(mode)),
             ("listen/endpoints", listen),
             ("connect/endpoints", connect),
             ("scouting/multicast/enabled", "false".into()),

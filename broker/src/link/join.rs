@@ -117,6 +117,8 @@ pub fn join(options: &JoinOptions, terminate: &AtomicBool) -> Result<JoinReport,
     let limits = RunLimits::linked(config.vehicles);
     let range = options.vehicles;
     let host = ulid::Ulid::generate().random() as u64 | 1;
+    let start_timeout =
+        Duration::try_from_secs_f64(config.runtime.start_timeout).unwrap_or(Duration::MAX);
     let ours = move |v: u32| (range.first..=range.last).contains(&v);
     let link = LinkThread::start(LinkSetup {
         endpoints: Endpoints::Connect(options.connect.clone()),
@@ -126,9 +128,8 @@ pub fn join(options: &JoinOptions, terminate: &AtomicBool) -> Result<JoinReport,
         wake: Wake::Commands,
         run_id: None,
         node_name: format!("platoon-join-{host:016x}"),
+        open_within: start_timeout,
     })?;
-    let start_timeout =
-        Duration::try_from_secs_f64(config.runtime.start_timeout).unwrap_or(Duration::MAX);
     let run_id = find_run(&options.connect, start_timeout, terminate)?;
     link.set_run(&run_id);
     tracing::info!("run {run_id}: joining with vehicles {range}");

@@ -18,8 +18,8 @@
 //!   ([`platoon_wire::link`]).
 //!
 //! Zenoh runs with multicast and gossip scouting off, and only the configured
-//! endpoints: a listening host listens on its endpoint alone, a joining host connects
-//! to its endpoint alone and listens on none.
+//! endpoints: a listening host is a peer on its endpoint alone, a joining host a
+//! client of it that listens on none.
 
 mod bridge;
 mod endpoints;

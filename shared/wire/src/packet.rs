@@ -45,6 +45,23 @@ pub fn fixed<const N: usize>(
     })
 }
 
+/// The elements of `v`, or a [`WireError::Capacity`] when its length field says more
+/// than it can hold: a length is read from a sample another process (or host) wrote,
+/// and a vector's own accessors would panic on a forged one.
+pub fn checked<'a, T, const N: usize>(
+    what: &'static str,
+    v: &'a StaticVec<T, N>,
+) -> Result<&'a [T], WireError> {
+    if v.len() > N {
+        return Err(WireError::Capacity {
+            what,
+            len: v.len(),
+            capacity: N,
+        });
+    }
+    Ok(v.as_slice())
+}
+
 /// An MBC packet in shared memory.
 #[repr(C)]
 #[derive(Debug, Clone, ZeroCopySend)]
@@ -87,8 +104,8 @@ impl WirePacket {
         })
     }
 
-    /// The packet it carries. The version is checked here; the content (finite values,
-    /// bounds, sender) is the receiver's to validate.
+    /// The packet it carries. The version and the lengths are checked here; the content
+    /// (finite values, bounds, sender) is the receiver's to validate.
     pub fn to_packet(&self) -> Result<MbcPacket, WireError> {
         if self.format_version != FORMAT_VERSION {
             return Err(WireError::Version {
@@ -99,18 +116,26 @@ impl WirePacket {
         Ok(MbcPacket {
             sender: self.sender,
             tick_sent: self.tick_sent,
-            horizon: self.horizon.to_vec(),
+            horizon: checked("horizon", &self.horizon)?.to_vec(),
             gp: GpModel {
                 hyper: GpHyper {
                     lengthscale: self.hyper[0],
                     signal_var: self.hyper[1],
                     noise_var: self.hyper[2],
                 },
-                times: self.times.to_vec(),
-                speeds: self.speeds.to_vec(),
+                times: checked("gp times", &self.times)?.to_vec(),
+                speeds: checked("gp speeds", &self.speeds)?.to_vec(),
             },
             accel_bounds: self.accel_bounds,
         })
+    }
+
+    /// Checks every length field against its vector's capacity.
+    pub fn check_lengths(&self) -> Result<(), WireError> {
+        checked("horizon", &self.horizon)?;
+        checked("gp times", &self.times)?;
+        checked("gp speeds", &self.speeds)?;
+        Ok(())
     }
 
     /// An empty packet (for slots that carry none).
@@ -131,4 +156,52 @@ impl WirePacket {
 /// Length of a fixed vector (a helper that names the trait).
 pub fn len<T, const N: usize>(v: &StaticVec<T, N>) -> usize {
     v.len()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use iceoryx2_bb_container::vector::static_vec::VectorMemoryLayoutMetrics;
+
+    /// Writes `len` into `v`'s length field, as a peer writing the sample could.
+    fn forge_len<const N: usize>(v: &mut StaticVec<f64, N>, len: u64) {
+        let offset = VectorMemoryLayoutMetrics::from_vector(v).offset_len;
+        // SAFETY: the field at `offset` is the vector's u64 length; the vector is ours.
+        unsafe {
+            (std::ptr::from_mut(v).cast::<u8>().add(offset).cast::<u64>()).write_unaligned(len);
+        };
+    }
+
+    #[test]
+    fn a_forged_length_is_an_error_not_a_panic() {
+        let mut packet = WirePacket::empty();
+        assert!(packet.to_packet().is_ok());
+        for forged in [MAX_HORIZON as u64 + 1, u64::MAX / 8] {
+            forge_len(&mut packet.horizon, forged);
+            let err = packet.to_packet().unwrap_err();
+            assert!(
+                matches!(
+                    err,
+                    WireError::Capacity {
+                        what: "horizon",
+                        ..
+                    }
+                ),
+                "{err}"
+            );
+            assert!(packet.check_lengths().is_err());
+            forge_len(&mut packet.horizon, 0);
+            forge_len(&mut packet.speeds, forged);
+            assert!(matches!(
+                packet.to_packet(),
+                Err(WireError::Capacity {
+                    what: "gp speeds",
+                    ..
+                })
+            ));
+            // Left as it was: dropping a vector with a forged length would itself panic.
+            forge_len(&mut packet.speeds, 0);
+        }
+        assert!(packet.check_lengths().is_ok());
+    }
 }

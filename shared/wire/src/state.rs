@@ -88,6 +88,7 @@ impl WireState {
         } else {
             None
         };
+        self.check_lengths()?;
         let last_plan = (self.has_plan != 0).then(|| LastPlan {
             tick: self.plan_tick,
             u: self.plan_u.to_vec(),
@@ -105,8 +106,52 @@ impl WireState {
         })
     }
 
+    /// Checks every length field (of the state and its last packet) against its
+    /// vector's capacity: before anything reads, clones or formats the state.
+    pub fn check_lengths(&self) -> Result<(), WireError> {
+        crate::packet::checked("speed window", &self.speed_window)?;
+        crate::packet::checked("plan inputs", &self.plan_u)?;
+        crate::packet::checked("plan accelerations", &self.plan_accel)?;
+        crate::packet::checked("plan modes", &self.plan_modes)?;
+        self.last_packet.check_lengths()
+    }
+
     /// Number of samples in the window (names the container trait).
     pub fn window_len(&self) -> usize {
         self.speed_window.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use iceoryx2_bb_container::vector::static_vec::VectorMemoryLayoutMetrics;
+
+    #[test]
+    fn a_state_with_a_forged_length_is_refused_before_it_is_read() {
+        let state = ControllerState {
+            speed_window: [27.0; 4].into_iter().collect(),
+            last_packet: None,
+            lost_since_packet: false,
+            packets_lost: 0,
+            u_prev: 0.0,
+            mode_prev: platoon_shared::vehicle::Mode::Follow,
+            last_plan: None,
+        };
+        let mut wire = WireState::from_state(&state).unwrap();
+        assert!(wire.to_state().is_ok());
+        let v = &mut wire.plan_modes;
+        let offset = VectorMemoryLayoutMetrics::from_vector(v).offset_len;
+        let at = |v: &mut StaticVec<u8, MAX_HORIZON>| {
+            // SAFETY: the u64 length field of our own vector.
+            unsafe { std::ptr::from_mut(v).cast::<u8>().add(offset).cast::<u64>() }
+        };
+        // SAFETY: as above; a length far past the capacity.
+        unsafe { at(v).write_unaligned(u64::MAX / 2) };
+        assert!(wire.check_lengths().is_err());
+        assert!(wire.to_state().is_err());
+        // SAFETY: as above; back to a length a drop can walk.
+        unsafe { at(&mut wire.plan_modes).write_unaligned(0) };
+        assert!(wire.to_state().is_ok());
     }
 }
