@@ -12,7 +12,9 @@ use std::time::Duration;
 
 use common::{
     config, eventually, files_with, launch, one_platoon_at_a_time, platoon, processes_with, sim,
+    Launched,
 };
+use platoon_shared::runlog::Event;
 use serde_json::Value;
 
 /// The joining host's domain.
@@ -23,6 +25,29 @@ const DOMAIN: &str = "mhtest";
 fn endpoint(port: u16) -> String {
     format!("tcp/127.0.0.1:{port}")
 }
+
+/// Starts `platoon run` of case 3 for `seconds`, listening on `port` for vehicles 5..9,
+/// logging to `log`, with `extra` flags; and its endpoint.
+fn run_linked(port: u16, seconds: &str, log: &Path, extra: &[&str]) -> (Launched, String) {
+    let ep = endpoint(port);
+    let linked = [
+        "--duration",
+        seconds,
+        "--listen",
+        &ep,
+        "--remote-vehicles",
+        "5..9",
+    ];
+    let run = launch(
+        &config("case3-dh-dhsmpc"),
+        log,
+        &[&linked[..], extra].concat(),
+    );
+    (run, ep)
+}
+
+/// Five times real time: long enough to act on a live run, short enough for CI.
+const PACED: [&str; 3] = ["--realtime", "--rate", "5"];
 
 /// Starts `platoon join` for vehicles 5..9 of case 3 at `endpoint`.
 fn join(endpoint: &str, extra: &[&str]) -> Child {
@@ -76,6 +101,16 @@ fn kill(pid: u32) {
         .unwrap();
 }
 
+/// Whether an event of the run log at `log` is `what`.
+fn logged(log: &Path, what: impl Fn(&Event) -> bool) -> bool {
+    let recorded = platoon_files::read_log(log).unwrap();
+    recorded
+        .ticks
+        .iter()
+        .flat_map(|t| t.events.iter())
+        .any(what)
+}
+
 fn log_ticks(log: &Path) -> usize {
     platoon_broker::launcher::log_ticks(log)
 }
@@ -86,20 +121,8 @@ fn case3_across_two_domains_gives_sims_digest_and_logs_every_tick() {
     let dir = tempfile::tempdir().unwrap();
     let case3 = config("case3-dh-dhsmpc");
     let reference = sim(&case3, &dir.path().join("sim.log"), &["--duration", "20"]);
-    let ep = endpoint(17611);
     let log = dir.path().join("run.log");
-    let run = launch(
-        &case3,
-        &log,
-        &[
-            "--duration",
-            "20",
-            "--listen",
-            &ep,
-            "--remote-vehicles",
-            "5..9",
-        ],
-    );
+    let (run, ep) = run_linked(17611, "20", &log, &[]);
     let joined = join(&ep, &[]);
     let run_id = run.run_id.clone();
     let (code, summary) = run.finish();
@@ -123,20 +146,8 @@ fn case3_across_two_domains_gives_sims_digest_and_logs_every_tick() {
 fn a_killed_remote_vehicle_is_restarted_by_its_host_and_counted() {
     let _one = one_platoon_at_a_time();
     let dir = tempfile::tempdir().unwrap();
-    let ep = endpoint(17612);
     let log = dir.path().join("run.log");
-    let args = [
-        "--duration",
-        "30",
-        "--realtime",
-        "--rate",
-        "5",
-        "--listen",
-        &ep,
-        "--remote-vehicles",
-        "5..9",
-    ];
-    let run = launch(&config("case3-dh-dhsmpc"), &log, &args);
+    let (run, ep) = run_linked(17612, "30", &log, &PACED);
     let joined = join(&ep, &[]);
     assert!(
         eventually(Duration::from_secs(20), || log_ticks(&log) >= 30),
@@ -158,20 +169,8 @@ fn a_killed_remote_vehicle_is_restarted_by_its_host_and_counted() {
 fn killing_the_joined_host_hands_its_vehicles_to_the_watchdog_and_leaves_nothing() {
     let _one = one_platoon_at_a_time();
     let dir = tempfile::tempdir().unwrap();
-    let ep = endpoint(17613);
     let log = dir.path().join("run.log");
-    let args = [
-        "--duration",
-        "30",
-        "--realtime",
-        "--rate",
-        "5",
-        "--listen",
-        &ep,
-        "--remote-vehicles",
-        "5..9",
-    ];
-    let run = launch(&config("case3-dh-dhsmpc"), &log, &args);
+    let (run, ep) = run_linked(17613, "30", &log, &PACED);
     let mut joined = join(&ep, &[]);
     assert!(
         eventually(Duration::from_secs(20), || log_ticks(&log) >= 30),
@@ -199,32 +198,37 @@ fn killing_the_joined_host_hands_its_vehicles_to_the_watchdog_and_leaves_nothing
     );
     assert_eq!(code, 0, "{summary}");
     assert_eq!(summary["ticks"], 300, "the run completes on the watchdog");
-    let recorded = platoon_files::read_log(&log).unwrap();
-    let said = recorded.ticks.iter().flat_map(|t| t.events.iter()).any(|e| {
-        matches!(e, platoon_shared::runlog::Event::Note { text } if text.contains("silent for 1.0 s"))
-    });
-    assert!(said, "the log says the host was lost");
+    let said = |e: &Event| matches!(e, Event::Note { text } if text.contains("silent for 1.0 s"));
+    assert!(logged(&log, said), "the log says the host was lost");
     assert!(processes_with(&format!("--domain {DOMAIN}")).is_empty());
+    // The next join in the domain (here one that finds no run) cleans what the killed
+    // one left there.
+    let left = || {
+        files_with(&run_id)
+            .into_iter()
+            .filter(|p| p.to_string_lossy().contains(DOMAIN))
+            .count()
+    };
+    let before = left();
+    eprintln!("files of the run the killed host left in its domain: {before}");
+    let (code, err) = stderr_of(join(
+        &endpoint(17618),
+        &["--set", "runtime.start_timeout=1"],
+    ));
+    assert_eq!(code, 1, "{err}");
+    assert_eq!(
+        left(),
+        0,
+        "{before} files of the run were left by the killed host"
+    );
 }
 
 #[test]
 fn forged_packets_through_the_link_are_rejected_and_counted() {
     let _one = one_platoon_at_a_time();
     let dir = tempfile::tempdir().unwrap();
-    let ep = endpoint(17614);
     let log = dir.path().join("run.log");
-    let run = launch(
-        &config("case3-dh-dhsmpc"),
-        &log,
-        &[
-            "--duration",
-            "10",
-            "--listen",
-            &ep,
-            "--remote-vehicles",
-            "5..9",
-        ],
-    );
+    let (run, ep) = run_linked(17614, "10", &log, &[]);
     let joined = join(&ep, &["--fault", "6:garbage-packets"]);
     let (code, summary) = run.finish();
     let (join_code, join_err) = stderr_of(joined);
@@ -238,21 +242,9 @@ fn forged_packets_through_the_link_are_rejected_and_counted() {
 fn commands_for_a_remote_vehicle_from_this_host_are_refused() {
     let _one = one_platoon_at_a_time();
     let dir = tempfile::tempdir().unwrap();
-    let ep = endpoint(17615);
     let log = dir.path().join("run.log");
     let case3 = config("case3-dh-dhsmpc");
-    let args = [
-        "--duration",
-        "20",
-        "--realtime",
-        "--rate",
-        "5",
-        "--listen",
-        &ep,
-        "--remote-vehicles",
-        "5..9",
-    ];
-    let run = launch(&case3, &log, &args);
+    let (run, ep) = run_linked(17615, "20", &log, &PACED);
     let joined = join(&ep, &[]);
     assert!(
         eventually(Duration::from_secs(20), || log_ticks(&log) >= 10),
@@ -281,31 +273,16 @@ fn commands_for_a_remote_vehicle_from_this_host_are_refused() {
     assert_eq!((code, join_code), (0, 0), "{summary} {join_err}");
     assert!(summary["commands_rejected"].as_u64() > Some(0), "{summary}");
     assert_eq!(summary["agent_restarts"], 0, "{summary}");
-    let recorded = platoon_files::read_log(&log).unwrap();
-    let refused = recorded.ticks.iter().flat_map(|t| t.events.iter()).any(|e| {
-        matches!(e, platoon_shared::runlog::Event::CommandRejected { vehicle: 7, reason } if reason.contains("came from this host"))
-    });
-    assert!(refused, "the log names the refused command");
+    let refused = |e: &Event| matches!(e, Event::CommandRejected { vehicle: 7, reason } if reason.contains("came from this host"));
+    assert!(logged(&log, refused), "the log names the refused command");
 }
 
 #[test]
 fn a_host_with_another_config_is_refused_and_the_right_one_joins() {
     let _one = one_platoon_at_a_time();
     let dir = tempfile::tempdir().unwrap();
-    let ep = endpoint(17616);
     let log = dir.path().join("run.log");
-    let run = launch(
-        &config("case3-dh-dhsmpc"),
-        &log,
-        &[
-            "--duration",
-            "5",
-            "--listen",
-            &ep,
-            "--remote-vehicles",
-            "5..9",
-        ],
-    );
+    let (run, ep) = run_linked(17616, "5", &log, &[]);
     let (code, err) = stderr_of(join(&ep, &["--set", "tau=0.8"]));
     assert_eq!(code, 1, "{err}");
     assert!(

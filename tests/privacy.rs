@@ -18,13 +18,21 @@ use common::{config, eventually, launch, one_platoon_at_a_time};
 use platoon_wire::names::{iox_prefix, iox_root};
 use platoon_wire::private::euid;
 
-/// This user's files in /dev/shm (iceoryx2 puts shared memory there, named by prefix).
+/// This user's files in /dev/shm of the default domain (iceoryx2 puts shared memory
+/// there, named by prefix and a 40-digit hash; another domain's prefix adds its name).
 fn shm_files() -> Vec<PathBuf> {
     let prefix = iox_prefix();
+    let ours = |name: &str| {
+        name.strip_prefix(&prefix).is_some_and(|rest| {
+            rest.len() > 40
+                && rest.as_bytes()[..40].iter().all(u8::is_ascii_hexdigit)
+                && rest.as_bytes()[40] == b'_'
+        })
+    };
     std::fs::read_dir("/dev/shm")
         .unwrap()
         .flatten()
-        .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+        .filter(|e| ours(&e.file_name().to_string_lossy()))
         .map(|e| e.path())
         .collect()
 }
