@@ -202,20 +202,26 @@ pub fn node(name: &str) -> Result<Node<ipc::Service>, IoxError> {
 
 /// A node named `name`, as [`node`], with the given dead-node `cleanup`.
 pub fn node_with(name: &str, cleanup: DeadNodeCleanup) -> Result<Node<ipc::Service>, IoxError> {
+    let mut config = config();
+    let clean = cleanup == DeadNodeCleanup::OnCreateAndDrop;
+    config.global.node.cleanup_dead_nodes_on_creation = clean;
+    config.global.node.cleanup_dead_nodes_on_destruction = clean;
+    config.global.service.cleanup_dead_nodes_on_open = clean;
+    node_of(name, &config)
+}
+
+/// A node named `name` on `config`, signal handling off, this user's folder and
+/// management segment made private around it.
+fn node_of(name: &str, config: &Config) -> Result<Node<ipc::Service>, IoxError> {
     set_log_level_from_env_or(LogLevel::Error);
     private::prepare()?;
     let node_name = NodeName::new(name).map_err(|e| IoxError {
         what: format!("node name {name}"),
         detail: format!("{e:?}"),
     })?;
-    let mut config = config();
-    let clean = cleanup == DeadNodeCleanup::OnCreateAndDrop;
-    config.global.node.cleanup_dead_nodes_on_creation = clean;
-    config.global.node.cleanup_dead_nodes_on_destruction = clean;
-    config.global.service.cleanup_dead_nodes_on_open = clean;
     let node = NodeBuilder::new()
         .name(&node_name)
-        .config(&config)
+        .config(config)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
         .map_err(|e| IoxError {
@@ -231,25 +237,9 @@ pub fn node_with(name: &str, cleanup: DeadNodeCleanup) -> Result<Node<ipc::Servi
 /// with the config's defaults). Signal handling off, dead nodes cleaned up as by
 /// [`node`].
 pub fn link_node(name: &str, limits: RunLimits) -> Result<(Node<ipc::Service>, Config), IoxError> {
-    set_log_level_from_env_or(LogLevel::Error);
-    private::prepare()?;
-    let node_name = NodeName::new(name).map_err(|e| IoxError {
-        what: format!("node name {name}"),
-        detail: format!("{e:?}"),
-    })?;
     let mut config = config();
     link_defaults(&mut config, limits);
-    let node = NodeBuilder::new()
-        .name(&node_name)
-        .config(&config)
-        .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
-        .map_err(|e| IoxError {
-            what: format!("node {name}"),
-            detail: format!("{e:?}"),
-        })?;
-    private::restrict_management_segment();
-    Ok((node, config))
+    Ok((node_of(name, &config)?, config))
 }
 
 /// A listener on run `run_id`'s event service `channel`, opened (or created) with the
