@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 use platoon_shared::runlog;
 
 use crate::plan::RunPlan;
-use crate::supervisor::{stop, Agent, Restarts, STOP_GRACE};
+use crate::supervisor::{note_failures, start_due, stop, Agent, Restarts, STOP_GRACE};
 use platoon_shared::metrics::{RunIdentity, RunParams, Summary, SummaryBuilder};
 
 /// How to launch a run.
@@ -271,31 +271,16 @@ fn supervise(
         if stopping_since.is_some_and(|at| at.elapsed() >= STOP_GRACE) {
             clock.signal(libc::SIGKILL);
         }
-        for (&i, v) in ids.iter().zip(vehicles.iter_mut()) {
-            if v.status.is_some() {
-                continue;
-            }
-            // A clean exit is a vehicle that saw the end of the run.
-            let Some(status) = v.poll().filter(|s| !s.success()) else {
-                continue;
-            };
-            if !outcome.interrupted {
-                if let Some(gave_up) = restarts.failed(i, v, status) {
-                    outcome.failure.get_or_insert(gave_up);
-                }
-            }
+        let restart = !outcome.interrupted;
+        if let Some(gave_up) = note_failures(&mut restarts, (ids, vehicles), restart) {
+            outcome.failure.get_or_insert(gave_up);
         }
-        for (i, incarnation) in restarts.due() {
+        let spawn = |i, incarnation| {
             let args = vehicle_args(options, (config, clock.child.id()), i, incarnation);
-            let Some(k) = ids.iter().position(|&id| id == i) else {
-                continue;
-            };
-            match Agent::spawn(format!("vehicle {i}"), exe, &args) {
-                Ok(a) => vehicles[k] = a,
-                Err(e) => {
-                    outcome.failure.get_or_insert(e);
-                }
-            }
+            Agent::spawn(format!("vehicle {i}"), exe, &args)
+        };
+        if let (_, Some(e)) = start_due(&mut restarts, (ids, vehicles), spawn) {
+            outcome.failure.get_or_insert(e);
         }
         std::thread::sleep(Duration::from_millis(10));
     }

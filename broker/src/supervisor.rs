@@ -151,3 +151,55 @@ impl Restarts {
             .collect()
     }
 }
+
+/// Looks at every vehicle process (`agents[k]` runs vehicle `ids[k]`): one that failed
+/// is handed to the restart policy when `restart` holds (not while the run is being
+/// stopped). Returns the first vehicle that used up its restarts.
+pub(crate) fn note_failures(
+    restarts: &mut Restarts,
+    (ids, agents): (&[usize], &mut [Agent]),
+    restart: bool,
+) -> Option<LaunchError> {
+    let mut gave_up = None;
+    for (&i, agent) in ids.iter().zip(agents.iter_mut()) {
+        if agent.status.is_some() {
+            continue;
+        }
+        // A clean exit is a vehicle that saw the end of the run.
+        let Some(status) = agent.poll().filter(|s| !s.success()) else {
+            continue;
+        };
+        if restart {
+            if let Some(e) = restarts.failed(i, agent, status) {
+                gave_up.get_or_insert(e);
+            }
+        }
+    }
+    gave_up
+}
+
+/// Starts every restart whose backoff is over, `spawn(vehicle, incarnation)` each, in
+/// its vehicle's place of `agents`. Returns the vehicles restarted and the first that
+/// could not be started.
+pub(crate) fn start_due(
+    restarts: &mut Restarts,
+    (ids, agents): (&[usize], &mut [Agent]),
+    mut spawn: impl FnMut(usize, u64) -> Result<Agent, LaunchError>,
+) -> (Vec<usize>, Option<LaunchError>) {
+    let (mut started, mut failed) = (Vec::new(), None);
+    for (i, incarnation) in restarts.due() {
+        let Some(k) = ids.iter().position(|&id| id == i) else {
+            continue;
+        };
+        match spawn(i, incarnation) {
+            Ok(agent) => {
+                agents[k] = agent;
+                started.push(i);
+            }
+            Err(e) => {
+                failed.get_or_insert(e);
+            }
+        }
+    }
+    (started, failed)
+}

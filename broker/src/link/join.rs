@@ -26,7 +26,7 @@ use super::bridge::{LinkSetup, LinkThread, Wake};
 use super::endpoints::{Endpoints, LinkError, TlsFiles};
 use crate::launcher::LaunchError;
 use crate::plan::VehicleRange;
-use crate::supervisor::{stop, Agent, Restarts, STOP_GRACE};
+use crate::supervisor::{note_failures, start_due, stop, Agent, Restarts, STOP_GRACE};
 
 /// How often the host looks at its link services and its vehicles.
 const POLL: Duration = Duration::from_millis(10);
@@ -297,13 +297,18 @@ fn supervise(
 ) -> Result<JoinReport, JoinError> {
     let exe = crate::launcher::own_executable()?;
     let config = &options.loaded.config;
-    let ids = options.vehicles.ids();
+    let ids: Vec<usize> = options
+        .vehicles
+        .ids()
+        .into_iter()
+        .map(|i| i as usize)
+        .collect();
     let mut vehicles = Vec::new();
     for &i in &ids {
         match Agent::spawn(
             format!("vehicle {i}"),
             &exe,
-            &vehicle_args(options, run_id, i, 0),
+            &vehicle_args(options, run_id, i as u32, 0),
         ) {
             Ok(a) => vehicles.push(a),
             Err(e) => {
@@ -383,26 +388,19 @@ fn restart_failed(
     options: &JoinOptions,
     run_id: &str,
     (exe, ports): (&Path, &HostPorts),
-    (ids, vehicles): (&[u32], &mut [Agent]),
+    (ids, vehicles): (&[usize], &mut [Agent]),
     restarts: &mut Restarts,
 ) -> Result<(), JoinError> {
-    for (&i, v) in ids.iter().zip(vehicles.iter_mut()) {
-        if v.status.is_some() {
-            continue;
-        }
-        if let Some(status) = v.poll().filter(|s| !s.success()) {
-            if let Some(gave_up) = restarts.failed(i as usize, v, status) {
-                return Err(gave_up.into());
-            }
-        }
+    if let Some(gave_up) = note_failures(restarts, (ids, vehicles), true) {
+        return Err(gave_up.into());
     }
-    for (i, incarnation) in restarts.due() {
-        let Some(k) = ids.iter().position(|&id| id as usize == i) else {
-            continue;
-        };
+    let spawn = |i: usize, incarnation| {
         let args = vehicle_args(options, run_id, i as u32, incarnation);
-        vehicles[k] = Agent::spawn(format!("vehicle {i}"), exe, &args)?;
+        Agent::spawn(format!("vehicle {i}"), exe, &args)
+    };
+    let (started, failed) = start_due(restarts, (ids, vehicles), spawn);
+    for i in started {
         ports.send(host_kind::RESTART, i as u32);
     }
-    Ok(())
+    failed.map_or(Ok(()), |e| Err(e.into()))
 }
