@@ -250,9 +250,10 @@ pub fn event_listener(
     channel: Channel,
     limits: RunLimits,
 ) -> Result<Listener<ipc::Service>, IoxError> {
-    let (notifiers, listeners) = limits.linked_event();
-    let service = event(node, run_id, channel, (notifiers, listeners), limits)?;
-    listener(&service, "link wake listener")
+    listener(
+        &linked_event(node, run_id, channel, limits)?,
+        "link wake listener",
+    )
 }
 
 /// A notifier on run `run_id`'s event service `channel`, opened (or created) with the
@@ -263,9 +264,20 @@ pub fn event_notifier(
     channel: Channel,
     limits: RunLimits,
 ) -> Result<Notifier<ipc::Service>, IoxError> {
-    let (notifiers, listeners) = limits.linked_event();
-    let service = event(node, run_id, channel, (notifiers, listeners), limits)?;
-    notifier(&service, "link echo notifier")
+    notifier(
+        &linked_event(node, run_id, channel, limits)?,
+        "link echo notifier",
+    )
+}
+
+/// Run `run_id`'s event service `channel`, with the linked QoS of `limits`.
+fn linked_event(
+    node: &Node<ipc::Service>,
+    run_id: &str,
+    channel: Channel,
+    limits: RunLimits,
+) -> Result<Event, IoxError> {
+    event(node, run_id, channel, limits.linked_event(), limits)
 }
 
 fn service_name(run_id: &str, channel: Channel) -> Result<ServiceName, IoxError> {
