@@ -9,6 +9,7 @@ use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
+pub mod certs;
 pub mod sizes;
 
 /// Platoons run one at a time: two cores are not shared by two platoons, and the file

@@ -77,7 +77,7 @@ pub struct RealtimeArgs {
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct TlsArgs {
     /// CA certificate (PEM) both hosts' certificates are signed by: a `tls/` link
-    /// with mutual TLS (its sessions do not hold yet: docs/multi-host.md).
+    /// with mutual TLS.
     #[arg(long, value_name = "FILE", requires_all = ["tls_cert", "tls_key"])]
     pub tls_ca: Option<PathBuf>,
     /// This host's certificate (PEM).
