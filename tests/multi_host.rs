@@ -10,6 +10,7 @@ use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::Duration;
 
+use common::certs::certificates;
 use common::{
     config, eventually, files_with, launch, one_platoon_at_a_time, platoon, processes_with, sim,
     Launched,
@@ -51,6 +52,11 @@ const PACED: [&str; 3] = ["--realtime", "--rate", "5"];
 
 /// Starts `platoon join` for vehicles 5..9 of case 3 at `endpoint`.
 fn join(endpoint: &str, extra: &[&str]) -> Child {
+    join_with(endpoint, "5..9", extra)
+}
+
+/// `platoon join` of `vehicles` in the second domain.
+fn join_with(endpoint: &str, vehicles: &str, extra: &[&str]) -> Child {
     platoon()
         .args([
             "join",
@@ -58,7 +64,7 @@ fn join(endpoint: &str, extra: &[&str]) -> Child {
             "--connect",
             endpoint,
             "--vehicles",
-            "5..9",
+            vehicles,
         ])
         .args(["--domain", DOMAIN])
         .args(extra)
@@ -278,7 +284,7 @@ fn commands_for_a_remote_vehicle_from_this_host_are_refused() {
 }
 
 #[test]
-fn a_host_with_another_config_is_refused_and_the_right_one_joins() {
+fn a_host_with_another_config_or_part_of_the_vehicles_is_refused_and_the_right_one_joins() {
     let _one = one_platoon_at_a_time();
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("run.log");
@@ -296,6 +302,12 @@ fn a_host_with_another_config_is_refused_and_the_right_one_joins() {
     );
     let (code, err) = stderr_of(join(&ep, &["--vehicles", "4..9"]));
     assert_eq!(code, 2, "a flag given twice is a usage error: {err}");
+    let (code, err) = stderr_of(join_with(&ep, "5..7", &[]));
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("refused: the run expects all its remote vehicles, and only those"),
+        "{err}"
+    );
     let joined = join(&ep, &[]);
     let (code, summary) = run.finish();
     let (join_code, join_err) = stderr_of(joined);
@@ -303,91 +315,14 @@ fn a_host_with_another_config_is_refused_and_the_right_one_joins() {
     assert_eq!(summary["ticks"], 50);
 }
 
-/// A CA and one certificate for `localhost` / 127.0.0.1 signed by it, made with the
-/// openssl command line in `dir`: (ca, cert, key).
-fn certificates(dir: &Path) -> [String; 3] {
-    let run = |args: &[&str]| {
-        let out = Command::new("openssl")
-            .args(args)
-            .current_dir(dir)
-            .output()
-            .expect("openssl is installed");
-        assert!(
-            out.status.success(),
-            "openssl {args:?}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-    };
-    let ec = [
-        "-newkey",
-        "ec",
-        "-pkeyopt",
-        "ec_paramgen_curve:prime256v1",
-        "-nodes",
-    ];
-    run(&[
-        &["req", "-x509"][..],
-        &ec,
-        &[
-            "-keyout",
-            "ca.key",
-            "-out",
-            "ca.pem",
-            "-days",
-            "2",
-            "-subj",
-            "/CN=platoon test CA",
-        ],
-    ]
-    .concat());
-    run(&[
-        &["req"][..],
-        &ec,
-        &[
-            "-keyout",
-            "host.key",
-            "-out",
-            "host.csr",
-            "-subj",
-            "/CN=localhost",
-        ],
-    ]
-    .concat());
-    std::fs::write(
-        dir.join("san.ext"),
-        "subjectAltName=DNS:localhost,IP:127.0.0.1\n",
-    )
-    .unwrap();
-    run(&[
-        "x509",
-        "-req",
-        "-in",
-        "host.csr",
-        "-CA",
-        "ca.pem",
-        "-CAkey",
-        "ca.key",
-        "-CAcreateserial",
-        "-out",
-        "host.pem",
-        "-days",
-        "2",
-        "-extfile",
-        "san.ext",
-    ]);
-    ["ca.pem", "host.pem", "host.key"].map(|f| dir.join(f).display().to_string())
-}
-
 #[test]
-#[ignore = "a TLS session opens and authenticates, then Zenoh closes it within seconds \
-            and the remote vehicles fall to the watchdog (docs/multi-host.md, TLS)"]
-fn a_tls_link_with_certificates_runs_and_a_plain_tcp_peer_is_never_let_in() {
+fn a_tls_link_gives_sims_digest_and_lets_in_no_plain_tcp_peer_nor_foreign_certificate() {
     let _one = one_platoon_at_a_time();
     let dir = tempfile::tempdir().unwrap();
     let [ca, cert, key] = certificates(dir.path());
     let tls = ["--tls-ca", &ca, "--tls-cert", &cert, "--tls-key", &key];
     let case3 = config("case3-dh-dhsmpc");
-    let reference = sim(&case3, &dir.path().join("sim.log"), &["--duration", "5"]);
+    let reference = sim(&case3, &dir.path().join("sim.log"), &["--duration", "10"]);
     let ep = "tls/127.0.0.1:17617";
     let log = dir.path().join("run.log");
     let run = launch(
@@ -396,7 +331,7 @@ fn a_tls_link_with_certificates_runs_and_a_plain_tcp_peer_is_never_let_in() {
         &[
             &[
                 "--duration",
-                "5",
+                "10",
                 "--listen",
                 ep,
                 "--remote-vehicles",
@@ -416,11 +351,38 @@ fn a_tls_link_with_certificates_runs_and_a_plain_tcp_peer_is_never_let_in() {
         err.contains("cannot open a Zenoh session on tcp/127.0.0.1:17617 within 2 s"),
         "{err}"
     );
+    // A host that trusts the run's CA but holds a certificate of another CA: the
+    // listening side asks for the client's certificate and refuses it.
+    let stranger = tempfile::tempdir().unwrap();
+    let [_, other_cert, other_key] = certificates(stranger.path());
+    let (code, err) = stderr_of(join(
+        ep,
+        &[
+            &["--set", "runtime.start_timeout=2"][..],
+            &[
+                "--tls-ca",
+                &ca,
+                "--tls-cert",
+                &other_cert,
+                "--tls-key",
+                &other_key,
+            ],
+        ]
+        .concat(),
+    ));
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("cannot open a Zenoh session on tls/127.0.0.1:17617 within 2 s"),
+        "{err}"
+    );
     let joined = join(ep, &tls);
     let (code, summary) = run.finish();
     let (join_code, join_err) = stderr_of(joined);
     assert_eq!((code, join_code), (0, 0), "{summary} {join_err}");
+    // A session that drops, even once, loses commands: the watchdog then moves the digest.
     assert_eq!(summary["trajectory_digest"], reference["trajectory_digest"]);
+    assert_eq!(log_ticks(&log), 100, "every tick is logged");
+    assert!(!join_err.contains("silent"), "{join_err}");
 }
 
 #[test]

@@ -1,13 +1,19 @@
-//! The clock agent's side of the hosts that joined its run through a link.
+//! The clock agent's side of the host that joined its run through a link.
 //!
 //! A remote vehicle process is neither the launcher's child (no pidfd) nor in this
 //! host's node registry (a link mirrors services, not nodes), so its liveness is its
 //! host's heartbeat. A thread of its own answers hosts and beats, so that a long solve
-//! or a slow tick never makes the clock agent look dead to them: it welcomes a host
-//! whose HELLO carries the run's hash and offers vehicles the run expects from other
-//! hosts and no other host runs, refuses any other, and takes a host silent for the
-//! run's `[link] timeout` for gone. The barrier asks it which remote vehicles are
-//! [`lost`](Hosts::lost): they are driven by the actuator watchdog from then on.
+//! or a slow tick never makes the clock agent look dead to them: it welcomes the first
+//! host whose HELLO carries the run's hash and offers exactly the run's remote vehicles,
+//! refuses any other, and takes a host silent for the run's `[link] timeout` for gone.
+//! The barrier asks it which remote vehicles are [`lost`](Hosts::lost): they are
+//! driven by the actuator watchdog from then on.
+//!
+//! One host, not several: every sample from other hosts reaches this host through the
+//! one link node, so the clock agent can tell "from the link" from "from here" but not
+//! one joined host from another. With a single joined host, "from the link" means "from
+//! the host that runs the remote vehicles", so a command is accepted only for the
+//! vehicles of the host that sent it.
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -92,7 +98,8 @@ impl Hosts {
     pub fn start(plan: RemotePlan) -> Result<Self, ClockError> {
         let mut hosts = Self::none();
         hosts.remote = plan.vehicles.clone();
-        hosts.link_node = Some(find_link_node(&plan.run_id)?);
+        let link_node = find_link_node(&plan.run_id)?;
+        hosts.link_node = Some(link_node);
         let (state, tick, stop) = (hosts.state.clone(), hosts.tick.clone(), hosts.stop.clone());
         let (opened, started) = std::sync::mpsc::channel();
         // iceoryx2 ports are not Send: the thread makes its own node and ports.
@@ -109,7 +116,7 @@ impl Hosts {
                         return;
                     }
                 };
-                answer(&plan, &ports, &state, &tick, &stop);
+                answer(&plan, &ports, link_node, &state, &tick, &stop);
                 let end = ClockMsg::new(
                     clock_kind::END,
                     0,
@@ -137,7 +144,7 @@ impl Hosts {
     /// Why a command (or READY) for vehicle `i` published by node `from` is refused:
     /// only the link publishes for the remote vehicles, and it publishes for nobody else
     /// (a host cannot speak for a vehicle it does not run, nor this host's processes for
-    /// another host's). With several joined hosts, the link does not tell them apart.
+    /// another host's). One host joins a run, so the link speaks for that host alone.
     pub fn misplaced(&self, i: usize, from: UniqueNodeId) -> Option<String> {
         let link = self.link_node?;
         match (from == link, self.is_remote(i)) {
@@ -227,6 +234,7 @@ impl Ports {
 fn answer(
     plan: &RemotePlan,
     ports: &Ports,
+    link_node: UniqueNodeId,
     state: &Mutex<State>,
     tick: &AtomicU64,
     stop: &AtomicBool,
@@ -235,6 +243,12 @@ fn answer(
     while !stop.load(Ordering::Relaxed) {
         while let Ok(Some(sample)) = ports.from_hosts.receive() {
             let msg = *sample.payload();
+            if sample.header().node_id() != link_node {
+                // A process of this host speaking as a host: it could take the run's
+                // remote vehicles before their host joins, or keep a lost host alive.
+                from_this_host(&mut lock(state), &msg);
+                continue;
+            }
             if let Some(reply) = on_message(plan, &mut lock(state), &msg) {
                 let _ = iox::send(&ports.to_hosts, reply, "host reply");
             }
@@ -248,6 +262,16 @@ fn answer(
         }
         std::thread::sleep(POLL);
     }
+}
+
+/// Records a host message that did not come through the link.
+fn from_this_host(state: &mut State, msg: &HostMsg) {
+    let text = format!(
+        "ignored a host message (kind {}) from a process of this host",
+        msg.kind
+    );
+    tracing::warn!("{text}");
+    state.events.push(Event::Note { text });
 }
 
 /// What one host message changes, and the reply it gets (HELLO only).
@@ -300,11 +324,11 @@ fn hello(plan: &RemotePlan, state: &mut State, msg: &HostMsg) -> ClockMsg {
     if msg.run_hash != plan.run_hash {
         return refuse(u32::from(refusal::MISMATCH));
     }
-    if !(first..=last).all(|v| plan.vehicles.contains(&v)) {
+    if !(first..=last).eq(plan.vehicles.iter().copied()) {
         return refuse(u32::from(refusal::VEHICLES));
     }
-    let overlaps = |h: &Host| !h.lost && h.vehicles.0 <= last && first <= h.vehicles.1;
-    if state.hosts.iter().any(overlaps) {
+    // Lost or not: a lost host's vehicles stay on the watchdog for the rest of the run.
+    if !state.hosts.is_empty() {
         return refuse(u32::from(refusal::TAKEN));
     }
     tracing::info!("a host joined with vehicles {first}..={last}");
@@ -358,7 +382,7 @@ mod tests {
     }
 
     #[test]
-    fn a_host_is_welcomed_only_with_the_runs_hash_and_free_remote_vehicles() {
+    fn one_host_is_welcomed_only_with_the_runs_hash_and_all_remote_vehicles() {
         let plan = plan();
         let mut state = State::default();
         let answer =
@@ -368,26 +392,36 @@ mod tests {
             answer(&mut state, hello_from(1, (5, 9), [8; 32])),
             refused(refusal::MISMATCH)
         );
-        assert_eq!(
-            answer(&mut state, hello_from(1, (4, 9), [7; 32])),
-            refused(refusal::VEHICLES)
-        );
-        assert_eq!(
-            answer(&mut state, hello_from(1, (5, 7), [7; 32])),
-            Some((clock_kind::WELCOME, 0))
-        );
-        assert_eq!(
-            answer(&mut state, hello_from(2, (7, 9), [7; 32])),
-            refused(refusal::TAKEN)
-        );
-        assert_eq!(
-            answer(&mut state, hello_from(2, (8, 9), [7; 32])),
-            Some((clock_kind::WELCOME, 0))
-        );
-        let mut forged = hello_from(3, (8, 9), [7; 32]);
+        for vehicles in [(4, 9), (5, 7), (6, 9), (5, 8)] {
+            assert_eq!(
+                answer(&mut state, hello_from(1, vehicles, [7; 32])),
+                refused(refusal::VEHICLES),
+                "{vehicles:?}"
+            );
+        }
+        let mut forged = hello_from(1, (5, 9), [7; 32]);
         forged.format_version += 1;
         assert_eq!(answer(&mut state, forged), None);
-        assert_eq!(state.hosts.len(), 2);
+        assert_eq!(
+            answer(&mut state, hello_from(1, (5, 9), [7; 32])),
+            Some((clock_kind::WELCOME, 0))
+        );
+        assert_eq!(
+            answer(&mut state, hello_from(1, (5, 9), [7; 32])),
+            Some((clock_kind::WELCOME, 0)),
+            "a repeated HELLO is welcomed again"
+        );
+        assert_eq!(
+            answer(&mut state, hello_from(2, (5, 9), [7; 32])),
+            refused(refusal::TAKEN)
+        );
+        state.hosts[0].lost = true;
+        assert_eq!(
+            answer(&mut state, hello_from(3, (5, 9), [7; 32])),
+            refused(refusal::TAKEN),
+            "a lost host is not replaced"
+        );
+        assert_eq!(state.hosts.len(), 1);
     }
 
     #[test]

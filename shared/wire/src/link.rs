@@ -49,17 +49,17 @@ pub mod clock_kind {
 pub mod refusal {
     /// Its program version or resolved config differs from the run's.
     pub const MISMATCH: u8 = 1;
-    /// It offered vehicles the run does not expect from a remote host.
+    /// It offered other vehicles than the run's remote ones (all of them, from one host).
     pub const VEHICLES: u8 = 2;
-    /// Another host already runs those vehicles.
+    /// Another host has joined the run already.
     pub const TAKEN: u8 = 3;
 
     /// What a refusal code means, for a person.
     pub fn describe(code: u8) -> &'static str {
         match code {
             MISMATCH => "its program version or config differs from the run's",
-            VEHICLES => "the run does not expect those vehicles from a remote host",
-            TAKEN => "another host already runs those vehicles",
+            VEHICLES => "the run expects all its remote vehicles, and only those, from one host",
+            TAKEN => "another host has joined the run already",
             _ => "an unknown reason",
         }
     }
