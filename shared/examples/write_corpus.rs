@@ -5,7 +5,7 @@
 //! (seed 1, 300 instances) and `DIR/n7-2levels/NNN.json` (seed 2, 150), in the
 //! instance format of `platoon solve`. `... -- DIR SEED COUNT HORIZON LEVELS` writes one
 //! other corpus instead, as `DIR/n<HORIZON>-<LEVELS>levels-seed<SEED>/NNN.json`. The case-3
-//! dumps are already files, in `shared/tests/data/case3`. `benches/commercial_ratio.py`
+//! dumps are already files, in `shared/tests/data/case3`. `tests/benches/commercial_ratio.py`
 //! reads such folders.
 
 use std::path::{Path, PathBuf};

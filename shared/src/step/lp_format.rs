@@ -79,7 +79,7 @@ impl MiqpProblem {
         }
         // The constant is the coefficient of a variable fixed at 1: readers differ on
         // constants in the objective (Gurobi 14 drops them without a word, which the
-        // comparison in benches/commercial_ratio.py found), none on a fixed variable.
+        // comparison in tests/benches/commercial_ratio.py found), none on a fixed variable.
         let has_quad = self.quad.iter().any(|&q| q != 0.0);
         let constant_term = self.constant != 0.0 || !(any || has_quad);
         if constant_term {

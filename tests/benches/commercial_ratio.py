@@ -28,7 +28,7 @@ fewer than 200 variables and rows). Corpora: `cargo run --release -p platoon-sha
 --example write_corpus -- DIR` writes the seeded N = 7 corpora; the case-3 dumps are in
 `shared/tests/data/case3`.
 
-    python3 benches/commercial_ratio.py --platoon PATH/TO/platoon DIR [DIR ...]
+    python3 tests/benches/commercial_ratio.py --platoon PATH/TO/platoon DIR [DIR ...]
 """
 
 import argparse

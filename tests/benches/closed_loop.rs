@@ -11,7 +11,7 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Instant;
 
-#[path = "../tests/common/sizes.rs"]
+#[path = "../common/sizes.rs"]
 mod sizes;
 
 const PAPER: [&str; 6] = [

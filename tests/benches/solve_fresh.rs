@@ -9,7 +9,7 @@
 use std::path::Path;
 use std::process::Command;
 
-#[path = "../shared/benches/support/mod.rs"]
+#[path = "../../shared/benches/support/mod.rs"]
 mod support;
 
 use platoon_shared::corpus::corpus;

@@ -10,7 +10,7 @@
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-#[path = "../tests/common/sizes.rs"]
+#[path = "../common/sizes.rs"]
 mod sizes;
 
 /// Bytes in use on /dev/shm (tmpfs: the run's segments and its iceoryx2 folder).

@@ -5,7 +5,7 @@
 //!
 //! `cargo bench --features zenoh --bench link_latency`.
 
-#[path = "../tests/common/certs.rs"]
+#[path = "../common/certs.rs"]
 mod certs;
 
 use std::process::{Command, Stdio};
