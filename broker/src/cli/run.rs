@@ -80,6 +80,7 @@ fn listen(plan: &RunPlan, link: &ListenArgs) -> Result<Option<crate::link::LinkT
         filter: Box::new(move |name| names.iter().any(|n| n == name)),
         wake: Wake::Ticks,
         run_id: Some(plan.run_id.clone()),
+        remote: plan.remote.clone(),
         node_name: platoon_wire::names::link_node(&plan.run_id),
         open_within: std::time::Duration::ZERO,
     };

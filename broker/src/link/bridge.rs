@@ -5,7 +5,9 @@
 //! this host's side of the run notifying (the clock agent's tick event, or the remote
 //! vehicles' command event), and a short interval (the services without events: the
 //! hand-over and the heartbeats). Discovery, which lists every service of the domain,
-//! runs on the interval only.
+//! runs on the interval only, and seldom once every service of the run is bridged: one
+//! look lists every service with its nodes (5 to 12 ms on a 2-core VM for a platoon of
+//! ten), and each look delays the tick it falls in by that much.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -15,21 +17,28 @@ use std::time::{Duration, Instant};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::*;
+use iceoryx2::service::service_hash::ServiceHash;
 use iceoryx2_integrations_zenoh_link_carrier::ZenohCarrier;
 use iceoryx2_link::Link;
 use iceoryx2_link_backend::WakeService;
 use iceoryx2_link_tunnel::Tunnel;
 use platoon_wire::iox::{self, RunLimits};
-use platoon_wire::names::Channel;
+use platoon_wire::names::{self, Channel};
 
 use super::endpoints::{Endpoints, LinkError, TlsFiles};
 
-/// How often services without events are moved across, at the least.
-const INTERVAL: Duration = Duration::from_millis(10);
+/// How often services without events are moved across, at the least. It also bounds a
+/// wake-up the link misses now and then (about 1 % of ticks in lockstep waited for this
+/// interval when it was 10 ms; the cause is not found), at no measurable cost in CPU.
+const INTERVAL: Duration = Duration::from_millis(2);
 /// Pause between two tries to open a session.
 const RETRY: Duration = Duration::from_millis(200);
-/// How often the link looks for services that came or went.
+/// How often the link looks for services that came or went, until every service of the
+/// run is bridged.
 const DISCOVERY: Duration = Duration::from_millis(50);
+/// How often it looks once they are (the services stay while the link holds ports on
+/// them, so this only catches what should not happen).
+const DISCOVERY_SETTLED: Duration = Duration::from_secs(1);
 
 /// Which of this host's events wakes the link.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -75,6 +84,8 @@ pub struct LinkSetup {
     pub wake: Wake,
     /// The run, when known (the clock agent's host); a joined host sets it later.
     pub run_id: Option<String>,
+    /// The vehicles of the joined host.
+    pub remote: Vec<u32>,
     /// The link's node name.
     pub node_name: String,
     /// How long to keep trying to open the session.
@@ -191,7 +202,13 @@ fn serve(link: &mut TheLink, setup: &LinkSetup, run_id: &Mutex<Option<String>>, 
             let listener = iox::event_listener(node, &id, setup.wake.channel(), setup.limits);
             let echo = iox::event_notifier(node, &id, setup.wake.echo(), setup.limits);
             match (listener, echo) {
-                (Ok(l), Ok(e)) => local = Some(Local { wake: l, echo: e }),
+                (Ok(l), Ok(e)) => {
+                    local = Some(Local {
+                        wake: l,
+                        echo: e,
+                        services: run_services(&id, &setup.remote),
+                    });
+                }
                 (Err(e), _) | (_, Err(e)) => tracing::debug!("link: no wake listener yet: {e}"),
             }
         }
@@ -201,10 +218,30 @@ fn serve(link: &mut TheLink, setup: &LinkSetup, run_id: &Mutex<Option<String>>, 
     }
 }
 
-/// This host's side of the run: the event that wakes the link, and the one it echoes.
+/// This host's side of the run: the event that wakes the link, the one it echoes, and
+/// the run's services the link carries.
 struct Local {
     wake: Listener<ipc::Service>,
     echo: Notifier<ipc::Service>,
+    services: Vec<ServiceHash>,
+}
+
+/// The hashes of the services a link carries for `run_id` with `remote` vehicles.
+fn run_services(run_id: &str, remote: &[u32]) -> Vec<ServiceHash> {
+    type Hasher = <ipc::Service as iceoryx2::service::Service>::ServiceNameHasher;
+    let events = [Channel::TickEvent, Channel::CommandEvent].map(|c| names::service(run_id, c));
+    names::linked_services(run_id, remote.iter().copied())
+        .into_iter()
+        .filter_map(|name| {
+            let pattern = if events.contains(&name) {
+                MessagingPattern::Event
+            } else {
+                MessagingPattern::PublishSubscribe
+            };
+            let name = ServiceName::new(&name).ok()?;
+            Some(ServiceHash::new::<Hasher>(&name, pattern))
+        })
+        .collect()
 }
 
 /// Discovers and propagates, woken by the carrier, by `local` or by the interval,
@@ -236,7 +273,14 @@ fn move_data(
         if let Some(l) = local {
             let _ = l.wake.try_wait(|_| {});
         }
-        if discovered.elapsed() >= DISCOVERY {
+        let settled =
+            local.is_some_and(|l| l.services.iter().all(|hash| link.bridges().contains(hash)));
+        let period = if settled {
+            DISCOVERY_SETTLED
+        } else {
+            DISCOVERY
+        };
+        if discovered.elapsed() >= period {
             discovered = Instant::now();
             if let Err(e) = link.discover() {
                 tracing::debug!("link: discovery: {e}");
@@ -247,6 +291,35 @@ fn move_data(
         }
         if let Some(l) = local.filter(|_| carried) {
             let _ = l.echo.notify();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use iceoryx2::service::port_factory::PortFactory;
+
+    #[test]
+    fn the_run_services_hash_as_iceoryx2_hashes_the_services_it_opens() {
+        let run = "hashes-01kd2ta0000000000003favfqf";
+        let node = iox::node("platoon-link-hash-test").unwrap();
+        let names = names::linked_services(run, [5, 6]);
+        let hashes = run_services(run, &[5, 6]);
+        assert_eq!(hashes.len(), names.len());
+        let events = [Channel::TickEvent, Channel::CommandEvent].map(|c| names::service(run, c));
+        for (name, hash) in names.iter().zip(&hashes) {
+            let builder = node.service_builder(&ServiceName::new(name).unwrap());
+            let opened = if events.contains(name) {
+                *builder.event().open_or_create().unwrap().service_hash()
+            } else {
+                *builder
+                    .publish_subscribe::<u64>()
+                    .open_or_create()
+                    .unwrap()
+                    .service_hash()
+            };
+            assert_eq!(&opened, hash, "{name}");
         }
     }
 }

@@ -127,6 +127,7 @@ pub fn join(options: &JoinOptions, terminate: &AtomicBool) -> Result<JoinReport,
         filter: Box::new(move |name| names::linked_service_run(name, ours).is_some()),
         wake: Wake::Commands,
         run_id: None,
+        remote: range.ids(),
         node_name: format!("platoon-join-{host:016x}"),
         open_within: start_timeout,
     })?;
