@@ -220,23 +220,23 @@ impl Vehicle<'_> {
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
             .map_err(iox::failed("waitset"))?;
-        let guard = waitset
+        let _guard = waitset
             .attach_notification(&ports.tick_listener)
             .map_err(iox::failed("waitset attachment"))?;
         let mut last_check = Instant::now();
+        let mut woken = false;
         loop {
             if liveness::terminating(&self.terminate) || liveness::orphaned(self.parent) {
                 return Ok(());
             }
-            let _ = waitset.wait_and_process_once_with_timeout(
-                |attachment| {
-                    if attachment.has_event_from(&guard) {
-                        let _ = ports.tick_listener.try_wait(|_| {});
-                    }
-                    CallbackProgression::Continue
-                },
-                LIVENESS_PERIOD,
-            );
+            // A woken pass looks once more before it waits (iox::take_notifications).
+            if !woken {
+                let _ = waitset.wait_and_process_once_with_timeout(
+                    |_| CallbackProgression::Stop,
+                    LIVENESS_PERIOD,
+                );
+            }
+            woken = iox::take_notifications(&ports.tick_listener);
             if let Some(msg) = ports.newest_tick()? {
                 if self.on_tick(ports, &msg)? == Flow::Stop {
                     return Ok(());

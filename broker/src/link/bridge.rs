@@ -27,10 +27,8 @@ use platoon_wire::names::{self, Channel};
 
 use super::endpoints::{Endpoints, LinkError, TlsFiles};
 
-/// How often services without events are moved across, at the least. It also bounds a
-/// wake-up the link misses now and then (about 1 % of ticks in lockstep waited for this
-/// interval when it was 10 ms; the cause is not found), at no measurable cost in CPU.
-const INTERVAL: Duration = Duration::from_millis(2);
+/// How often services without events are moved across, at the least.
+const INTERVAL: Duration = Duration::from_millis(10);
 /// Pause between two tries to open a session.
 const RETRY: Duration = Duration::from_millis(200);
 /// How often the link looks for services that came or went, until every service of the
@@ -266,13 +264,16 @@ fn move_data(
     let _carrier = waitset.attach_notification(reactive);
     let _local = local.map(|l| waitset.attach_notification(&l.wake));
     let mut discovered = Instant::now() - DISCOVERY;
+    let mut woken = false;
     while !until() {
-        let _ = waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Stop, INTERVAL);
-        let mut carried = false;
-        let _ = reactive.try_wait(|_| carried = true);
-        if let Some(l) = local {
-            let _ = l.wake.try_wait(|_| {});
+        // A woken pass looks once more before it waits (iox::take_notifications).
+        if !woken {
+            let _ =
+                waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Stop, INTERVAL);
         }
+        let carried = iox::take_notifications(reactive);
+        let wanted = local.is_some_and(|l| iox::take_notifications(&l.wake));
+        woken = carried || wanted;
         let settled =
             local.is_some_and(|l| l.services.iter().all(|hash| link.bridges().contains(hash)));
         let period = if settled {

@@ -270,6 +270,20 @@ pub fn event_notifier(
     )
 }
 
+/// Takes every pending notification of `listener`; whether there was any.
+///
+/// Call it after every wait of a wait set, and when it returns true, call it again
+/// before the next wait. A wait set waits on the listener's socket, and a look that races
+/// a notification can leave the listener marked "notified" with its socket drained
+/// (iceoryx2 0.10): the next notification then writes nothing the wait set could see,
+/// and the waiter sleeps through it until its timeout. The next look clears the mark, and
+/// a look that finds nothing cannot leave it behind.
+pub fn take_notifications<S: iceoryx2::service::Service>(listener: &Listener<S>) -> bool {
+    let mut any = false;
+    let _ = listener.try_wait(|_| any = true);
+    any
+}
+
 /// Run `run_id`'s event service `channel`, with the linked QoS of `limits`.
 fn linked_event(
     node: &Node<ipc::Service>,
