@@ -97,6 +97,21 @@ impl Launched {
     }
 }
 
+/// A test that fails before [`Launched::finish`] stops its run with SIGTERM (the launcher
+/// then stops its vehicles and removes its files), so that the run does not outlive the
+/// test, waiting up to its start timeout for vehicles nobody starts.
+impl Drop for Launched {
+    fn drop(&mut self) {
+        if let Ok(None) = self.child.try_wait() {
+            // SAFETY: kill(2) on the pid of a child this test has not reaped.
+            unsafe {
+                libc::kill(self.child.id() as i32, libc::SIGTERM);
+            }
+            let _ = self.child.wait();
+        }
+    }
+}
+
 /// The summary of `platoon sim` with the same arguments.
 pub fn sim(config: &str, out: &Path, extra: &[&str]) -> Value {
     let output = platoon()

@@ -1,5 +1,6 @@
-//! The link's thread: discovers the run's services on both hosts, and moves their
-//! samples and events across as soon as either side has any.
+//! The link's thread: discovers the run's services on both hosts, moves their samples
+//! across as soon as either side has any, and notifies this host's readers once the
+//! other host's samples are in (events do not cross: see `names::linked_services`).
 //!
 //! It wakes on three things: the Zenoh carrier saying the other host sent something,
 //! this host's side of the run notifying (the clock agent's tick event, or the remote
@@ -36,7 +37,7 @@ const RETRY: Duration = Duration::from_millis(200);
 const DISCOVERY: Duration = Duration::from_millis(50);
 /// How often it looks once they are (the services stay while the link holds ports on
 /// them, so this only catches what should not happen).
-const DISCOVERY_SETTLED: Duration = Duration::from_secs(1);
+const DISCOVERY_SETTLED: Duration = Duration::from_secs(10);
 
 /// Which of this host's events wakes the link.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -56,10 +57,8 @@ impl Wake {
         }
     }
 
-    /// The event the link notifies again on this host after moving the other host's
-    /// data in: the link moves events and samples as separate bridges, and an event
-    /// that arrives before its samples would wake a reader too early (it then waits
-    /// for its next look). The second notification follows the samples.
+    /// The event the link notifies on this host after moving the other host's samples
+    /// in (events do not cross: see `names::linked_services`).
     fn echo(self) -> Channel {
         match self {
             Wake::Ticks => Channel::CommandEvent,
@@ -224,20 +223,18 @@ struct Local {
     services: Vec<ServiceHash>,
 }
 
-/// The hashes of the services a link carries for `run_id` with `remote` vehicles.
+/// The hashes of the services a link carries for `run_id` with `remote` vehicles (all
+/// publish-subscribe).
 fn run_services(run_id: &str, remote: &[u32]) -> Vec<ServiceHash> {
     type Hasher = <ipc::Service as iceoryx2::service::Service>::ServiceNameHasher;
-    let events = [Channel::TickEvent, Channel::CommandEvent].map(|c| names::service(run_id, c));
     names::linked_services(run_id, remote.iter().copied())
         .into_iter()
         .filter_map(|name| {
-            let pattern = if events.contains(&name) {
-                MessagingPattern::Event
-            } else {
-                MessagingPattern::PublishSubscribe
-            };
             let name = ServiceName::new(&name).ok()?;
-            Some(ServiceHash::new::<Hasher>(&name, pattern))
+            Some(ServiceHash::new::<Hasher>(
+                &name,
+                MessagingPattern::PublishSubscribe,
+            ))
         })
         .collect()
 }
@@ -308,18 +305,13 @@ mod tests {
         let names = names::linked_services(run, [5, 6]);
         let hashes = run_services(run, &[5, 6]);
         assert_eq!(hashes.len(), names.len());
-        let events = [Channel::TickEvent, Channel::CommandEvent].map(|c| names::service(run, c));
         for (name, hash) in names.iter().zip(&hashes) {
             let builder = node.service_builder(&ServiceName::new(name).unwrap());
-            let opened = if events.contains(name) {
-                *builder.event().open_or_create().unwrap().service_hash()
-            } else {
-                *builder
-                    .publish_subscribe::<u64>()
-                    .open_or_create()
-                    .unwrap()
-                    .service_hash()
-            };
+            let opened = *builder
+                .publish_subscribe::<u64>()
+                .open_or_create()
+                .unwrap()
+                .service_hash();
             assert_eq!(&opened, hash, "{name}");
         }
     }

@@ -116,18 +116,16 @@ pub fn vehicle_service(run_id: &str, id: u32, channel: VehicleChannel) -> String
     format!("platoon/{run_id}/vehicle-{id}/{}", channel.suffix())
 }
 
-/// The shared services a link carries: all but telemetry.
-const LINKED: [Channel; 5] = [
-    Channel::TickEvent,
-    Channel::Command,
-    Channel::CommandEvent,
-    Channel::HostToClock,
-    Channel::ClockToHost,
-];
+/// The shared services a link carries: all but telemetry and the events.
+const LINKED: [Channel; 3] = [Channel::Command, Channel::HostToClock, Channel::ClockToHost];
 
 /// The services a link between hosts carries for run `run_id` whose `remote` vehicles
 /// run on the other side: the shared ones but telemetry (monitors attach on the clock
 /// agent's host), and the remote vehicles' own. Nothing else of the machine crosses.
+///
+/// Events do not cross either: a notification carried across can arrive before the
+/// samples it is about, and would wake a reader too early. Each host's link notifies
+/// its readers itself once it has moved the other host's samples in.
 pub fn linked_services(run_id: &str, remote: impl IntoIterator<Item = u32>) -> Vec<String> {
     let mut names: Vec<String> = LINKED.iter().map(|&c| service(run_id, c)).collect();
     for id in remote {
@@ -326,10 +324,12 @@ mod tests {
         for name in &listed {
             assert_eq!(linked_service_run(name, remote), Some("r-1"), "{name}");
         }
-        assert_eq!(listed.len(), 5 + 2 * 2);
+        assert_eq!(listed.len(), 3 + 2 * 2);
         for other in [
             service("r-1", Channel::Telemetry),
             service("r-1", Channel::TelemetryEvent),
+            service("r-1", Channel::TickEvent),
+            service("r-1", Channel::CommandEvent),
             vehicle_service("r-1", 4, VehicleChannel::Tick),
             "platoon/r-1/vehicle-05/tick".to_string(),
             "platoon/BAD/command".to_string(),
