@@ -59,7 +59,7 @@ impl Wake {
 
     /// The event the link notifies on this host after moving the other host's samples
     /// in (events do not cross: see `names::linked_services`).
-    fn echo(self) -> Channel {
+    fn readers(self) -> Channel {
         match self {
             Wake::Ticks => Channel::CommandEvent,
             Wake::Commands => Channel::TickEvent,
@@ -197,12 +197,12 @@ fn serve(link: &mut TheLink, setup: &LinkSetup, run_id: &Mutex<Option<String>>, 
         if let Some(id) = known() {
             let node = link.node();
             let listener = iox::event_listener(node, &id, setup.wake.channel(), setup.limits);
-            let echo = iox::event_notifier(node, &id, setup.wake.echo(), setup.limits);
-            match (listener, echo) {
+            let readers = iox::event_notifier(node, &id, setup.wake.readers(), setup.limits);
+            match (listener, readers) {
                 (Ok(l), Ok(e)) => {
                     local = Some(Local {
                         wake: l,
-                        echo: e,
+                        readers: e,
                         services: run_services(&id, &setup.remote),
                     });
                 }
@@ -215,11 +215,11 @@ fn serve(link: &mut TheLink, setup: &LinkSetup, run_id: &Mutex<Option<String>>, 
     }
 }
 
-/// This host's side of the run: the event that wakes the link, the one it echoes, and
-/// the run's services the link carries.
+/// This host's side of the run: the event that wakes the link, the one that wakes this
+/// host's readers, and the run's services the link carries.
 struct Local {
     wake: Listener<ipc::Service>,
-    echo: Notifier<ipc::Service>,
+    readers: Notifier<ipc::Service>,
     services: Vec<ServiceHash>,
 }
 
@@ -288,7 +288,7 @@ fn move_data(
             tracing::debug!("link: propagation: {e}");
         }
         if let Some(l) = local.filter(|_| carried) {
-            let _ = l.echo.notify();
+            let _ = l.readers.notify();
         }
     }
 }

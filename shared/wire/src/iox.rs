@@ -266,7 +266,7 @@ pub fn event_notifier(
 ) -> Result<Notifier<ipc::Service>, IoxError> {
     notifier(
         &linked_event(node, run_id, channel, limits)?,
-        "link echo notifier",
+        "link notifier",
     )
 }
 
