@@ -13,7 +13,7 @@ mod support;
 use platoon_shared::corpus::corpus;
 use platoon_shared::miqp::{solve_step, solve_step_reference, SolveOptions, StepOutcome};
 use platoon_shared::step::StepInstance;
-use support::{case3_instances, percentile};
+use support::{case3_instances, print_row, HEADER};
 
 const REPEATS: usize = 5;
 
@@ -38,24 +38,11 @@ fn row(
         times.push(runs[REPEATS / 2]);
         nodes.push(last.expect("REPEATS > 0").nodes as f64);
     }
-    times.sort_by(f64::total_cmp);
-    nodes.sort_by(f64::total_cmp);
-    println!(
-        "{name:<24} {engine:<10} {:>5} {:>8.3} {:>8.3} {:>8.3}   {:>5}/{:>5}/{:>6}",
-        instances.len(),
-        percentile(&times, 0.5),
-        percentile(&times, 0.99),
-        times[times.len() - 1],
-        percentile(&nodes, 0.5),
-        percentile(&nodes, 0.99),
-        nodes[nodes.len() - 1],
-    );
+    print_row(name, engine, times, nodes);
 }
 
 fn main() {
-    println!(
-        "corpus                   engine     count   p50 ms   p99 ms   max ms   nodes p50/p99/max"
-    );
+    println!("{HEADER}");
     let corpora = [
         ("N=7, 3 levels (seed 1)", corpus(1, 300, 7, 3)),
         ("N=7, 2 levels (seed 2)", corpus(2, 150, 7, 2)),

@@ -13,13 +13,11 @@ use std::process::Command;
 mod support;
 
 use platoon_shared::corpus::corpus;
-use support::{case3_instances, percentile};
+use support::{case3_instances, print_row, HEADER};
 
 fn main() {
     let dir = tempfile::tempdir().unwrap();
-    println!(
-        "corpus                   engine     count   p50 ms   p99 ms   max ms   nodes p50/p99/max"
-    );
+    println!("{HEADER}");
     for (name, instances) in [
         ("N=7, 3 levels (seed 1)", corpus(1, 300, 7, 3)),
         ("N=7, 2 levels (seed 2)", corpus(2, 150, 7, 2)),
@@ -59,18 +57,7 @@ fn main() {
                 times.push(v["solve_time_us"].as_f64().unwrap() / 1e3);
                 nodes.push(v["nodes"].as_f64().unwrap());
             }
-            times.sort_by(f64::total_cmp);
-            nodes.sort_by(f64::total_cmp);
-            println!(
-                "{name:<24} {engine:<10} {:>5} {:>8.3} {:>8.3} {:>8.3}   {:>5}/{:>5}/{:>6}",
-                files.len(),
-                percentile(&times, 0.5),
-                percentile(&times, 0.99),
-                times[times.len() - 1],
-                percentile(&nodes, 0.5),
-                percentile(&nodes, 0.99),
-                nodes[nodes.len() - 1],
-            );
+            print_row(name, engine, times, nodes);
         }
     }
 }
