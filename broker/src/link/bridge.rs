@@ -271,14 +271,11 @@ fn move_data(
         let carried = iox::take_notifications(reactive);
         let wanted = local.is_some_and(|l| iox::take_notifications(&l.wake));
         woken = carried || wanted;
+        // Whether the run's services are all bridged is asked only when a look is due.
+        let since = discovered.elapsed();
         let settled =
-            local.is_some_and(|l| l.services.iter().all(|hash| link.bridges().contains(hash)));
-        let period = if settled {
-            DISCOVERY_SETTLED
-        } else {
-            DISCOVERY
-        };
-        if discovered.elapsed() >= period {
+            || local.is_some_and(|l| l.services.iter().all(|hash| link.bridges().contains(hash)));
+        if since >= DISCOVERY_SETTLED || (since >= DISCOVERY && !settled()) {
             discovered = Instant::now();
             if let Err(e) = link.discover() {
                 tracing::debug!("link: discovery: {e}");
